@@ -1,0 +1,40 @@
+# Two commands do everything on a fresh machine (python3, pip, gcc, make):
+#   make demo   - set up .venv if missing, then run the course tour (python -m irl_course demo)
+#   make test   - set up .venv if missing, then run the whole test suite in quick mode
+# TORCH_SPEC pins the CPU wheel that lies on this machine's disk; a looser spec can pull a CUDA build.
+PYTHON ?= python3
+VENV ?= .venv
+TORCH_SPEC ?= torch==2.13.0
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.irl_course-installed
+
+.PHONY: setup demo test test-fast exercises check-exercise bench clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check "$(TORCH_SPEC)"
+	$(PY) -m pip install --quiet --disable-pip-version-check -e .
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(PY) -m irl_course demo
+
+# The whole suite: unit tests, every chapter notebook in quick mode through nbval, exercise meta-tests.
+test: $(STAMP)
+	IRL_COURSE_QUICK=1 $(PY) -m pytest tests notebooks --nbval-lax --nbval-current-env -p no:cacheprovider
+
+# Regenerate the learner notebooks in exercises/ from the solution notebooks.
+exercises: $(STAMP)
+	$(PY) -m irl_course.exercises build
+
+# Check one exercise notebook: make check-exercise NB=exercises/01_mdps_and_gymnasium.ipynb
+check-exercise: $(STAMP)
+	$(PY) -m pytest --nbval-lax --nbval-current-env -p no:cacheprovider $(NB)
+
+bench: $(STAMP)
+	$(PY) -m benchmarks
+
+clean:
+	rm -rf $(VENV) outputs .pytest_cache

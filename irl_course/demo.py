@@ -1,0 +1,73 @@
+"""``python -m irl_course demo``: one quick, real result from every chapter that exists so far.
+
+Each chapter adds one step function here, in course order; the capstone will end the tour. A step
+prints what it measured and saves its figure under ``outputs/`` (or ``$IRL_COURSE_OUTPUTS``).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+
+def chapter_01(seed: int) -> None:
+    """Value iteration on FrozenLake's explicit model, then check the promise by playing the game."""
+    import gymnasium as gym
+    import matplotlib.pyplot as plt
+
+    from irl_course.tabular import (FiniteMDP, policy_evaluation, policy_iteration, state_distributions,
+                                    value_iteration)
+    from irl_course.utils import plotting, rollout
+
+    mdp = FiniteMDP.from_gymnasium("FrozenLake-v1", gamma=0.99)
+    V, policy = value_iteration(mdp)
+    V_pi, policy_pi = policy_iteration(mdp)
+    gap = np.max(np.abs(V - V_pi))
+    # With reward 1 only at the goal and gamma = 1, V^pi(start) is the probability of ever reaching it.
+    p_goal = float(policy_evaluation(mdp.with_gamma(1.0), policy, method="iterative") @ mdp.initial)
+    # Gymnasium cuts FrozenLake-v1 off after 100 steps (truncated, not terminated). The model can say
+    # what that costs: push the start distribution through the policy's Markov chain 100 times.
+    desc = gym.make("FrozenLake-v1").unwrapped.desc.ravel()  # the map: b"S", b"F", b"H", b"G"
+    goal = int(np.flatnonzero(desc == b"G")[0])
+    p_goal_100 = float(state_distributions(mdp, policy, 100)[-1, goal])
+
+    n = 2000
+    print(f"  FrozenLake-v1 (4x4, slippery), {mdp}")
+    print(f"  value iteration vs policy iteration: max |V_vi - V_pi| = {gap:.2e}, same policy: {np.array_equal(policy, policy_pi)}")
+    print(f"  V*(start) with gamma = 0.99: {V @ mdp.initial:.4f}")
+    for limit, predicted in ((None, p_goal_100), (10_000, p_goal)):
+        env = gym.make("FrozenLake-v1") if limit is None else gym.make("FrozenLake-v1", max_episode_steps=limit)
+        episodes = [rollout(env, policy, seed=seed + i) for i in range(n)]
+        wins = np.array([ep.total_reward for ep in episodes])
+        cut = np.mean([ep.truncated for ep in episodes])
+        label = "default 100-step limit" if limit is None else "no practical limit"
+        print(f"  {label}: model predicts P(goal) = {predicted:.4f}; {n} episodes measured "
+              f"{wins.mean():.4f} +/- {wins.std(ddof=1) / np.sqrt(n):.4f} (1 s.e.), {cut:.1%} truncated")
+
+    plotting.use_style()
+    fig, ax = plt.subplots(figsize=(4.6, 4.0))
+    labels = [ch.decode() for ch in desc]
+    plotting.plot_grid_values(ax, V, mdp.grid_shape, policy=policy, labels=labels, terminal=mdp.terminal,
+                              title="FrozenLake 4x4: V* (gamma = 0.99) and greedy policy", cbar_label="V*(s) (-)")
+    path = plotting.save_figure(fig, "ch01_frozenlake_value_iteration")
+    plt.close(fig)
+    print(f"  figure: {path}")
+
+
+CHAPTERS = [
+    ("01", "MDPs and Gymnasium: value iteration on an explicit model", chapter_01),
+]
+
+
+def run(seed: int = 0) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")  # the tour writes figures to files; it never opens windows
+    start = time.perf_counter()
+    for number, title, step in CHAPTERS:
+        print(f"Chapter {number} - {title}")
+        t0 = time.perf_counter()
+        step(seed)
+        print(f"  ({time.perf_counter() - t0:.1f} s)\n")
+    print(f"Tour finished in {time.perf_counter() - start:.1f} s.")

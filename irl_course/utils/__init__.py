@@ -1,0 +1,31 @@
+"""Shared helpers used by every chapter: run modes, seeding, devices, progress bars and plots.
+
+Each helper lives in a module of its own so that a reader can open the one they need:
+
+=================  ==========================================================
+``runmode``        quick vs. full budgets (the ``IRL_COURSE_QUICK`` variable)
+``seeding``        ``seed_everything`` and the pattern for seeding Gymnasium
+``device``         ``resolve_device("auto")`` for torch code
+``progress``       a progress bar that is silent when nobody is watching
+``plotting``       the course's matplotlib house style and figure saving
+``envs``           ``make_env`` (id, factory or instance) and ``rollout``
+=================  ==========================================================
+"""
+
+from irl_course.utils.device import resolve_device
+from irl_course.utils.envs import Episode, make_env, rollout
+from irl_course.utils.progress import progress
+from irl_course.utils.runmode import QUICK_ENV_VAR, budget, quick_mode
+from irl_course.utils.seeding import seed_everything
+
+__all__ = [
+    "QUICK_ENV_VAR",
+    "Episode",
+    "budget",
+    "make_env",
+    "progress",
+    "quick_mode",
+    "resolve_device",
+    "rollout",
+    "seed_everything",
+]
