@@ -19,6 +19,7 @@ of the dense array when P is dense.
 
 from __future__ import annotations
 
+import numbers
 from typing import Sequence
 
 import numpy as np
@@ -48,7 +49,7 @@ class FiniteMDP:
     """
 
     def __init__(self, P, R, gamma: float, *, terminal=None, initial=None, grid_shape=None):
-        if isinstance(gamma, bool) or not np.isscalar(gamma) or not (0.0 <= float(gamma) <= 1.0):
+        if isinstance(gamma, bool) or not isinstance(gamma, numbers.Real) or not (0.0 <= float(gamma) <= 1.0):
             raise ValueError(f"gamma must be a number in [0, 1], got {gamma!r}")
         self.gamma = float(gamma)
 

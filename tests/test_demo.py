@@ -1,0 +1,21 @@
+"""The course tour runs end to end and reports real numbers."""
+
+import os
+import re
+import subprocess
+import sys
+
+from notebook_runner import ROOT
+
+
+def test_demo_runs_and_saves_figures(tmp_path):
+    env = {**os.environ, "IRL_COURSE_OUTPUTS": str(tmp_path)}
+    done = subprocess.run([sys.executable, "-m", "irl_course", "demo", "--seed", "1"], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "Chapter 01" in done.stdout and "Tour finished" in done.stdout
+    # the model's prediction and the measured success rate must agree within 4 standard errors
+    for predicted, measured, se in re.findall(r"predicts P\(goal\) = ([\d.]+); \d+ episodes measured ([\d.]+) \+/- ([\d.]+)",
+                                              done.stdout):
+        assert abs(float(predicted) - float(measured)) < 4 * float(se)
+    assert (tmp_path / "ch01_frozenlake_value_iteration.png").stat().st_size > 10_000

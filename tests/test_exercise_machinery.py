@@ -1,0 +1,83 @@
+"""Meta-tests for the exercises: solutions pass every check, stubs fail every check, and the
+learner notebooks are exactly what the generator makes from the solutions."""
+
+from __future__ import annotations
+
+import nbformat
+import pytest
+
+from irl_course import exercises
+from notebook_runner import ROOT, errors, execute, is_check_cell, stdout
+
+SOLUTIONS = exercises.solution_paths(ROOT)
+
+
+def test_there_are_exercises():
+    assert SOLUTIONS, "no solution notebooks found under exercises/solutions/"
+
+
+def test_learner_notebooks_are_in_sync_with_solutions():
+    problems = exercises.out_of_sync(ROOT)
+    assert not problems, "\n".join(problems) + "\nrun: python -m irl_course.exercises build"
+
+
+@pytest.mark.parametrize("path", SOLUTIONS, ids=lambda p: p.stem)
+def test_solution_notebook_passes_every_check(path):
+    nb = execute(path)
+    checks = [c for c in nb.cells if is_check_cell(c)]
+    assert checks, f"{path.name} has no check cells"
+    for index, cell in enumerate(nb.cells):
+        assert not errors(cell), f"{path.name} cell {index} failed: {errors(cell)[0].evalue}"
+    for cell in checks:
+        assert "\u2714" in stdout(cell), f"check cell did not report a pass:\n{cell.source}"
+
+
+@pytest.mark.parametrize("path", SOLUTIONS, ids=lambda p: p.stem)
+def test_stub_notebook_fails_every_check_helpfully(path):
+    nb = execute(exercises.learner_path(path))
+    checks = [c for c in nb.cells if is_check_cell(c)]
+    assert checks
+    for cell in checks:
+        errs = errors(cell)
+        assert errs, f"check passed on the unsolved stub:\n{cell.source}"
+        assert errs[0].ename == "ExerciseCheckFailed", f"stub crashed instead of failing cleanly: {errs[0].ename}"
+        assert "not implemented yet" in errs[0].evalue
+    for index, cell in enumerate(nb.cells):  # only check cells may fail: the rest is set-up
+        if not is_check_cell(cell):
+            assert not errors(cell), f"{path.name} cell {index} (not a check) failed on the stub"
+
+
+def test_strip_solutions_keeps_indentation_and_rest_of_cell():
+    src = "def f(x):\n    '''doc'''\n    # BEGIN SOLUTION\n    return x + 1\n    # END SOLUTION\n\nprint(f)"
+    out = exercises.strip_solutions(src)
+    assert "return x + 1" not in out
+    assert "    raise NotImplementedError" in out and "'''doc'''" in out and out.endswith("print(f)")
+
+
+@pytest.mark.parametrize("src, message", [
+    ("# BEGIN SOLUTION\nx = 1\n", "never closed"),
+    ("x = 1\n# END SOLUTION\n", "without BEGIN"),
+    ("# BEGIN SOLUTION\n# BEGIN SOLUTION\n# END SOLUTION\n", "inside another"),
+])
+def test_strip_solutions_rejects_broken_markers(src, message):
+    with pytest.raises(ValueError, match=message):
+        exercises.strip_solutions(src)
+
+
+def test_a_notebook_without_solution_regions_is_rejected():
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("x = 1")])
+    with pytest.raises(ValueError, match="no '# BEGIN SOLUTION'"):
+        exercises.learner_notebook(nb)
+
+
+def test_sync_check_notices_an_edited_learner_notebook(tmp_path):
+    (tmp_path / "exercises" / "solutions").mkdir(parents=True)
+    sol = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("def f():\n    # BEGIN SOLUTION\n    return 1\n    # END SOLUTION")])
+    nbformat.write(sol, tmp_path / "exercises" / "solutions" / "99_x.ipynb")
+    assert exercises.out_of_sync(tmp_path) == [f"{tmp_path / 'exercises' / '99_x.ipynb'} is missing"]
+    exercises.build(tmp_path)
+    assert exercises.out_of_sync(tmp_path) == []
+    learner = nbformat.read(tmp_path / "exercises" / "99_x.ipynb", as_version=4)
+    learner.cells[0].source += "\n# edited"
+    nbformat.write(learner, tmp_path / "exercises" / "99_x.ipynb")
+    assert "differs" in exercises.out_of_sync(tmp_path)[0]
