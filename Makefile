@@ -23,7 +23,7 @@ demo: $(STAMP)
 
 # The whole suite: unit tests, every chapter notebook in quick mode through nbval, exercise meta-tests.
 test: $(STAMP)
-	IRL_COURSE_QUICK=1 $(PY) -m pytest tests notebooks --nbval-lax --nbval-current-env -p no:cacheprovider
+	IRL_COURSE_QUICK=1 IRL_COURSE_OUTPUTS=$${TMPDIR:-/tmp}/irl_course_test_outputs $(PY) -m pytest tests notebooks --nbval-lax --nbval-current-env -p no:cacheprovider
 
 # Regenerate the learner notebooks in exercises/ from the solution notebooks.
 exercises: $(STAMP)

@@ -68,8 +68,9 @@ def policy_evaluation(mdp: FiniteMDP, policy, *, method: str = "exact", tol: flo
     """V^pi for a deterministic (S,) or stochastic (S, A) policy.
 
     ``method="exact"`` solves the linear Bellman equations (I - gamma P_pi) V = R_pi over the
-    non-terminal states. ``method="iterative"`` repeats the backup V <- R_pi + gamma P_pi V until no
-    value changes by more than ``tol``.
+    non-terminal states. ``method="iterative"`` repeats the backup V <- R_pi + gamma P_pi V; as in
+    :func:`value_iteration`, it stops once the error bound delta * gamma / (1 - gamma) is below ``tol``
+    (for gamma = 1, once no value changes by more than ``tol``).
     """
     P_pi, R_pi = policy_model(mdp, policy)
     live = ~mdp.terminal
@@ -96,12 +97,13 @@ def policy_evaluation(mdp: FiniteMDP, policy, *, method: str = "exact", tol: flo
         V[idx] = solution
         return V
     if method == "iterative":
+        stop = _stopping_threshold(tol, mdp.gamma)
         for _ in range(max_iter):
             V_new = R_pi + mdp.gamma * (P_pi @ V)
             V_new[~live] = 0.0
             delta = np.max(np.abs(V_new - V))
             V = V_new
-            if delta < tol:
+            if delta < stop:
                 return V
         raise RuntimeError(f"iterative policy evaluation did not converge in {max_iter} sweeps (last change {delta:.3g})")
     raise ValueError(f"method must be 'exact' or 'iterative', got {method!r}")
@@ -119,8 +121,7 @@ def value_iteration(mdp: FiniteMDP, *, tol: float = 1e-8, max_iter: int = 100_00
     """
     if tol <= 0:
         raise ValueError(f"tol must be positive, got {tol}")
-    gamma = mdp.gamma
-    stop = tol * (1.0 - gamma) / gamma if 0.0 < gamma < 1.0 else tol
+    stop = _stopping_threshold(tol, mdp.gamma)
     V = np.zeros(mdp.n_states)
     for _ in range(max_iter):
         Q = bellman_backup(mdp, V)
@@ -172,6 +173,11 @@ def state_distributions(mdp: FiniteMDP, policy, horizon: int, *, start=None) -> 
     for t in range(horizon):
         d[t + 1] = P_pi.T @ d[t]  # d_t P_pi, written as P_pi^T d_t so sparse P_pi works too
     return d
+
+
+def _stopping_threshold(tol: float, gamma: float) -> float:
+    """Largest sweep change delta that guarantees |V - V_true| <= delta gamma / (1 - gamma) <= tol."""
+    return tol * (1.0 - gamma) / gamma if 0.0 < gamma < 1.0 else tol
 
 
 def _check_values(mdp: FiniteMDP, V) -> np.ndarray:
