@@ -55,8 +55,43 @@ def chapter_01(seed: int) -> None:
     print(f"  figure: {path}")
 
 
+def chapter_02(seed: int) -> None:
+    """Sutton & Barto's cliff walk: Sarsa earns more while learning, Q-learning finds the shorter path."""
+    import matplotlib.pyplot as plt
+
+    from irl_course.tabular import q_learning, sarsa
+    from irl_course.utils import plotting, rollout
+
+    runs, episodes = 10, 500
+    curves = {}
+    for name, method in (("Sarsa", sarsa), ("Q-learning", q_learning)):
+        results = [method("CliffWalking-v1", episodes=episodes, alpha=0.5, gamma=1.0, epsilon=0.1, seed=seed + i)
+                   for i in range(runs)]
+        curves[name] = np.mean([r.episode_returns for r in results], axis=0)
+        paths = [rollout("CliffWalking-v1", r.greedy_policy(), max_steps=100) for r in results]
+        lengths = sorted({p.length for p in paths if p.terminated})
+        reached = sum(p.terminated for p in paths)
+        print(f"  {name:10s}: mean online return over the last 100 episodes {curves[name][-100:].mean():7.1f}; "
+              f"greedy policy reaches the goal in {reached}/{runs} runs, path lengths {lengths} (optimal: 13)")
+
+    plotting.use_style()
+    fig, ax = plt.subplots()
+    for name, curve in curves.items():
+        smooth = np.convolve(curve, np.ones(10) / 10, mode="valid")
+        ax.plot(np.arange(smooth.size) + 10, smooth, label=name)
+    ax.set_ylim(-100, 0)
+    ax.set_xlabel("episode (-)")
+    ax.set_ylabel("online return per episode (-)")
+    ax.set_title(f"CliffWalking-v1, alpha = 0.5, epsilon = 0.1 (mean of {runs} runs)")
+    ax.legend()
+    path = plotting.save_figure(fig, "ch02_cliffwalking_sarsa_vs_q_learning")
+    plt.close(fig)
+    print(f"  figure: {path}")
+
+
 CHAPTERS = [
     ("01", "MDPs and Gymnasium: value iteration on an explicit model", chapter_01),
+    ("02", "Tabular methods: Sarsa vs Q-learning on the cliff", chapter_02),
 ]
 
 

@@ -13,9 +13,13 @@ def test_demo_runs_and_saves_figures(tmp_path):
     done = subprocess.run([sys.executable, "-m", "irl_course", "demo", "--seed", "1"], cwd=ROOT, env=env,
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    assert "Chapter 01" in done.stdout and "Tour finished" in done.stdout
+    assert "Chapter 01" in done.stdout and "Chapter 02" in done.stdout and "Tour finished" in done.stdout
     # the model's prediction and the measured success rate must agree within 4 standard errors
     for predicted, measured, se in re.findall(r"predicts P\(goal\) = ([\d.]+); \d+ episodes measured ([\d.]+) \+/- ([\d.]+)",
                                               done.stdout):
         assert abs(float(predicted) - float(measured)) < 4 * float(se)
     assert (tmp_path / "ch01_frozenlake_value_iteration.png").stat().st_size > 10_000
+    assert (tmp_path / "ch02_cliffwalking_sarsa_vs_q_learning.png").stat().st_size > 10_000
+    sarsa, q_learning = (float(x) for x in re.findall(r"last 100 episodes\s+(-?[\d.]+)", done.stdout))
+    assert sarsa > q_learning  # Sarsa's safe path earns more online
+    assert "Q-learning: mean" in done.stdout and "10/10 runs, path lengths [13]" in done.stdout.split("Q-learning")[-1]

@@ -10,10 +10,26 @@ from irl_course.tabular.dp import (
     state_distributions,
     value_iteration,
 )
+from irl_course.tabular.common import (TabularResult, epsilon_greedy, epsilon_greedy_probs, exponential_decay,
+                                       linear_decay)
+from irl_course.tabular.expected_sarsa import expected_sarsa
 from irl_course.tabular.mdp import FiniteMDP, discounted_return, gridworld, returns_to_go
+from irl_course.tabular.monte_carlo import mc_prediction, monte_carlo_control
+from irl_course.tabular.q_learning import q_learning
+from irl_course.tabular.sarsa import sarsa
 
 __all__ = [
     "FiniteMDP",
+    "TabularResult",
+    "epsilon_greedy",
+    "epsilon_greedy_probs",
+    "expected_sarsa",
+    "exponential_decay",
+    "linear_decay",
+    "mc_prediction",
+    "monte_carlo_control",
+    "q_learning",
+    "sarsa",
     "bellman_backup",
     "discounted_return",
     "greedy_policy",

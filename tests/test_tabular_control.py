@@ -1,0 +1,153 @@
+"""Chapter 02's sample-based methods: learning thresholds at small, fixed-seed budgets, determinism,
+bookkeeping details and input validation."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from irl_course import rollout
+from irl_course.tabular import (FiniteMDP, bellman_backup, epsilon_greedy, epsilon_greedy_probs, expected_sarsa,
+                                linear_decay, mc_prediction, monte_carlo_control, policy_evaluation, q_learning,
+                                sarsa, value_iteration)
+from irl_course.tabular.monte_carlo import accumulate, visit_mask
+
+CONTROL = [sarsa, expected_sarsa, q_learning]
+
+
+def cliff_run(fn, seed):
+    return fn("CliffWalking-v1", episodes=500, alpha=0.5, gamma=1.0, epsilon=0.1, seed=seed)
+
+
+def test_cliffwalking_q_learning_is_optimal_and_sarsa_earns_more_online():
+    seeds = range(8)
+    sarsa_wins = 0
+    for seed in seeds:
+        q_res, s_res = cliff_run(q_learning, seed), cliff_run(sarsa, seed)
+        ep = rollout("CliffWalking-v1", q_res.greedy_policy(), max_steps=100)
+        assert ep.terminated and ep.length == 13 and ep.total_reward == -13, f"seed {seed}: not the optimal path"
+        sarsa_wins += s_res.episode_returns[-100:].mean() > q_res.episode_returns[-100:].mean()
+    assert sarsa_wins >= 0.9 * len(seeds)
+
+
+def test_sarsa_greedy_path_keeps_away_from_the_cliff():
+    ep = rollout("CliffWalking-v1", cliff_run(sarsa, 0).greedy_policy(), max_steps=100)
+    assert ep.terminated and ep.length > 13 and ep.total_reward > -100
+
+
+def test_frozenlake_q_learning_with_decaying_epsilon_is_near_optimal():
+    mdp = FiniteMDP.from_gymnasium("FrozenLake-v1", gamma=0.99)
+    V_star, _ = value_iteration(mdp)
+    for seed in range(3):
+        res = q_learning("FrozenLake-v1", episodes=5000, alpha=0.1, gamma=0.99,
+                         epsilon=linear_decay(1.0, 0.01, 4000), seed=seed)
+        value = policy_evaluation(mdp, res.greedy_policy())[0]
+        assert value >= 0.95 * V_star[0], f"seed {seed}: {value:.4f} vs optimal {V_star[0]:.4f}"
+
+
+def test_monte_carlo_control_learns_cliffwalking_safely():
+    res = monte_carlo_control("CliffWalking-v1", episodes=300, gamma=1.0, epsilon=0.1, seed=0, max_episode_steps=500)
+    assert res.episode_returns[-50:].mean() > res.episode_returns[:50].mean()
+    ep = rollout("CliffWalking-v1", res.greedy_policy(), max_steps=200)
+    assert ep.terminated, "MC control's greedy policy should reach the goal"
+
+
+def test_mc_prediction_matches_the_model():
+    mdp = FiniteMDP.from_gymnasium("FrozenLake-v1", gamma=0.9)
+    _, policy = value_iteration(mdp)
+    Q_true = bellman_backup(mdp, policy_evaluation(mdp, policy))
+    for first_visit in (True, False):
+        Q = mc_prediction("FrozenLake-v1", policy, episodes=3000, gamma=0.9, first_visit=first_visit, seed=0)
+        s0, a0 = 0, policy[0]
+        assert Q[s0, a0] == pytest.approx(Q_true[s0, a0], abs=0.03)
+
+
+@pytest.mark.parametrize("fn", CONTROL + [monte_carlo_control])
+def test_same_seed_same_numbers(fn):
+    a = fn("FrozenLake-v1", episodes=200, seed=7)
+    b = fn("FrozenLake-v1", episodes=200, seed=7)
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.episode_returns, b.episode_returns)
+    c = fn("FrozenLake-v1", episodes=200, seed=8)
+    assert not np.array_equal(a.episode_lengths, c.episode_lengths)
+
+
+@pytest.mark.parametrize("fn", CONTROL)
+def test_result_shapes_and_snapshots(fn):
+    res = fn("Taxi-v4", episodes=30, seed=0, snapshot_every=10, max_episode_steps=200)
+    assert res.q.shape == (500, 6)
+    assert res.episode_returns.shape == res.episode_lengths.shape == (30,)
+    assert res.q_snapshots.shape == (3, 500, 6)
+    np.testing.assert_array_equal(res.snapshot_episodes, [10, 20, 30])
+    np.testing.assert_array_equal(res.q_snapshots[-1], res.q)
+    assert res.greedy_policy().shape == (500,) and res.greedy_policy().dtype.kind == "i"
+    assert res.episode_lengths.max() <= 200
+
+
+def test_terminal_transitions_do_not_bootstrap():
+    # One step from state 0 ends the episode with reward 1: Q(0, a) must approach 1, whatever Q(1, .) holds.
+    class OneStep(gym.Env):
+        observation_space = gym.spaces.Discrete(2)
+        action_space = gym.spaces.Discrete(1)
+
+        def reset(self, *, seed=None, options=None):
+            super().reset(seed=seed)
+            return 0, {}
+
+        def step(self, action):
+            return 1, 1.0, True, False, {}
+
+    for fn in CONTROL:
+        res = fn(OneStep(), episodes=50, alpha=0.5, gamma=1.0, epsilon=0.0)
+        assert res.q[0, 0] == pytest.approx(1.0) and res.q[1, 0] == 0.0
+
+
+def test_epsilon_greedy_breaks_ties_at_random():
+    rng = np.random.default_rng(0)
+    picks = np.array([epsilon_greedy(np.array([1.0, 3.0, 3.0, 0.0]), 0.0, rng) for _ in range(2000)])
+    assert set(picks) == {1, 2} and abs(np.mean(picks == 1) - 0.5) < 0.05
+    uniform = np.bincount([epsilon_greedy(np.zeros(4) + np.arange(4), 1.0, rng) for _ in range(4000)], minlength=4)
+    assert np.all(np.abs(uniform / 4000 - 0.25) < 0.03)
+    row = np.array([1.0, 3.0, 3.0, 0.0])
+    np.testing.assert_allclose(epsilon_greedy_probs(row, 0.2), [0.05, 0.45, 0.45, 0.05])
+    # Expected Sarsa's shortcut: E_pi[Q] = epsilon * mean(Q) + (1 - epsilon) * max(Q)
+    assert epsilon_greedy_probs(row, 0.2) @ row == pytest.approx(0.2 * row.mean() + 0.8 * row.max())
+
+
+def test_first_and_every_visit_bookkeeping():
+    states, actions = np.array([0, 1, 0, 0]), np.array([1, 0, 1, 0])
+    np.testing.assert_array_equal(visit_mask(states, actions, 2, first_visit=True), [True, True, False, True])
+    N, S = np.zeros((2, 2)), np.zeros((2, 2))
+    accumulate(N, S, states, actions, [1.0, 1.0, 1.0, 1.0], 1.0, first_visit=False)
+    assert N[0, 1] == 2 and S[0, 1] == 4 + 2  # G_0 = 4 and G_2 = 2 both count
+    N, S = np.zeros((2, 2)), np.zeros((2, 2))
+    accumulate(N, S, states, actions, [1.0, 1.0, 1.0, 1.0], 1.0, first_visit=True)
+    assert N[0, 1] == 1 and S[0, 1] == 4
+
+
+@pytest.mark.parametrize("kwargs, error, message", [
+    ({"alpha": 1.5}, ValueError, "alpha must be in \\[0, 1\\]"),
+    ({"epsilon": -0.1}, ValueError, "epsilon must be in \\[0, 1\\]"),
+    ({"gamma": 2.0}, ValueError, "gamma must be in \\[0, 1\\]"),
+    ({"episodes": 0}, ValueError, "episodes must be an integer >= 1"),
+    ({"epsilon": lambda episode: 2.0}, ValueError, "epsilon\\(0\\) must be in"),
+])
+def test_bad_hyper_parameters_are_named(kwargs, error, message):
+    with pytest.raises(error, match=message):
+        q_learning("FrozenLake-v1", **{"episodes": 10, **kwargs})
+
+
+@pytest.mark.parametrize("fn", CONTROL + [monte_carlo_control])
+def test_non_discrete_env_is_rejected_naming_the_space(fn):
+    with pytest.raises(TypeError, match="CartPole-v1 has observation space Box"):
+        fn("CartPole-v1", episodes=1)
+    with pytest.raises(TypeError, match="action space Box"):
+        fn(_box_action_env, episodes=1)
+
+
+def _box_action_env():
+    class BoxAction(gym.Env):
+        observation_space = gym.spaces.Discrete(3)
+        action_space = gym.spaces.Box(-1.0, 1.0, (1,))
+    return BoxAction()
