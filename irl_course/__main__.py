@@ -1,9 +1,25 @@
-"""Command line: ``python -m irl_course demo [--seed N]`` runs the course tour."""
+"""Command line.
+
+    python -m irl_course demo [--seed N]              the course tour
+    python -m irl_course rlc score FILE               RLC scores of the use cases in FILE, with verdicts
+    python -m irl_course rlc rank FILE [--all]        the use cases from least to most complex
+    python -m irl_course rlc plot FILE -o fig.png     a colour-coded overview figure
+    python -m irl_course rlc template                 print a JSON template to fill in
+
+FILE is a JSON file of use cases or the word ``thesis`` (the 15 use cases of thesis chapter 4).
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
+
+RLC_HELP = """\
+RLC (thesis ch. 4): score observations, actions, reward, simulation 1 (simple) to 5 (not achievable); weight each.
+RLC score S = w.x / sum(w) (Eq. 4.2); its colour is S rounded: 1 green, 2 yellow, 3 orange, 4 red, 5 blue.
+Any variable at 5 makes a use case not achievable: flagged, and left out of `rank` unless --all (as in Table 4.9)."""
+
+FILE_HELP = "a JSON file of use cases (start from `rlc template`), or `thesis` for the 15 use cases of thesis chapter 4"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -11,11 +27,85 @@ def main(argv: list[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="run one quick, real result from every chapter and save figures under outputs/")
     demo.add_argument("--seed", type=int, default=0)
+
+    rlc = sub.add_parser("rlc", help="score, rank and plot RL use cases with the RLC method (chapter 08)",
+                         description=RLC_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    rlc_sub = rlc.add_subparsers(dest="rlc_command", required=True)
+    score = rlc_sub.add_parser("score", help="print the RLC score, colour and verdict of each use case in FILE",
+                               description=RLC_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    score.add_argument("file", metavar="FILE", help=FILE_HELP)
+    score.add_argument("--sensitivity", action="store_true", help="also print dS/dw, how S moves per unit of each weight")
+    ranking = rlc_sub.add_parser("rank", help="rank the use cases in FILE from least to most complex",
+                                 description=RLC_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ranking.add_argument("file", metavar="FILE", help=FILE_HELP)
+    ranking.add_argument("--all", action="store_true", help="keep not-achievable use cases in the ranking (as Table 4.9 does)")
+    plot = rlc_sub.add_parser("plot", help="save a colour-coded overview of the use cases in FILE",
+                              description=RLC_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    plot.add_argument("file", metavar="FILE", help=FILE_HELP)
+    plot.add_argument("-o", "--output", required=True, help="where to save the figure (e.g. fig.png)")
+    plot.add_argument("--ranked", action="store_true", help="order the rows by RLC score (all use cases kept)")
+    rlc_sub.add_parser("template", help="print a JSON template to copy and fill in for your own use case")
+
     args = parser.parse_args(argv)
     if args.command == "demo":
         from irl_course import demo as tour
 
         tour.run(seed=args.seed)
+        return 0
+    return _rlc(args)
+
+
+def _rlc(args) -> int:
+    from irl_course.robot import rlc
+
+    if args.rlc_command == "template":
+        sys.stdout.write(rlc.template_text())
+        return 0
+    try:
+        cases = rlc.load_use_cases(args.file)
+    except rlc.RLCError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    colour = sys.stdout.isatty()
+    if args.rlc_command == "score":
+        print(rlc.format_table(cases, colour=colour))
+        if args.sensitivity:
+            print("\ndS/dw (change of S per +1 of one weight; >0 pushes S up):")
+            for case in cases:
+                slopes = rlc.weight_sensitivity(case)
+                print(f"  {case.name}: " + "  ".join(f"{v} {d:+.3f}" for v, d in slopes.items()))
+        blocked = [c for c in cases if not c.achievable]
+        n_ok = len(cases) - len(blocked)
+        print(f"\n{n_ok} of {len(cases)} use case(s) achievable."
+              + (" Not achievable: " + "; ".join(f"{c.name} ({', '.join(c.blockers)} = 5)" for c in blocked) if blocked else ""))
+    elif args.rlc_command == "rank":
+        ranked = rlc.rank(cases, include_not_achievable=args.all)
+        left_out = [c for c in cases if c not in ranked]
+        if ranked:
+            print(rlc.format_table(ranked, colour=colour, ranked=True))
+        else:
+            print("no achievable use case to rank")
+        if left_out:
+            print("\nleft out (a variable at 5, not achievable; --all keeps them): "
+                  + ", ".join(f"{c.name} (S = {c.score:.3f})" for c in left_out))
+    elif args.rlc_command == "plot":
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from irl_course.utils import plotting
+
+        plotting.use_style()
+        shown = rlc.rank(cases, include_not_achievable=True) if args.ranked else cases
+        fig = rlc.plot_overview(shown, title=f"RLC overview of {args.file}")
+        try:
+            fig.savefig(args.output)
+        except OSError as exc:
+            print(f"error: cannot save {args.output}: {exc}", file=sys.stderr)
+            return 2
+        plt.close(fig)
+        print(f"saved {args.output} ({len(shown)} use case(s))")
     return 0
 
 

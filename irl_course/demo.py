@@ -89,9 +89,32 @@ def chapter_02(seed: int) -> None:
     print(f"  figure: {path}")
 
 
+def chapter_08(seed: int) -> None:
+    """The RLC scores of the thesis' 15 use cases (chapter 4): the top of the ranking and the overview."""
+    import matplotlib.pyplot as plt
+
+    from irl_course.robot import rlc
+    from irl_course.utils import plotting
+
+    del seed  # nothing random here: the scores are the expert panel's
+    cases = rlc.thesis_use_cases()
+    ranked = rlc.rank(cases)
+    print(f"  {len(cases)} use cases; {len(ranked)} achievable, ranked by S = w.x / sum(w) (Eq. 4.2):")
+    for n, case in enumerate(ranked[:5], start=1):
+        print(f"  {n}. {case.name:7s} S = {case.score:.3f} ({case.colour}) {case.title}")
+    blocked = [c for c in cases if not c.achievable]
+    print("  not achievable (a variable at 5): " + ", ".join(f"{c.name} (S = {c.score:.3f})" for c in blocked))
+    plotting.use_style()
+    fig = rlc.plot_overview(rlc.rank(cases, include_not_achievable=True), title="RLC of the thesis' 15 use cases")
+    path = plotting.save_figure(fig, "ch08_rlc_overview")
+    plt.close(fig)
+    print(f"  figure: {path}")
+
+
 CHAPTERS = [
     ("01", "MDPs and Gymnasium: value iteration on an explicit model", chapter_01),
     ("02", "Tabular methods: Sarsa vs Q-learning on the cliff", chapter_02),
+    ("08", "RL complexity: scoring and ranking the thesis' use cases", chapter_08),
 ]
 
 

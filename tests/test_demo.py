@@ -14,6 +14,7 @@ def test_demo_runs_and_saves_figures(tmp_path):
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert "Chapter 01" in done.stdout and "Chapter 02" in done.stdout and "Tour finished" in done.stdout
+    assert "Chapter 08" in done.stdout and "1. I-MP 1  S = 1.609" in done.stdout
     # the model's prediction and the measured success rate must agree within 4 standard errors
     for predicted, measured, se in re.findall(r"predicts P\(goal\) = ([\d.]+); \d+ episodes measured ([\d.]+) \+/- ([\d.]+)",
                                               done.stdout):
