@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import os
 import re
+import sys
 from pathlib import Path
 
 import nbformat
@@ -10,6 +12,11 @@ from nbclient import NotebookClient
 
 ROOT = Path(__file__).resolve().parent.parent
 CHECK_CALL = re.compile(r"^\s*check\.\w+\(", re.M)
+
+# Look for kernel specs in this venv first, so "python3" is this interpreter (jupyter_client swaps a
+# spec's bare "python" for sys.executable) even when a user-level kernel spec exists elsewhere.
+os.environ["JUPYTER_PATH"] = os.pathsep.join(
+    [str(Path(sys.prefix) / "share" / "jupyter")] + [p for p in os.environ.get("JUPYTER_PATH", "").split(os.pathsep) if p])
 
 
 def execute(path: Path, *, timeout: int = 600) -> nbformat.NotebookNode:

@@ -107,3 +107,12 @@ def test_state_distributions_predict_success_within_the_time_limit(frozenlake):
     env = gym.make("FrozenLake-v1")  # 100-step TimeLimit
     wins = np.mean([rollout(env, policy, seed=i).total_reward for i in range(600)])
     assert abs(wins - predicted) < 4 * np.sqrt(predicted * (1 - predicted) / 600)
+
+
+def test_policy_iteration_explains_an_improper_start():
+    mdp = gridworld(3, 3, gamma=1.0, sparse=False)
+    with pytest.raises(ValueError, match="pass policy="):
+        policy_iteration(mdp)
+    down_then_right = np.where(np.arange(9) < 6, 1, 2)  # down to the last row, then right: proper
+    V, _ = policy_iteration(mdp, policy=down_then_right)
+    assert V[0] == pytest.approx(-4.0)

@@ -25,7 +25,8 @@ def test_learner_notebooks_are_in_sync_with_solutions():
 def test_solution_notebook_passes_every_check(path):
     nb = execute(path)
     checks = [c for c in nb.cells if is_check_cell(c)]
-    assert checks, f"{path.name} has no check cells"
+    solved = [c for c in nb.cells if c.cell_type == "code" and "# BEGIN SOLUTION" in c.source]
+    assert len(checks) >= len(solved) > 0, f"{path.name}: {len(solved)} solution cells but {len(checks)} check cells"
     for index, cell in enumerate(nb.cells):
         assert not errors(cell), f"{path.name} cell {index} failed: {errors(cell)[0].evalue}"
     for cell in checks:

@@ -137,3 +137,17 @@ def test_returns():
     assert G[0] == pytest.approx(discounted_return(rewards, 0.9))
     with pytest.raises(ValueError, match="gamma"):
         discounted_return([1.0], 1.1)
+
+
+def test_gridworld_rejects_cells_outside_the_grid():
+    with pytest.raises(ValueError, match="goal \\(0, 4\\) is not a cell of the 3x3 grid"):
+        gridworld(3, 3, goal=(0, 4))
+    with pytest.raises(ValueError, match="start"):
+        gridworld(3, 3, start=(-1, 0))
+
+
+def test_dense_mdp_owns_its_arrays():
+    P, R = two_state()
+    mdp = FiniteMDP(P, R, 0.9)
+    P[0, 0, 0] = 5.0
+    assert mdp.P[0, 0, 0] == 1.0

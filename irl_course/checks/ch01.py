@@ -77,14 +77,14 @@ def value_iteration(fn) -> None:
     """Exercise 1.3: ``fn(P, R, gamma, tol)`` returns (V*, greedy policy as an int array)."""
     ex = "Exercise 1.3 (value iteration)"
     P, R, gamma = stay_or_go(0.9)
-    result = call(ex, fn, P, R, gamma, 1e-10)
+    result = call(ex, fn, P.copy(), R.copy(), gamma, 1e-10)
     if not (isinstance(result, tuple) and len(result) == 2):
         fail(ex, f"value_iteration should return a pair (V, policy), got {type(result).__name__}")
     V, policy = result
     expect_array(ex, "V* of stay-or-go (gamma = 0.9)", V, np.array([18.0, 20.0]), atol=1e-6)
     expect_array(ex, "the greedy policy of stay-or-go", policy, np.array([1, 0]), kind="i")
 
-    V, policy = call(ex, fn, P, R, 0.0, 1e-10)
+    V, policy = call(ex, fn, P.copy(), R.copy(), 0.0, 1e-10)
     expect_array(ex, "V* with gamma = 0 (myopic: the best immediate reward)", V, np.array([1.0, 2.0]), atol=1e-6)
     expect_array(ex, "the myopic policy (gamma = 0)", policy, np.array([0, 0]), kind="i")
 
@@ -96,7 +96,7 @@ def value_iteration(fn) -> None:
     P = rng.dirichlet(np.ones(6), size=(6, 3))
     R = rng.normal(size=(6, 3))
     V_ref, pi_ref = reference(FiniteMDP(P, R, 0.95), tol=1e-10)
-    V, policy = call(ex, fn, P, R, 0.95, 1e-10)
+    V, policy = call(ex, fn, P.copy(), R.copy(), 0.95, 1e-10)
     expect_array(ex, "V* of a random 6-state MDP (gamma = 0.95)", V, V_ref, atol=1e-5)
     expect_array(ex, "the greedy policy of a random 6-state MDP", policy, pi_ref, kind="i")
     passed(ex, 3)

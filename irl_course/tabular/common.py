@@ -84,11 +84,15 @@ def as_schedule(name: str, value: Schedule) -> Callable[[int], float]:
 
 def linear_decay(start: float, end: float, episodes: int) -> Callable[[int], float]:
     """From ``start`` at episode 0 to ``end`` at ``episodes`` and after, in a straight line."""
+    if episodes <= 0:
+        raise ValueError(f"linear_decay needs episodes > 0, got {episodes}")
     return lambda episode: end + (start - end) * max(0.0, 1.0 - episode / episodes)
 
 
 def exponential_decay(start: float, end: float, half_life: float) -> Callable[[int], float]:
     """``end + (start - end) * 0.5 ** (episode / half_life)``."""
+    if half_life <= 0:
+        raise ValueError(f"exponential_decay needs half_life > 0, got {half_life}")
     return lambda episode: end + (start - end) * 0.5 ** (episode / half_life)
 
 

@@ -15,6 +15,8 @@ array of probabilities whose rows sum to 1.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -72,6 +74,8 @@ def policy_evaluation(mdp: FiniteMDP, policy, *, method: str = "exact", tol: flo
     :func:`value_iteration`, it stops once the error bound delta * gamma / (1 - gamma) is below ``tol``
     (for gamma = 1, once no value changes by more than ``tol``).
     """
+    if tol <= 0:
+        raise ValueError(f"tol must be positive, got {tol}")
     P_pi, R_pi = policy_model(mdp, policy)
     live = ~mdp.terminal
     V = np.zeros(mdp.n_states)
@@ -80,7 +84,8 @@ def policy_evaluation(mdp: FiniteMDP, policy, *, method: str = "exact", tol: flo
         P_live = P_pi[idx][:, idx]
         if sp.issparse(P_live):
             lhs = sp.identity(idx.size, format="csc") - mdp.gamma * sp.csc_array(P_live)
-            with np.errstate(all="ignore"):
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore", spla.MatrixRankWarning)  # we raise a clearer error below
                 solution = spla.spsolve(lhs, R_pi[idx])
             ok = np.all(np.isfinite(solution))
         else:
@@ -147,8 +152,15 @@ def policy_iteration(mdp: FiniteMDP, *, policy=None, max_iter: int = 1_000) -> t
     """
     S = mdp.n_states
     policy = np.zeros(S, dtype=int) if policy is None else np.asarray(policy).copy()
+    if policy.shape != (S,) or not np.issubdtype(policy.dtype, np.integer):
+        raise ValueError(f"the starting policy must be deterministic, an int array of shape ({S},); got "
+                         f"{policy.dtype} {policy.shape}")
     for _ in range(max_iter):
-        V = policy_evaluation(mdp, policy)
+        try:
+            V = policy_evaluation(mdp, policy)
+        except ValueError as exc:
+            raise ValueError(f"{exc}. With gamma = 1, pass policy= a starting policy that reaches a terminal "
+                             "state from everywhere (the default, action 0 everywhere, may not)") from None
         Q = bellman_backup(mdp, V)
         best = greedy_policy(Q)
         keep = Q[np.arange(S), policy] >= Q[np.arange(S), best] - 1e-12
@@ -170,6 +182,8 @@ def state_distributions(mdp: FiniteMDP, policy, horizon: int, *, start=None) -> 
     P_pi, _ = policy_model(mdp, policy)
     d = np.zeros((horizon + 1, mdp.n_states))
     d[0] = mdp.initial if start is None else np.asarray(start, dtype=float)
+    if start is not None and np.shape(start) != (mdp.n_states,):
+        raise ValueError(f"start must be a distribution of shape ({mdp.n_states},), got shape {np.shape(start)}")
     for t in range(horizon):
         d[t + 1] = P_pi.T @ d[t]  # d_t P_pi, written as P_pi^T d_t so sparse P_pi works too
     return d

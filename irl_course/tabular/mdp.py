@@ -70,7 +70,7 @@ class FiniteMDP:
             P = np.asarray(P, dtype=float)
             if P.shape != (S, A, S):
                 raise ValueError(f"P must have shape (S, A, S) = ({S}, {A}, {S}) to match R {R.shape}, got {P.shape}")
-            P_flat = P.reshape(S * A, S)
+            P_flat = P.reshape(S * A, S).copy()  # our own copy: later edits by the caller cannot bypass validation
         data = P_flat.data if sp.issparse(P_flat) else P_flat
         if not np.all(np.isfinite(data)):
             raise ValueError("P contains NaN or infinite probabilities")
@@ -240,6 +240,10 @@ def discounted_return(rewards: Sequence[float], gamma: float) -> float:
 def returns_to_go(rewards: Sequence[float], gamma: float) -> np.ndarray:
     """All G_t at once, from the recursion G_t = R_{t+1} + gamma G_{t+1} (Eq. 2.5), run backwards."""
     rewards = np.asarray(rewards, dtype=float)
+    if rewards.ndim != 1:
+        raise ValueError(f"rewards must be a 1-D sequence, got shape {rewards.shape}")
+    if not 0.0 <= gamma <= 1.0:
+        raise ValueError(f"gamma must be in [0, 1], got {gamma}")
     G = np.zeros_like(rewards)
     running = 0.0
     for t in range(rewards.size - 1, -1, -1):  # one pass; each G_t needs G_{t+1}
@@ -266,7 +270,10 @@ def gridworld(rows: int, cols: int, *, goal: tuple[int, int] | None = None, star
         raise ValueError(f"a gridworld needs rows, cols >= 1, got {rows}x{cols}")
     if not 0.0 <= slip <= 1.0:
         raise ValueError(f"slip must be a probability in [0, 1], got {slip}")
-    goal = (rows - 1, cols - 1) if goal is None else goal
+    goal = (rows - 1, cols - 1) if goal is None else tuple(goal)
+    for name, cell in (("goal", goal), ("start", tuple(start))):
+        if len(cell) != 2 or not (0 <= cell[0] < rows and 0 <= cell[1] < cols):
+            raise ValueError(f"{name} {cell} is not a cell of the {rows}x{cols} grid (rows 0..{rows - 1}, cols 0..{cols - 1})")
     S, A = rows * cols, 4
     sparse = S > 2000 if sparse is None else sparse
     r, c = np.divmod(np.arange(S), cols)

@@ -5,9 +5,10 @@ The behaviour policy explores (epsilon-greedy), but the target assumes the greed
     delta    = R + gamma * max_a Q(S', a) - Q(S, A)     (Eq. 2.10; 0 instead of max if S' is terminal)
     Q(S, A) <- Q(S, A) + alpha * delta                  (Eq. 2.11)
 
-So Q converges to Q*, the values of the optimal policy, whatever the exploration does - on
-CliffWalking it learns the shortest path along the cliff edge, even though exploring there costs it
-falls during training.
+So Q converges to Q*, the values of the optimal policy, as long as exploration keeps visiting every
+(state, action) pair and the step size shrinks suitably (a constant alpha leaves Q jittering around Q*
+in stochastic environments such as slippery FrozenLake). On CliffWalking it learns the shortest path
+along the cliff edge, even though exploring there costs it falls during training.
 """
 
 from __future__ import annotations

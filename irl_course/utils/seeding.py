@@ -45,5 +45,8 @@ def seed_everything(seed: int, *, deterministic_torch: bool = False) -> np.rando
     else:
         torch.manual_seed(seed)
         if deterministic_torch:
-            torch.use_deterministic_algorithms(True)
+            # cuBLAS needs this set before its first matmul to offer deterministic kernels.
+            os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
+            torch.backends.cudnn.benchmark = False
+        torch.use_deterministic_algorithms(deterministic_torch)
     return np.random.default_rng(seed)
