@@ -8,6 +8,7 @@ the chapter notebooks in ``notebooks/`` and the exercise notebooks in ``exercise
 from irl_course.utils import (
     QUICK_ENV_VAR,
     budget,
+    evaluate,
     make_env,
     progress,
     quick_mode,
@@ -21,6 +22,7 @@ __version__ = "0.1.0"
 __all__ = [
     "QUICK_ENV_VAR",
     "budget",
+    "evaluate",
     "make_env",
     "progress",
     "quick_mode",

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from irl_course import budget, make_env, quick_mode, resolve_device, rollout, seed_everything
+from irl_course import budget, evaluate, make_env, quick_mode, resolve_device, rollout, seed_everything
 from irl_course.utils.progress import Progress
 
 
@@ -70,3 +70,20 @@ def test_rollout_is_seeded_and_capped():
     assert len(a.observations) == a.length + 1
     stuck = rollout(lambda: gym.make("CliffWalking-v1"), np.zeros(48, dtype=int), max_steps=50)
     assert stuck.truncated and not stuck.terminated and stuck.length == 50
+
+
+def test_evaluate_returns_one_return_per_episode():
+    returns = evaluate("CartPole-v1", lambda obs: int(obs[2] > 0), episodes=5, seed=0)
+    assert returns.shape == (5,) and returns.min() > 20  # lean-following beats random (~22) on average
+    np.testing.assert_array_equal(returns, evaluate("CartPole-v1", lambda obs: int(obs[2] > 0), episodes=5, seed=0))
+
+
+def test_mlp_and_polyak():
+    from irl_course.deep.nets import mlp, polyak_update
+    a, b = mlp(3, 2, (8,)), mlp(3, 2, (8,))
+    before = [p.clone() for p in a.parameters()]
+    polyak_update(a, b, 0.25)
+    for p0, pa, pb in zip(before, a.parameters(), b.parameters()):
+        torch.testing.assert_close(pa, 0.75 * p0 + 0.25 * pb)
+    with pytest.raises(ValueError, match="tau"):
+        polyak_update(a, b, 0.0)

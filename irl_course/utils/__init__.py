@@ -13,7 +13,7 @@ Each helper lives in a module of its own so that a reader can open the one they 
 """
 
 from irl_course.utils.device import resolve_device
-from irl_course.utils.envs import Episode, make_env, rollout
+from irl_course.utils.envs import Episode, evaluate, make_env, rollout
 from irl_course.utils.progress import progress
 from irl_course.utils.runmode import QUICK_ENV_VAR, budget, quick_mode
 from irl_course.utils.seeding import seed_everything
@@ -22,6 +22,7 @@ __all__ = [
     "QUICK_ENV_VAR",
     "Episode",
     "budget",
+    "evaluate",
     "make_env",
     "progress",
     "quick_mode",

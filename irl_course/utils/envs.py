@@ -106,3 +106,14 @@ def rollout(env, policy=None, *, seed: int | None = None, max_steps: int | None 
             truncated = True
     return Episode(np.asarray(observations), np.asarray(actions), np.asarray(rewards, dtype=float),
                    bool(terminated), bool(truncated))
+
+
+def evaluate(env, policy, *, episodes: int = 10, seed: int = 0, max_steps: int | None = None) -> np.ndarray:
+    """Undiscounted returns of ``episodes`` episodes of ``policy``, seeded ``seed, seed + 1, ...``.
+
+    Used for the "greedy evaluation" of every learning chapter: pass the deterministic policy.
+    """
+    if episodes < 1:
+        raise ValueError(f"episodes must be at least 1, got {episodes}")
+    env = make_env(env)
+    return np.array([rollout(env, policy, seed=seed + i, max_steps=max_steps).total_reward for i in range(episodes)])
