@@ -5,6 +5,7 @@
     python -m irl_course rlc rank FILE [--all]        the use cases from least to most complex
     python -m irl_course rlc plot FILE -o fig.png     a colour-coded overview figure
     python -m irl_course rlc template                 print a JSON template to fill in
+    python -m irl_course calibrate POSES.csv TRACKER.csv [-o out.json]   hand-eye calibration (chapter 09)
 
 FILE is a JSON file of use cases or the word ``thesis`` (the 15 use cases of thesis chapter 4).
 """
@@ -23,6 +24,11 @@ FILE_HELP = "a JSON file of use cases (start from `rlc template`), or `thesis` f
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["calibrate"]:  # its own parser (irl_course.robot.calibrate_cli) handles the rest, --help included
+        from irl_course.robot import calibrate_cli
+
+        return calibrate_cli.main(argv[1:])
     parser = argparse.ArgumentParser(prog="python -m irl_course", description="irl_course command line")
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="run one quick, real result from every chapter and save figures under outputs/")
@@ -45,6 +51,10 @@ def main(argv: list[str] | None = None) -> int:
     plot.add_argument("-o", "--output", required=True, help="where to save the figure (e.g. fig.png)")
     plot.add_argument("--ranked", action="store_true", help="order the rows by RLC score (all use cases kept)")
     rlc_sub.add_parser("template", help="print a JSON template to copy and fill in for your own use case")
+
+    calibrate = sub.add_parser("calibrate", add_help=False,
+                               help="hand-eye calibration from POSES.csv and TRACKER.csv (chapter 09; see calibrate --help)")
+    calibrate.add_argument("arguments", nargs=argparse.REMAINDER)
 
     args = parser.parse_args(argv)
     if args.command == "demo":
@@ -110,4 +120,8 @@ def _rlc(args) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except BrokenPipeError:  # e.g. `python -m irl_course rlc rank thesis | head`
+        sys.stderr.close()
+        sys.exit(0)

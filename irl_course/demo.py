@@ -111,10 +111,18 @@ def chapter_08(seed: int) -> None:
     print(f"  figure: {path}")
 
 
+def chapter_09(seed: int) -> None:
+    """Hand-eye calibration of a simulated VIVE tracker against known ground truth."""
+    from irl_course.robot.calibration import demo_step
+
+    demo_step(seed)
+
+
 CHAPTERS = [
     ("01", "MDPs and Gymnasium: value iteration on an explicit model", chapter_01),
     ("02", "Tabular methods: Sarsa vs Q-learning on the cliff", chapter_02),
     ("08", "RL complexity: scoring and ranking the thesis' use cases", chapter_08),
+    ("09", "Expert data: VIVE hand-eye calibration, true errors", chapter_09),
 ]
 
 

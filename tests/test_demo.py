@@ -20,6 +20,9 @@ def test_demo_runs_and_saves_figures(tmp_path):
                                               done.stdout):
         assert abs(float(predicted) - float(measured)) < 4 * float(se)
     assert (tmp_path / "ch01_frozenlake_value_iteration.png").stat().st_size > 10_000
+    # chapter 09: 12 noisy poses calibrate X to within a few millimetres of the truth
+    mm, deg = (float(x) for x in re.search(r"true error of X: ([\d.]+) mm, ([\d.]+) deg", done.stdout).groups())
+    assert mm < 5.0 and deg < 0.5
     assert (tmp_path / "ch02_cliffwalking_sarsa_vs_q_learning.png").stat().st_size > 10_000
     sarsa, q_learning = (float(x) for x in re.findall(r"last 100 episodes\s+(-?[\d.]+)", done.stdout))
     assert sarsa > q_learning  # Sarsa's safe path earns more online
