@@ -3,6 +3,8 @@ bookkeeping details and input validation."""
 
 from __future__ import annotations
 
+import warnings
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -151,3 +153,12 @@ def _box_action_env():
         observation_space = gym.spaces.Discrete(3)
         action_space = gym.spaces.Box(-1.0, 1.0, (1,))
     return BoxAction()
+
+
+def test_mc_prediction_warns_about_truncated_episodes():
+    uniform = np.full((16, 4), 0.25)
+    with pytest.warns(UserWarning, match="were truncated.*bias Q"):
+        mc_prediction("FrozenLake-v1", uniform, episodes=50, gamma=0.99, max_episode_steps=4, seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no truncation, no warning
+        mc_prediction(lambda: gym.make("FrozenLake-v1", max_episode_steps=10_000), uniform, episodes=50, gamma=0.99)

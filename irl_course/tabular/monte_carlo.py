@@ -11,9 +11,16 @@ G_t = R_{t+1} + gamma G_{t+1} backwards, and add G_t to the running sum of (S_t,
 Control: keep the same averages for the epsilon-greedy policy of the current Q, and improve the
 policy after every episode (on-policy, epsilon-soft Monte Carlo control).
 Nothing is learned until an episode ends - the limitation that TD methods (Sarsa) remove.
+
+Truncated episodes (cut off by a time limit, not ended by the MDP) have incomplete returns. Monte
+Carlo cannot repair them the way TD methods do by bootstrapping, and dropping them would bias the
+averages too (toward episodes that happen to end early). So they are averaged in as they are, and
+:func:`mc_prediction` warns how many there were: raise the time limit for unbiased estimates.
 """
 
 from __future__ import annotations
+
+import warnings
 
 import numpy as np
 
@@ -58,8 +65,10 @@ def _policy_fn(policy, n_states: int, n_actions: int, rng: np.random.Generator):
 
 
 def _play(env, act, max_steps: int, seed):
+    """One episode: (states, actions, rewards, terminated). Hitting ``max_steps`` counts as truncation."""
     states, actions, rewards = [], [], []
     s, _ = env.reset(seed=seed)
+    terminated = False
     for _ in range(max_steps):
         a = act(s)
         s_next, r, terminated, truncated, _ = env.step(a)
@@ -69,7 +78,8 @@ def _play(env, act, max_steps: int, seed):
         if terminated or truncated:
             break
         s = s_next
-    return np.array(states, dtype=int), np.array(actions, dtype=int), np.array(rewards, dtype=float)
+    return (np.array(states, dtype=int), np.array(actions, dtype=int), np.array(rewards, dtype=float),
+            bool(terminated))
 
 
 def mc_prediction(env, policy, *, episodes: int, gamma: float = 1.0, first_visit: bool = True, seed: int = 0,
@@ -77,24 +87,32 @@ def mc_prediction(env, policy, *, episodes: int, gamma: float = 1.0, first_visit
     """Algorithm 1: estimate Q^pi (S, A) from ``episodes`` episodes of ``policy``.
 
     ``policy`` is a callable ``state -> action``, an int array (S,) or probabilities (S, A).
-    Pairs never visited keep Q = 0.
+    Pairs never visited keep Q = 0. Truncated episodes are used as they are, with a warning that says
+    how many there were (see the module docstring).
     """
     env, S, A = discrete_env(env)
     episodes, gamma = check_episodes(episodes), check_unit("gamma", gamma)
     rng = np.random.default_rng(seed)
     act = _policy_fn(policy, S, A, rng)
     N, return_sum = np.zeros((S, A)), np.zeros((S, A))  # lines 1-2
+    truncated = 0
     for episode in progress_bar(range(episodes), desc="MC prediction", disable=None if progress is None else not progress):
-        states, actions, rewards = _play(env, act, max_episode_steps, seed if episode == 0 else None)  # line 4
-        accumulate(N, return_sum, states, actions, rewards, gamma, first_visit=first_visit)           # lines 5-10
-    return np.divide(return_sum, N, out=np.zeros((S, A)), where=N > 0)                                # line 12
+        states, actions, rewards, ended = _play(env, act, max_episode_steps, seed if episode == 0 else None)  # line 4
+        truncated += not ended
+        accumulate(N, return_sum, states, actions, rewards, gamma, first_visit=first_visit)  # lines 5-10
+    if truncated:
+        warnings.warn(f"mc_prediction: {truncated} of {episodes} episodes were truncated (a time limit or "
+                      f"max_episode_steps={max_episode_steps}); their incomplete returns bias Q. Raise the limit "
+                      "for unbiased estimates.", stacklevel=2)
+    return np.divide(return_sum, N, out=np.zeros((S, A)), where=N > 0)  # line 12
 
 
 def monte_carlo_control(env, *, episodes: int = 5_000, gamma: float = 1.0, epsilon: Schedule = 0.1,
                         first_visit: bool = True, seed: int = 0, max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS,
                         snapshot_every: int | None = None, progress: bool | None = None) -> TabularResult:
     """On-policy epsilon-soft Monte Carlo control: Q is the running average of returns of the
-    epsilon-greedy policy, which is improved after every episode."""
+    epsilon-greedy policy, which is improved after every episode. Truncated episodes are averaged in
+    with their incomplete returns (see the module docstring)."""
     env, S, A = discrete_env(env)
     episodes, gamma = check_episodes(episodes), check_unit("gamma", gamma)
     epsilon_at = as_schedule("epsilon", epsilon)
@@ -104,8 +122,8 @@ def monte_carlo_control(env, *, episodes: int = 5_000, gamma: float = 1.0, epsil
 
     for episode in progress_bar(range(episodes), desc="MC control", disable=None if progress is None else not progress):
         eps = epsilon_at(episode)
-        states, actions, rewards = _play(env, lambda s: epsilon_greedy(q[s], eps, rng), max_episode_steps,
-                                         seed if episode == 0 else None)
+        states, actions, rewards, _ = _play(env, lambda s: epsilon_greedy(q[s], eps, rng), max_episode_steps,
+                                            seed if episode == 0 else None)
         accumulate(N, return_sum, states, actions, rewards, gamma, first_visit=first_visit)
         seen = N > 0
         q[seen] = return_sum[seen] / N[seen]  # policy improvement is implicit: act greedily on the new q
