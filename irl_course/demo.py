@@ -111,6 +111,13 @@ def chapter_08(seed: int) -> None:
     print(f"  figure: {path}")
 
 
+def chapter_06(seed: int) -> None:
+    """LP IRL on Ng & Russell's windy gridworld and on CliffWalking, measured against the expert."""
+    from irl_course.irl.irl_demo import demo_step
+
+    demo_step(seed)
+
+
 def chapter_09(seed: int) -> None:
     """Hand-eye calibration of a simulated VIVE tracker against known ground truth."""
     from irl_course.robot.calibration import demo_step
@@ -121,6 +128,7 @@ def chapter_09(seed: int) -> None:
 CHAPTERS = [
     ("01", "MDPs and Gymnasium: value iteration on an explicit model", chapter_01),
     ("02", "Tabular methods: Sarsa vs Q-learning on the cliff", chapter_02),
+    ("06", "Linear IRL: recovering a reward the expert is optimal for", chapter_06),
     ("08", "RL complexity: scoring and ranking the thesis' use cases", chapter_08),
     ("09", "Expert data: VIVE hand-eye calibration, true errors", chapter_09),
 ]
