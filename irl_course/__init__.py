@@ -17,6 +17,10 @@ from irl_course.utils import (
     seed_everything,
 )
 
+from irl_course.robot.envs.registration import register_envs
+
+register_envs()  # importing the package registers its environments under the irl_course/ namespace
+
 __version__ = "0.1.0"
 
 __all__ = [
@@ -25,6 +29,7 @@ __all__ = [
     "evaluate",
     "make_env",
     "progress",
+    "register_envs",
     "quick_mode",
     "resolve_device",
     "rollout",

@@ -118,6 +118,13 @@ def chapter_06(seed: int) -> None:
     demo_step(seed)
 
 
+def chapter_10(seed: int) -> None:
+    """The course's simulation environments: check_env, speed, IK accuracy and a rendered UR5 frame."""
+    from irl_course.robot.envs.ur5_pybullet import demo_step
+
+    demo_step(seed)
+
+
 def chapter_09(seed: int) -> None:
     """Hand-eye calibration of a simulated VIVE tracker against known ground truth."""
     from irl_course.robot.calibration import demo_step
@@ -131,6 +138,7 @@ CHAPTERS = [
     ("06", "Linear IRL: recovering a reward the expert is optimal for", chapter_06),
     ("08", "RL complexity: scoring and ranking the thesis' use cases", chapter_08),
     ("09", "Expert data: VIVE hand-eye calibration, true errors", chapter_09),
+    ("10", "Simulation environments: TCP simulation, PyBullet UR5, pymunk rack", chapter_10),
 ]
 
 

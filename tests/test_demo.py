@@ -23,6 +23,7 @@ def test_demo_runs_and_saves_figures(tmp_path):
     # chapter 06: the recovered reward explains the expert and reproduces its path
     assert "expert optimal in all states: True" in done.stdout
     assert "greedy path under recovered reward = expert path: True" in done.stdout
+    assert "check_env: 5/5 irl_course envs pass" in done.stdout  # chapter 10
     # chapter 09: 12 noisy poses calibrate X to within a few millimetres of the truth
     mm, deg = (float(x) for x in re.search(r"true error of X: ([\d.]+) mm, ([\d.]+) deg", done.stdout).groups())
     assert mm < 5.0 and deg < 0.5

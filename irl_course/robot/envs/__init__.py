@@ -1,0 +1,9 @@
+"""Chapter 10: simulation environments for the reach task (thesis chapter 7).
+
+* :mod:`irl_course.robot.envs.ur5_kinematics` - UR5 forward/inverse kinematics from the DH table (numpy);
+* :mod:`irl_course.robot.envs.core` - the Sim / Robot / Task split shared by the reach environments;
+* :mod:`irl_course.robot.envs.tcp_sim` - the TCP simulation (thesis §7.3), single and batched;
+* :mod:`irl_course.robot.envs.ur5_pybullet` - the UR5 in PyBullet with table, hook rack and floor;
+* :mod:`irl_course.robot.envs.pymunk_rack` - the swinging hook rack in the plane (pymunk);
+* :mod:`irl_course.robot.envs.registration` - ``register_envs()`` for the ``irl_course/`` ids.
+"""
