@@ -20,6 +20,8 @@ def test_demo_runs_and_saves_figures(tmp_path):
                                               done.stdout):
         assert abs(float(predicted) - float(measured)) < 4 * float(se)
     assert (tmp_path / "ch01_frozenlake_value_iteration.png").stat().st_size > 10_000
+    greedy = float(re.search(r"greedy return over 10 episodes: ([\d.]+)", done.stdout).group(1))
+    assert greedy >= 100  # chapter 03: a 12k-step DQN run is far above random play (~22); seed-sensitive, so no more
     # chapter 06: the recovered reward explains the expert and reproduces its path
     assert "expert optimal in all states: True" in done.stdout
     assert "greedy path under recovered reward = expert path: True" in done.stdout
@@ -30,4 +32,5 @@ def test_demo_runs_and_saves_figures(tmp_path):
     assert (tmp_path / "ch02_cliffwalking_sarsa_vs_q_learning.png").stat().st_size > 10_000
     sarsa, q_learning = (float(x) for x in re.findall(r"last 100 episodes\s+(-?[\d.]+)", done.stdout))
     assert sarsa > q_learning  # Sarsa's safe path earns more online
-    assert "Q-learning: mean" in done.stdout and "10/10 runs, path lengths [13]" in done.stdout.split("Q-learning")[-1]
+    q_line = next(line for line in done.stdout.splitlines() if line.strip().startswith("Q-learning:"))
+    assert "10/10 runs, path lengths [13]" in q_line

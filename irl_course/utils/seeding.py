@@ -44,9 +44,9 @@ def seed_everything(seed: int, *, deterministic_torch: bool = False) -> np.rando
         pass
     else:
         torch.manual_seed(seed)
-        if deterministic_torch:
+        if deterministic_torch:  # False leaves torch's own setting alone
             # cuBLAS needs this set before its first matmul to offer deterministic kernels.
             os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
             torch.backends.cudnn.benchmark = False
-        torch.use_deterministic_algorithms(deterministic_torch)
+            torch.use_deterministic_algorithms(True)
     return np.random.default_rng(seed)

@@ -1,0 +1,385 @@
+"""Deep Q-learning and its improvements (thesis section 3.1, Eq. 3.1-3.6): DQN up to Rainbow-lite.
+
+DQN replaces the Q-table of chapter 02 by a network Q(s, . | theta) and turns the Q-learning update
+into a regression on minibatches from a replay buffer. One gradient step minimises the TD error
+
+    y     = R + gamma * max_a' Q(s', a' | theta')     (Eq. 3.2: a target network theta' computes it)
+    loss  = Huber(y - Q(s, a | theta))                (Eq. 3.1 as a least-squares-like problem)
+
+where y is *not* differentiated (it is a label) and has no bootstrap term after a terminal state.
+A time limit (``truncated``) is not a terminal state: there the target still bootstraps.
+
+Five improvements, each switched on independently (Rainbow without the distributional head):
+
+==============  ====================================================================  ============
+``double``      online net picks a' = argmax Q(s', . | theta), target net values it   Eq. 3.4
+``dueling``     Q = V + A - mean(A)                                                   Fig. 3.3
+``n_step``      sum n rewards before bootstrapping with gamma^n                       Eq. 3.5
+``prioritized`` replay transitions in proportion to |TD error|^alpha, IS-weighted     Schaul 2016
+``noisy``       learnable parameter noise instead of epsilon-greedy exploration       Eq. 3.6
+==============  ====================================================================  ============
+
+The default hyper-parameters are RL Baselines3 Zoo's tuned DQN for CartPole-v1 (Raffin 2020): note
+the bursty schedule, 128 gradient steps every 256 environment steps, and a target network copied
+every 10 steps, which in effect refreshes it once per burst. ``HYPERPARAMETERS`` also holds the Zoo's
+MountainCar-v0 values. The target network is updated by :func:`irl_course.deep.nets.polyak_update`
+(``tau=1``: a hard copy every ``target_update_interval`` steps; ``tau<1``: Polyak averaging).
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import gymnasium as gym
+import numpy as np
+import torch
+from torch import nn
+
+from irl_course.deep.buffers import ReplayBuffer
+from irl_course.deep.n_step import NStepCollector
+from irl_course.deep.nets import polyak_update
+from irl_course.deep.prioritized_replay import PrioritizedReplayBuffer
+from irl_course.deep.q_networks import QNetwork, double_dqn_next_values, td_targets
+from irl_course.utils.device import resolve_device
+from irl_course.utils.envs import make_env
+from irl_course.utils.progress import progress as progress_bar
+
+# RL Baselines3 Zoo, hyperparams/dqn.yml (the values the Zoo's benchmark reports).
+HYPERPARAMETERS = {
+    "CartPole-v1": dict(learning_rate=2.3e-3, batch_size=64, buffer_size=100_000, learning_starts=1000, gamma=0.99,
+                        target_update_interval=10, train_freq=256, gradient_steps=128, exploration_fraction=0.16,
+                        exploration_final_eps=0.04, hidden=(256, 256)),
+    "MountainCar-v0": dict(learning_rate=4e-3, batch_size=128, buffer_size=10_000, learning_starts=1000, gamma=0.98,
+                           target_update_interval=600, train_freq=16, gradient_steps=8, exploration_fraction=0.2,
+                           exploration_final_eps=0.07, hidden=(256, 256)),
+}
+
+# A small, fast configuration for short budgets (tests, the demo): one gradient step per env step on a
+# (64, 64) network and a Polyak-averaged target. At 12k steps its greedy return depends strongly on the
+# seed (measured: 500, 119, 161 for seeds 0, 1, 2); the Zoo values above are the benchmark configuration.
+QUICK_CARTPOLE = dict(hidden=(64, 64), learning_rate=1e-3, tau=0.01, target_update_interval=1, train_freq=1,
+                      gradient_steps=1, learning_starts=500, exploration_fraction=0.2, exploration_final_eps=0.02,
+                      double=True)
+
+
+@dataclass
+class DQNHistory:
+    """What happened during training, as NumPy arrays."""
+
+    episode_steps: np.ndarray      # env step at which each episode ended
+    episode_returns: np.ndarray    # its undiscounted return
+    episode_lengths: np.ndarray
+    epsilons: np.ndarray           # epsilon when it ended (noisy nets: 1 during the random warm-up, then 0)
+    losses: np.ndarray             # one per gradient step
+    eval_steps: np.ndarray         # env step of each greedy evaluation (if eval_every was set)
+    eval_returns: np.ndarray       # (evaluations, eval_episodes) greedy returns
+
+
+@dataclass
+class DQNResult:
+    q_network: QNetwork            # the online network, in eval mode (noisy layers use their means)
+    target_network: QNetwork
+    policy: "GreedyPolicy"         # obs -> argmax_a Q(obs, a)
+    history: DQNHistory
+    config: dict = field(default_factory=dict)
+    train_seconds: float = 0.0     # wall-clock of the training loop, greedy evaluations excluded
+    eval_seconds: float = 0.0
+
+    @property
+    def steps_per_second(self) -> float:
+        return self.config["total_steps"] / self.train_seconds if self.train_seconds > 0 else float("nan")
+
+    def first_solved_step(self, threshold: float) -> int | None:
+        """The first evaluation step whose mean greedy return reached ``threshold`` (None if never)."""
+        means = self.history.eval_returns.mean(axis=1) if self.history.eval_returns.size else np.array([])
+        hits = np.flatnonzero(means >= threshold)
+        return int(self.history.eval_steps[hits[0]]) if hits.size else None
+
+
+class GreedyPolicy:
+    """``policy(obs) -> int``: the greedy action of a Q-network, with no autograd and no re-allocation."""
+
+    def __init__(self, q_network: nn.Module, obs_dim: int, device: torch.device):
+        self.q, self.device = q_network, device
+        self._obs = torch.zeros(1, obs_dim, device=device)   # reused for every single observation
+
+    @torch.no_grad()
+    def __call__(self, obs):
+        obs = np.asarray(obs, dtype=np.float32)
+        if obs.ndim == 2:                                     # a batch of observations -> array of actions
+            return self.q(torch.from_numpy(obs).to(self.device)).argmax(1).cpu().numpy()
+        self._obs[0].copy_(torch.from_numpy(obs))
+        return int(self.q(self._obs).argmax())
+
+
+def check_dqn_env(env: gym.Env) -> tuple[int, int]:
+    """DQN needs a discrete action space and flat (1-D Box) observations; return (obs_dim, n_actions)."""
+    if not isinstance(env.action_space, gym.spaces.Discrete):
+        hint = (" For continuous actions use ddpg or sac (chapter 05, irl_course.deep)."
+                if isinstance(env.action_space, gym.spaces.Box) else "")
+        raise ValueError(f"DQN needs a Discrete action space (one Q-value per action), got {env.action_space}.{hint}")
+    space = env.observation_space
+    if not isinstance(space, gym.spaces.Box) or len(space.shape) != 1:
+        raise ValueError(
+            f"DQN's MLP needs flat observations (a 1-D Box), got {space}. Flatten or one-hot encode them first "
+            "(gymnasium.wrappers.FlattenObservation); for small discrete state spaces the tabular q_learning of "
+            "chapter 02 is the better tool.")
+    return int(space.shape[0]), int(env.action_space.n)
+
+
+def linear_schedule(start: float, end: float, duration: float, t: float) -> float:
+    """``start`` at t = 0, linearly to ``end`` at t = duration, then constant."""
+    if duration <= 0:
+        return end
+    return start + (end - start) * min(1.0, t / duration)
+
+
+def dqn(env, *, total_steps: int = 50_000, seed: int = 0,
+        double: bool = False, dueling: bool = False, n_step: int = 1, prioritized: bool = False, noisy: bool = False,
+        learning_rate: float = 2.3e-3, batch_size: int = 64, buffer_size: int = 100_000, learning_starts: int = 1000,
+        gamma: float = 0.99, target_update_interval: int = 10, tau: float = 1.0, train_freq: int = 256,
+        gradient_steps: int = 128, exploration_initial_eps: float = 1.0, exploration_fraction: float = 0.16,
+        exploration_final_eps: float = 0.04, hidden: Sequence[int] = (256, 256), max_grad_norm: float | None = 10.0,
+        per_alpha: float = 0.6, per_beta0: float = 0.4, noisy_sigma0: float = 0.5,
+        eval_every: int | None = None, eval_episodes: int = 10, eval_env=None,
+        torch_threads: int | None = 1, device="auto", progress: bool | None = None) -> DQNResult:
+    """Train a DQN (with any subset of its improvements) for ``total_steps`` environment steps.
+
+    Parameters
+    ----------
+    env:
+        A Gymnasium id, factory or instance with flat Box observations and Discrete actions.
+    double, dueling, n_step, prioritized, noisy:
+        The improvements of the table in the module docstring (``n_step=1``: ordinary one-step targets).
+        With ``noisy=True`` the epsilon-greedy exploration is switched off (epsilon = 0 once
+        ``learning_starts`` steps of random play have filled the buffer), and the acting noise is
+        drawn afresh at every step.
+    train_freq, gradient_steps:
+        Every ``train_freq`` env steps (once ``learning_starts`` have passed), take ``gradient_steps``
+        minibatch steps of size ``batch_size``.
+    target_update_interval, tau:
+        Every ``target_update_interval`` env steps, theta' <- (1 - tau) theta' + tau theta.
+    exploration_*:
+        epsilon goes linearly from ``exploration_initial_eps`` to ``exploration_final_eps`` over the
+        first ``exploration_fraction * total_steps`` steps.
+    per_alpha, per_beta0:
+        Prioritized replay's exponent alpha and initial importance-sampling exponent beta (annealed
+        linearly to 1 at ``total_steps``).
+    eval_every, eval_episodes, eval_env:
+        Every ``eval_every`` steps, run ``eval_episodes`` greedy episodes (seeds ``seed + 10_000 + i``,
+        the same at every evaluation) on copies of ``eval_env`` (default: ``env``'s registered spec).
+    torch_threads:
+        CPU threads torch may use while training (restored afterwards; None leaves torch's setting
+        alone). Networks this small run fastest on one thread, and far slower on two busy cores.
+    """
+    previous_threads = torch.get_num_threads()
+    if torch_threads is not None:
+        torch.set_num_threads(torch_threads)
+    try:
+        return _dqn(**{k: v for k, v in locals().items() if k not in {"torch_threads", "previous_threads"}})
+    finally:
+        torch.set_num_threads(previous_threads)
+
+
+def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy, learning_rate, batch_size,
+         buffer_size, learning_starts, gamma, target_update_interval, tau, train_freq, gradient_steps,
+         exploration_initial_eps, exploration_fraction, exploration_final_eps, hidden, max_grad_norm, per_alpha,
+         per_beta0, noisy_sigma0, eval_every, eval_episodes, eval_env, device, progress) -> DQNResult:
+    env = make_env(env)
+    obs_dim, n_actions = check_dqn_env(env)
+    for name, value in [("total_steps", total_steps), ("batch_size", batch_size), ("buffer_size", buffer_size),
+                        ("train_freq", train_freq), ("gradient_steps", gradient_steps),
+                        ("target_update_interval", target_update_interval), ("n_step", n_step)]:
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    if not 0.0 <= gamma <= 1.0:
+        raise ValueError(f"gamma must be in [0, 1], got {gamma}")
+    config = {k: v for k, v in locals().items() if k not in {"env", "eval_env", "obs_dim", "n_actions", "name",
+                                                             "value"}}
+    device = resolve_device(device)
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+
+    q = QNetwork(obs_dim, n_actions, hidden, dueling=dueling, noisy=noisy, sigma0=noisy_sigma0).to(device)
+    target = copy.deepcopy(q)
+    for p in target.parameters():
+        p.requires_grad_(False)
+    optimizer = _adam(q.parameters(), learning_rate, device)
+    buffer_args = dict(obs_shape=(obs_dim,), obs_dtype=np.float32, action_shape=(), action_dtype=np.int64)
+    buffer = (PrioritizedReplayBuffer(buffer_size, **buffer_args, alpha=per_alpha) if prioritized
+              else ReplayBuffer(buffer_size, **buffer_args))
+    collector = NStepCollector(n_step, gamma)
+    discount_of = torch.tensor(gamma ** np.arange(n_step + 1), dtype=torch.float32, device=device)  # gamma^k
+    act = GreedyPolicy(q, obs_dim, device)
+    eval_envs = _eval_envs(env, eval_env, eval_episodes) if eval_every else []
+
+    ep_steps, ep_returns, ep_lengths, ep_eps, losses, eval_steps, eval_returns = [], [], [], [], [], [], []
+
+    def gradient_step(beta: float) -> float:
+        if prioritized:
+            batch, indices, weights = buffer.sample(batch_size, rng, beta)
+        else:
+            batch = buffer.sample(batch_size, rng)
+        obs_b = torch.from_numpy(batch.obs).to(device)
+        next_b = torch.from_numpy(batch.next_obs).to(device)
+        actions = torch.from_numpy(batch.actions).to(device)
+        rewards = torch.from_numpy(batch.rewards).to(device)
+        terminated = torch.from_numpy(batch.terminated).to(device)
+        discounts = discount_of[torch.from_numpy(batch.n_steps).to(device).long()]
+        if noisy:                                      # fresh noise for every minibatch
+            q.reset_noise()
+            target.reset_noise()
+        with torch.no_grad():                          # the target y is a label: no gradient through it
+            next_target_q = target(next_b)
+            if double:                                 # Eq. 3.4
+                next_values = double_dqn_next_values(q(next_b), next_target_q)
+            else:                                      # Eq. 3.2-3.3
+                next_values = next_target_q.max(dim=1).values
+            y = td_targets(rewards, terminated, discounts, next_values)  # Eq. 3.2 / 3.5
+        q_sa = q(obs_b).gather(1, actions.unsqueeze(1)).squeeze(1)
+        td_error = y - q_sa
+        per_sample = nn.functional.smooth_l1_loss(q_sa, y, reduction="none")   # Huber loss on Eq. 3.1
+        if prioritized:
+            loss = (torch.from_numpy(weights).to(device) * per_sample).mean()
+        else:
+            loss = per_sample.mean()
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        if max_grad_norm is not None:
+            nn.utils.clip_grad_norm_(q.parameters(), max_grad_norm, foreach=True)
+        optimizer.step()
+        if prioritized:
+            buffer.update_priorities(indices, td_error.detach().cpu().numpy())
+        return loss.item()
+
+    obs, _ = env.reset(seed=seed)
+    env.action_space.seed(seed)
+    obs = np.asarray(obs, dtype=np.float32)
+    ep_return, ep_length, eval_seconds = 0.0, 0, 0.0
+    bar = progress_bar(total=total_steps, desc="DQN", disable=None if progress is None else not progress)
+    start = time.perf_counter()
+    for step in range(1, total_steps + 1):
+        # Act: epsilon-greedy on the online network. Noisy nets explore through their noise instead, drawn
+        # afresh every step; before learning starts their network is untrained, so they act at random.
+        if noisy:
+            epsilon = 1.0 if step <= learning_starts else 0.0
+            q.reset_noise()
+        else:
+            epsilon = linear_schedule(exploration_initial_eps, exploration_final_eps,
+                                      exploration_fraction * total_steps, step - 1)
+        if epsilon > 0 and rng.random() < epsilon:
+            action = int(rng.integers(n_actions))
+        else:
+            action = act(obs)
+        next_obs, reward, terminated, truncated, _ = env.step(action)
+        next_obs = np.asarray(next_obs, dtype=np.float32)
+        # Store: only `terminated` stops the bootstrap; a truncated transition keeps its next state's value.
+        for transition in collector.add(obs, action, reward, next_obs, terminated=terminated, truncated=truncated):
+            buffer.add(*transition)
+        ep_return += float(reward)
+        ep_length += 1
+        if terminated or truncated:
+            ep_steps.append(step), ep_returns.append(ep_return), ep_lengths.append(ep_length), ep_eps.append(epsilon)
+            bar.set_postfix(ret=ep_return)
+            obs, _ = env.reset()
+            obs = np.asarray(obs, dtype=np.float32)
+            ep_return, ep_length = 0.0, 0
+        else:
+            obs = next_obs
+
+        # Learn: a burst of gradient steps every train_freq steps.
+        if step >= learning_starts and step % train_freq == 0 and len(buffer) >= batch_size:
+            beta = linear_schedule(per_beta0, 1.0, total_steps, step)
+            for _ in range(gradient_steps):
+                losses.append(gradient_step(beta))
+        if step % target_update_interval == 0:
+            polyak_update(target, q, tau)              # tau = 1: hard copy theta' <- theta
+        if eval_every and step % eval_every == 0:
+            t0 = time.perf_counter()
+            eval_steps.append(step)
+            eval_returns.append(greedy_returns(q, eval_envs, seed=seed + 10_000, device=device))
+            eval_seconds += time.perf_counter() - t0
+        if step % 100 == 0:
+            bar.update(100)
+    bar.close()
+    train_seconds = time.perf_counter() - start - eval_seconds
+
+    q.eval()
+    history = DQNHistory(
+        episode_steps=np.array(ep_steps, dtype=np.int64), episode_returns=np.array(ep_returns, dtype=float),
+        episode_lengths=np.array(ep_lengths, dtype=np.int64), epsilons=np.array(ep_eps, dtype=float),
+        losses=np.array(losses, dtype=np.float32), eval_steps=np.array(eval_steps, dtype=np.int64),
+        eval_returns=np.array(eval_returns, dtype=float).reshape(len(eval_steps), eval_episodes if eval_every else 0))
+    return DQNResult(q, target, act, history, config, train_seconds, eval_seconds)
+
+
+def _adam(params, lr: float, device: torch.device) -> torch.optim.Adam:
+    """Adam with the fused kernel (one pass over all parameters; ~4x faster than foreach for these
+    small networks on a CPU, see benchmarks/bench_dqn.py), or the foreach one where fused is unavailable."""
+    try:
+        return torch.optim.Adam(params, lr=lr, fused=True)
+    except (RuntimeError, TypeError, ValueError):
+        return torch.optim.Adam(params, lr=lr, foreach=True)
+
+
+def _eval_envs(env: gym.Env, eval_env, episodes: int) -> list[gym.Env]:
+    """One environment per evaluation episode, so that all episodes can step together."""
+    if eval_env is None:
+        if env.spec is None:
+            raise ValueError("eval_every needs eval_env (a Gymnasium id or factory) for an environment without a spec")
+        return [gym.make(env.spec) for _ in range(episodes)]
+    if isinstance(eval_env, gym.Env):
+        if episodes != 1:
+            raise ValueError("pass eval_env as an id or a factory, not an instance, to run several evaluation episodes")
+        return [eval_env]
+    return [make_env(eval_env) for _ in range(episodes)]
+
+
+@torch.no_grad()
+def greedy_returns(q: nn.Module, envs: list[gym.Env], *, seed: int, device="cpu") -> np.ndarray:
+    """Undiscounted returns of one greedy episode in each of ``envs`` (seeded ``seed + i``), stepping all
+    of them together so the network sees one batch per time step instead of one observation."""
+    was_training = q.training
+    q.eval()                                     # noisy layers: the mean network
+    obs = np.stack([np.asarray(e.reset(seed=seed + i)[0], dtype=np.float32) for i, e in enumerate(envs)])
+    returns, active = np.zeros(len(envs)), np.ones(len(envs), dtype=bool)
+    while active.any():
+        idx = np.flatnonzero(active)
+        actions = q(torch.from_numpy(obs[idx]).to(device)).argmax(1).cpu().numpy()
+        for j, a in zip(idx, actions):
+            o, r, terminated, truncated, _ = envs[j].step(int(a))
+            returns[j] += r
+            obs[j] = o
+            if terminated or truncated:
+                active[j] = False
+    q.train(was_training)
+    return returns
+
+
+def demo_step(seed: int = 0) -> None:
+    """A short DQN run on CartPole-v1: print the greedy return and save the learning curve."""
+    from irl_course.utils.envs import evaluate
+    from irl_course.utils import plotting
+
+    torch.set_num_threads(1)
+    steps = 12_000
+    result = dqn("CartPole-v1", total_steps=steps, seed=seed, progress=False, device="cpu", **QUICK_CARTPOLE)
+    greedy = evaluate("CartPole-v1", result.policy, episodes=10, seed=1000)
+    print(f"DQN (double, Polyak target) on CartPole-v1: {steps} env steps in {result.train_seconds:.1f} s "
+          f"({result.steps_per_second:.0f} steps/s)")
+    print(f"greedy return over 10 episodes: {greedy.mean():.1f} +- {greedy.std():.1f} (random play: about 22, max 500)")
+
+    import matplotlib.pyplot as plt
+
+    plotting.use_style()
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    h = result.history
+    ax.plot(h.episode_steps, h.episode_returns, ".", alpha=0.5, label="training episode")
+    ax.axhline(greedy.mean(), color="C1", label="greedy evaluation (final)")
+    ax.set(xlabel="environment step (-)", ylabel="episode return (-)", title="DQN on CartPole-v1")
+    ax.legend()
+    plotting.save_figure(fig, "ch03_dqn_cartpole")
+    plt.close(fig)

@@ -1,0 +1,262 @@
+"""The chapter 03 checks accept correct answers and reject the stub and classic planted bugs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from irl_course.checks import ExerciseCheckFailed, ch03
+from irl_course.deep.prioritized_replay import SumTree
+
+
+# -- correct answers --------------------------------------------------------------------------
+def good_td_target(target_net, rewards, next_obs, terminated, truncated, gamma):
+    with torch.no_grad():
+        next_q = target_net(next_obs).max(dim=1).values
+    return rewards + gamma * (~terminated).float() * next_q
+
+
+def good_double(online_net, target_net, rewards, next_obs, terminated, gamma):
+    with torch.no_grad():
+        best = online_net(next_obs).argmax(dim=1, keepdim=True)
+        next_q = target_net(next_obs).gather(1, best).squeeze(1)
+    return rewards + gamma * (1 - terminated.float()) * next_q
+
+
+def good_update(tree, n_leaves, index, priority):
+    i = n_leaves - 1 + index
+    tree[i] = priority
+    while i > 0:
+        i = (i - 1) // 2
+        tree[i] = tree[2 * i + 1] + tree[2 * i + 2]
+
+
+def good_find(tree, n_leaves, u):
+    i = 0
+    while i < n_leaves - 1:
+        left = 2 * i + 1
+        if u >= tree[left]:
+            u -= tree[left]
+            i = left + 1
+        else:
+            i = left
+    return i - (n_leaves - 1)
+
+
+def stub(*args, **kwargs):
+    raise NotImplementedError
+
+
+CHECKS = [ch03.td_target, ch03.double_dqn_target, ch03.sum_tree_update, ch03.sum_tree_find]
+
+
+def test_correct_answers_pass(capsys):
+    ch03.td_target(good_td_target)
+    ch03.double_dqn_target(good_double)
+    ch03.sum_tree_update(good_update)
+    ch03.sum_tree_find(good_find)
+    assert capsys.readouterr().out.count("\u2714") == 4
+
+
+def test_library_functions_pass(capsys):
+    """The library's td_targets / double_dqn_next_values and SumTree agree with the hand-solved cases."""
+    from irl_course.deep.q_networks import double_dqn_next_values, td_targets
+
+    def lib_td(net, r, s2, term, trunc, gamma):
+        with torch.no_grad():
+            return td_targets(r, term, torch.full_like(r, gamma), net(s2).max(1).values)
+
+    def lib_double(online, target, r, s2, term, gamma):
+        with torch.no_grad():
+            return td_targets(r, term, torch.full_like(r, gamma), double_dqn_next_values(online(s2), target(s2)))
+
+    def lib_find(tree, n_leaves, u):
+        st = SumTree(n_leaves)
+        st.tree[:] = tree
+        return int(st.find([u])[0])
+
+    def lib_update(tree, n_leaves, index, priority):
+        st = SumTree(n_leaves)
+        st.tree[:] = tree
+        st.update([index], [priority])
+        tree[:] = st.tree
+
+    ch03.td_target(lib_td)
+    ch03.double_dqn_target(lib_double)
+    ch03.sum_tree_find(lib_find)
+    ch03.sum_tree_update(lib_update)
+    assert capsys.readouterr().out.count("\u2714") == 4
+
+
+@pytest.mark.parametrize("check", CHECKS)
+def test_stub_says_not_implemented(check):
+    with pytest.raises(ExerciseCheckFailed, match="not implemented yet"):
+        check(stub)
+
+
+# -- planted bugs: 3.1 TD target --------------------------------------------------------------
+def bug_undetached(net, r, s2, term, trunc, gamma):
+    return r + gamma * (~term).float() * net(s2).max(dim=1).values
+
+
+def bug_ignores_terminated(net, r, s2, term, trunc, gamma):
+    with torch.no_grad():
+        return r + gamma * net(s2).max(dim=1).values
+
+
+def bug_masks_truncated(net, r, s2, term, trunc, gamma):
+    with torch.no_grad():
+        return r + gamma * (~(term | trunc)).float() * net(s2).max(dim=1).values
+
+
+def bug_uses_truncated(net, r, s2, term, trunc, gamma):
+    with torch.no_grad():
+        return r + gamma * (~trunc).float() * net(s2).max(dim=1).values
+
+
+def bug_mean_not_max(net, r, s2, term, trunc, gamma):
+    with torch.no_grad():
+        return r + gamma * (~term).float() * net(s2).mean(dim=1)
+
+
+def bug_keepdim(net, r, s2, term, trunc, gamma):
+    with torch.no_grad():
+        return (r + gamma * (~term).float() * net(s2).max(dim=1).values).unsqueeze(1)
+
+
+def bug_numpy(net, r, s2, term, trunc, gamma):
+    return good_td_target(net, r, s2, term, trunc, gamma).numpy()
+
+
+@pytest.mark.parametrize("bug, message", [
+    (bug_undetached, "requires a gradient"),
+    (bug_ignores_terminated, "bootstraps after the terminal"),
+    (bug_masks_truncated, "time limit is not a terminal state"),
+    (bug_uses_truncated, "uses `truncated` where it should use `terminated`"),
+    (bug_mean_not_max, "expected"),
+    (bug_keepdim, "shape"),
+    (bug_numpy, "torch.Tensor"),
+])
+def test_td_target_bugs_are_caught(bug, message):
+    with pytest.raises(ExerciseCheckFailed, match=message):
+        ch03.td_target(bug)
+
+
+# -- planted bugs: 3.2 Double DQN target --------------------------------------------------------
+def bug_plain_dqn(online, target, r, s2, term, gamma):
+    with torch.no_grad():
+        return r + gamma * (~term).float() * target(s2).max(1).values
+
+
+def bug_online_values(online, target, r, s2, term, gamma):
+    with torch.no_grad():
+        return r + gamma * (~term).float() * online(s2).max(1).values
+
+
+def bug_double_no_mask(online, target, r, s2, term, gamma):
+    with torch.no_grad():
+        return r + gamma * target(s2).gather(1, online(s2).argmax(1, keepdim=True)).squeeze(1)
+
+
+def bug_double_undetached(online, target, r, s2, term, gamma):
+    return r + gamma * (~term).float() * target(s2).gather(1, online(s2).argmax(1, keepdim=True)).squeeze(1)
+
+
+def bug_swapped(online, target, r, s2, term, gamma):       # target picks, online values
+    with torch.no_grad():
+        return r + gamma * (~term).float() * online(s2).gather(1, target(s2).argmax(1, keepdim=True)).squeeze(1)
+
+
+@pytest.mark.parametrize("bug, message", [
+    (bug_plain_dqn, "plain DQN target"),
+    (bug_online_values, "came from the online network"),
+    (bug_double_no_mask, "bootstraps after the terminal"),
+    (bug_double_undetached, "requires a gradient"),
+    (bug_swapped, "expected"),
+])
+def test_double_dqn_bugs_are_caught(bug, message):
+    with pytest.raises(ExerciseCheckFailed, match=message):
+        ch03.double_dqn_target(bug)
+
+
+# -- planted bugs: 3.3 sum-tree update ----------------------------------------------------------
+def bug_leaf_only(tree, n, index, priority):
+    tree[n - 1 + index] = priority
+
+
+def bug_adds(tree, n, index, priority):
+    i = n - 1 + index
+    tree[i] += priority
+    while i > 0:
+        i = (i - 1) // 2
+        tree[i] = tree[2 * i + 1] + tree[2 * i + 2]
+
+
+def bug_off_by_one_leaf(tree, n, index, priority):      # leaf n + index instead of n - 1 + index
+    good_update(tree, n + 1, index, priority)
+
+
+def bug_new_array(tree, n, index, priority):
+    tree = tree.copy()
+    good_update(tree, n, index, priority)
+    return tree
+
+
+def bug_parent_only(tree, n, index, priority):             # fixes the parent but not the root
+    i = n - 1 + index
+    tree[i] = priority
+    p = (i - 1) // 2
+    tree[p] = tree[2 * p + 1] + tree[2 * p + 2]
+
+
+@pytest.mark.parametrize("bug, message", [
+    (bug_leaf_only, "only the leaf changed"),
+    (bug_adds, "do not add to it"),
+    (bug_off_by_one_leaf, "slot 1 is leaf 4"),
+    (bug_new_array, "did not change"),
+    (bug_parent_only, "expected"),
+])
+def test_sum_tree_update_bugs_are_caught(bug, message):
+    with pytest.raises(ExerciseCheckFailed, match=message):
+        ch03.sum_tree_update(bug)
+
+
+# -- planted bugs: 3.4 sum-tree sampling --------------------------------------------------------
+def bug_strict(tree, n, u):                                 # u equal to the left sum goes left
+    i = 0
+    while i < n - 1:
+        left = 2 * i + 1
+        if u > tree[left]:
+            u -= tree[left]
+            i = left + 1
+        else:
+            i = left
+    return i - (n - 1)
+
+
+def bug_no_subtract(tree, n, u):
+    i = 0
+    while i < n - 1:
+        left = 2 * i + 1
+        i = left + 1 if u >= tree[left] else left
+    return i - (n - 1)
+
+
+def bug_leaf_index(tree, n, u):
+    return good_find(tree, n, u) + n - 1
+
+
+def bug_float(tree, n, u):
+    return float(good_find(tree, n, u))
+
+
+@pytest.mark.parametrize("bug, message", [
+    (bug_strict, "u equal to it belongs to the right"),
+    (bug_no_subtract, "subtract the left child's sum"),
+    (bug_leaf_index, "index of the leaf"),
+    (bug_float, "should be an int"),
+])
+def test_sum_tree_find_bugs_are_caught(bug, message):
+    with pytest.raises(ExerciseCheckFailed, match=message):
+        ch03.sum_tree_find(bug)
