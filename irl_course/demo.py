@@ -118,6 +118,13 @@ def chapter_03(seed: int) -> None:
     demo_step(seed)
 
 
+def chapter_04(seed: int) -> None:
+    """PPO on CartPole-v1, judged by deterministic evaluations during training."""
+    from irl_course.deep.ppo import demo_step
+
+    demo_step(seed)
+
+
 def chapter_06(seed: int) -> None:
     """LP IRL on Ng & Russell's windy gridworld and on CliffWalking, measured against the expert."""
     from irl_course.irl.irl_demo import demo_step
@@ -143,6 +150,7 @@ CHAPTERS = [
     ("01", "MDPs and Gymnasium: value iteration on an explicit model", chapter_01),
     ("02", "Tabular methods: Sarsa vs Q-learning on the cliff", chapter_02),
     ("03", "Deep Q-learning: DQN on CartPole", chapter_03),
+    ("04", "Policy gradients: PPO on CartPole", chapter_04),
     ("06", "Linear IRL: recovering a reward the expert is optimal for", chapter_06),
     ("08", "RL complexity: scoring and ranking the thesis' use cases", chapter_08),
     ("09", "Expert data: VIVE hand-eye calibration, true errors", chapter_09),

@@ -1,0 +1,140 @@
+"""Checks for exercises/04_policy_gradients.ipynb.
+
+Hand-worked cases (gamma = 0.5 unless stated):
+
+* reward-to-go of rewards [1, 2, 4] (one complete episode): R_2 = 4, R_1 = 2 + 0.5 * 4 = 4,
+  R_0 = 1 + 0.5 * 4 = 3, so [3, 4, 4];
+* GAE with lambda = 1, gamma = 1 over two episodes. Rows 0-1: rewards [1, 1], V = [0, 0], the second
+  step is *truncated* with V(s_T) = 10, so A = [12, 11]. Rows 2-3: rewards [1, 1], V = [0, 0], the
+  second step *terminates*, so A = [2, 1] (nothing is bootstrapped after a terminal state);
+* PPO clip, eps = 0.2, one sample per case: ratio 1.5 and A = +1 gives min(1.5, 1.2) = 1.2; ratio 0.5
+  and A = -1 gives min(-0.5, -0.8) = -0.8; ratio 1.1 and A = +1 gives 1.1 (inside the clip range);
+* conjugate gradient on A = [[4, 1], [1, 3]], b = [1, 2]: x = [1/11, 7/11].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from irl_course.checks import call, expect_array, expect_scalar, fail, passed
+
+
+def _gae_loop(rewards, values, next_values, terminated, truncated, gamma, lam):
+    """Slow reference: A_t = sum_l (gamma lambda)^l delta_{t+l}, summed until the episode ends."""
+    T = len(rewards)
+    out = np.zeros(T)
+    for t in range(T):
+        for k in range(t, T):
+            future = 0.0 if terminated[k] else next_values[k]
+            delta = rewards[k] + gamma * future - values[k]
+            out[t] += (gamma * lam) ** (k - t) * delta
+            if terminated[k] or truncated[k]:
+                break
+    return out
+
+
+def reward_to_go(fn) -> None:
+    """Exercise 4.1: ``fn(rewards, gamma)`` returns R_t = sum_{t' >= t} gamma^(t'-t) r_t' for one episode."""
+    ex = "Exercise 4.1 (reward-to-go)"
+    cases = [
+        (np.array([1.0, 2.0, 4.0]), 0.5, np.array([3.0, 4.0, 4.0])),
+        (np.array([1.0, 1.0, 1.0, 1.0]), 1.0, np.array([4.0, 3.0, 2.0, 1.0])),
+        (np.array([0.0, 0.0, 8.0]), 0.5, np.array([2.0, 4.0, 8.0])),
+        (np.array([5.0]), 0.9, np.array([5.0])),
+        (np.array([1.0, -1.0, 2.0]), 0.0, np.array([1.0, -1.0, 2.0])),
+    ]
+    for rewards, gamma, answer in cases:
+        got = call(ex, fn, rewards.copy(), gamma)
+        expect_array(ex, f"reward_to_go({rewards.tolist()}, gamma={gamma})", got, answer)
+    passed(ex, len(cases))
+
+
+def gae(fn) -> None:
+    """Exercise 4.2: ``fn(rewards, values, next_values, terminated, truncated, gamma, lam)`` returns A (T,)."""
+    ex = "Exercise 4.2 (GAE)"
+    r, v = np.ones(4), np.zeros(4)
+    nv = np.array([0.0, 10.0, 0.0, 7.0])  # V(s_T) of the truncated episode is 10; 7 must be ignored (terminal)
+    term = np.array([False, False, False, True])
+    trunc = np.array([False, True, False, False])
+    got = call(ex, fn, r.copy(), v.copy(), nv.copy(), term.copy(), trunc.copy(), 1.0, 1.0)
+    expect_array(ex, "A for the hand-worked case (truncated then terminated, gamma = lambda = 1)", got,
+                 np.array([12.0, 11.0, 2.0, 1.0]))
+    got = call(ex, fn, r.copy(), v.copy(), nv.copy(), term.copy(), trunc.copy(), 1.0, 0.0)
+    expect_array(ex, "A with lambda = 0 (the one-step TD errors)", got, np.array([1.0, 11.0, 1.0, 1.0]))
+
+    rng = np.random.default_rng(4)
+    n_cases = 2
+    for gamma, lam in [(0.99, 0.95), (0.9, 0.5), (1.0, 0.0)]:
+        T = 30
+        rewards, values, next_values = rng.normal(size=T), rng.normal(size=T), rng.normal(size=T)
+        terminated = rng.random(T) < 0.1
+        truncated = (rng.random(T) < 0.1) & ~terminated
+        expected = _gae_loop(rewards, values, next_values, terminated, truncated, gamma, lam)
+        got = call(ex, fn, rewards.copy(), values.copy(), next_values.copy(), terminated.copy(), truncated.copy(),
+                   gamma, lam)
+        expect_array(ex, f"A for a random 30-step stretch with several episodes (gamma={gamma}, lambda={lam}), "
+                         "compared with a slow loop", got, expected, atol=1e-8)
+        n_cases += 1
+    passed(ex, n_cases)
+
+
+def ppo_clip_loss(fn) -> None:
+    """Exercise 4.3: ``fn(log_probs, old_log_probs, advantages, clip)`` returns the loss -E[min(rA, clip(r)A)]."""
+    import torch
+
+    ex = "Exercise 4.3 (PPO clipped objective)"
+    ratios = torch.tensor([1.5, 0.5, 1.1, 0.7], dtype=torch.float64)
+    adv = torch.tensor([1.0, -1.0, 1.0, 1.0], dtype=torch.float64)
+    old = torch.tensor([-1.0, -0.5, -2.0, -0.3], dtype=torch.float64)
+    # min(r A, clip(r) A) per sample: 1.2, -0.8, 1.1, 0.7 (0.7 < 0.8: the pessimistic, unclipped term wins)
+    per_sample = torch.tensor([1.2, -0.8, 1.1, 0.7], dtype=torch.float64)
+    new = (old + torch.log(ratios)).clone().requires_grad_(True)
+    old_leaf = old.clone().requires_grad_(True)  # as if it came from the network without no_grad()
+    loss = call(ex, fn, new, old_leaf, adv.clone(), 0.2)
+    if not isinstance(loss, torch.Tensor) or loss.dim() != 0:
+        shape = f" of shape {tuple(loss.shape)}" if isinstance(loss, torch.Tensor) else ""
+        fail(ex, f"the loss should be a 0-dimensional torch tensor (a scalar to call .backward() on), got "
+                 f"{type(loss).__name__}{shape}")
+    expected = -float(per_sample.mean())
+    if abs(float(loss.detach()) + expected) < 1e-9 and abs(expected) > 1e-9:
+        fail(ex, f"the loss has the wrong sign: got {float(loss.detach()):.6g}, expected {expected:.6g}. The optimiser "
+                 "minimises, so return the *negative* of the clipped objective")
+    expect_scalar(ex, "the loss for four hand-worked samples (clip 0.2)", float(loss.detach()), expected, atol=1e-9)
+    if not loss.requires_grad:
+        fail(ex, "the loss carries no gradient: compute it from log_probs with torch operations (no .item(), numpy)")
+    loss.backward()
+    if old_leaf.grad is not None and torch.any(old_leaf.grad != 0):
+        fail(ex, "a gradient flows into old_log_probs: pi_old is a constant of the rollout, so detach it in the "
+                 "ratio, exp(log_probs - old_log_probs.detach())")
+    # d loss / d log pi: -r A / n where the unclipped term is active, 0 where the clip is active.
+    expected_grad = np.array([0.0, 0.0, -1.1 / 4, -0.7 / 4])
+    grad = new.grad.numpy() if new.grad is not None else None
+    expect_array(ex, "the gradient of the loss with respect to log_probs (zero where the clip is active)", grad,
+                 expected_grad, atol=1e-9)
+    passed(ex, 3)
+
+
+def conjugate_gradient(fn) -> None:
+    """Exercise 4.4: ``fn(A_times, b, iters)`` solves A x = b for SPD A, using only v -> A v."""
+    ex = "Exercise 4.4 (conjugate gradient)"
+    A = np.array([[4.0, 1.0], [1.0, 3.0]])
+    b = np.array([1.0, 2.0])
+    got = call(ex, fn, lambda v: A @ v, b.copy(), 2)
+    expect_array(ex, "x for A = [[4, 1], [1, 3]], b = [1, 2] after 2 iterations", got, np.array([1.0, 7.0]) / 11,
+                 atol=1e-10)
+    rng = np.random.default_rng(0)
+    Q, _ = np.linalg.qr(rng.normal(size=(12, 12)))
+    A = Q @ np.diag(np.geomspace(1.0, 100.0, 12)) @ Q.T  # condition number 100: steepest descent crawls
+    b = rng.normal(size=12)
+    calls = []
+
+    def A_times(v):
+        calls.append(1)
+        return A @ v
+
+    got = call(ex, fn, A_times, b.copy(), 12)
+    expect_array(ex, "x for a random 12 x 12 SPD system (condition number 100) after 12 iterations", got,
+                 np.linalg.solve(A, b), atol=1e-6)
+    if len(calls) > 13:
+        fail(ex, f"used {len(calls)} matrix-vector products for 12 iterations; one per iteration is enough")
+    passed(ex, 2)

@@ -1,0 +1,220 @@
+"""What VPG, TRPO and PPO share: vector envs, rollout collection, the learned policy, the result.
+
+Each algorithm module (``vpg.py``, ``trpo.py``, ``ppo.py``) reads top to bottom as its own update
+rule; the loop that plays the current policy in ``n_envs`` environment copies and fills a
+:class:`~irl_course.deep.rollout_buffer.RolloutBuffer` is the same for all three and lives here.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gymnasium import spaces
+from torch import nn
+
+from irl_course.deep.distributions import check_spaces
+from irl_course.deep.normalization import ObsNormalizer, RewardScaler
+from irl_course.deep.rollout_buffer import RolloutBuffer
+from irl_course.utils.envs import evaluate, make_env
+
+
+def make_vector_env(env, n_envs: int, *, algorithm: str = "this algorithm") -> gym.vector.VectorEnv:
+    """A ``SyncVectorEnv`` of ``n_envs`` copies, in NEXT_STEP autoreset mode (the buffer relies on it).
+
+    ``env`` is a Gymnasium id, a zero-argument factory, or a ready ``VectorEnv`` (which must use
+    NEXT_STEP autoreset). A single ``gym.Env`` instance cannot be copied, so it is only accepted with
+    ``n_envs=1``.
+    """
+    if isinstance(n_envs, bool) or not isinstance(n_envs, (int, np.integer)) or n_envs < 1:
+        raise ValueError(f"n_envs must be a positive integer, got {n_envs!r}")
+    if isinstance(env, gym.vector.VectorEnv):
+        mode = env.metadata.get("autoreset_mode")
+        if mode != gym.vector.AutoresetMode.NEXT_STEP:
+            raise ValueError(f"{algorithm} needs a vector env with autoreset_mode NEXT_STEP, got {mode}")
+        envs = env
+    elif isinstance(env, gym.Env):
+        if n_envs != 1:
+            raise ValueError("pass a Gymnasium id or a factory to train on several env copies; an env instance "
+                             "can only be used with n_envs=1")
+        envs = gym.vector.SyncVectorEnv([lambda: env], autoreset_mode=gym.vector.AutoresetMode.NEXT_STEP)
+    else:
+        envs = gym.vector.SyncVectorEnv([lambda: make_env(env)] * int(n_envs),
+                                        autoreset_mode=gym.vector.AutoresetMode.NEXT_STEP)
+    check_spaces(envs.single_observation_space, envs.single_action_space, algorithm=algorithm)
+    return envs
+
+
+def single_env(eval_env, train_env) -> gym.Env:
+    """The env for evaluations: ``eval_env`` if given, else a fresh copy made from the training id / factory."""
+    if eval_env is not None:
+        return make_env(eval_env)
+    if isinstance(train_env, (gym.Env, gym.vector.VectorEnv)):
+        raise ValueError("evaluating while training on an env instance would disturb it: pass eval_env= "
+                         "(a Gymnasium id, a factory or another env)")
+    return make_env(train_env)
+
+
+def check_finite(what: str, array: np.ndarray, step: int) -> None:
+    """Stop with a clear message when an environment produces NaN or infinite numbers."""
+    if not np.all(np.isfinite(array)):
+        bad = np.unique(np.argwhere(~np.isfinite(array.reshape(array.shape[0], -1)))[:, 0])
+        raise FloatingPointError(f"the environment returned non-finite {what} (NaN or inf) at env step {step}, "
+                                 f"in vector-env copies {bad.tolist()}: {array[bad]}")
+
+
+@dataclass
+class PolicyGradientResult:
+    """What VPG / TRPO / PPO return.
+
+    ``policy(obs, deterministic=True)`` maps one observation (or a batch) to an env action:
+    deterministic uses the distribution's mode (argmax, or the Gaussian mean, clipped to the bounds).
+    ``history`` holds numpy arrays: per update ``steps``, ``policy_loss``, ``value_loss``, ``entropy``,
+    ``approx_kl`` (and the algorithm's own diagnostics); per finished training episode ``episode_steps``
+    and ``episode_returns``; per evaluation ``eval_steps`` and ``eval_returns`` (mean of the episodes).
+    """
+
+    policy: Callable[..., Any]
+    actor: nn.Module
+    critic: nn.Module
+    obs_normalizer: ObsNormalizer | None
+    history: dict[str, np.ndarray]
+    train_seconds: float = 0.0
+    env_steps: int = 0
+    info: dict = field(default_factory=dict)
+
+
+def make_policy_fn(actor: nn.Module, obs_normalizer: ObsNormalizer | None, device: torch.device) -> Callable:
+    """``policy(obs, deterministic=True) -> action`` for one observation or a batch (frozen normaliser)."""
+
+    def policy(obs, deterministic: bool = True):
+        x = np.asarray(obs, dtype=np.float32)
+        single = x.ndim == 1
+        x = x[None] if single else x
+        if obs_normalizer is not None:
+            x = obs_normalizer(x)
+        with torch.no_grad():
+            dist = actor(torch.as_tensor(x, device=device))
+            a = (dist.mode() if deterministic else dist.sample()).cpu().numpy()
+        a = actor.to_env(a)
+        return a[0] if single else a
+
+    return policy
+
+
+class Collector:
+    """Plays the current policy in the vector env and fills a :class:`RolloutBuffer`.
+
+    Keeps the env's state between rollouts (the last observation, which copies are about to autoreset,
+    the running episode returns) so that a rollout can end mid-episode and the next one continues it.
+    """
+
+    def __init__(self, envs: gym.vector.VectorEnv, n_steps: int, *, seed: int, device: torch.device,
+                 normalize_obs: bool = False, normalize_reward: bool = False, gamma: float = 0.99):
+        self.envs, self.n_steps, self.device = envs, n_steps, device
+        self.n_envs = envs.num_envs
+        obs_space, act_space = envs.single_observation_space, envs.single_action_space
+        self.discrete = isinstance(act_space, spaces.Discrete)
+        act_shape = () if self.discrete else act_space.shape
+        self.buffer = RolloutBuffer(n_steps, self.n_envs, obs_space.shape[0], act_shape,
+                                    act_dtype=np.int64 if self.discrete else np.float32)
+        self.obs_normalizer = ObsNormalizer(obs_space.shape) if normalize_obs else None
+        self.reward_scaler = RewardScaler(self.n_envs, gamma) if normalize_reward else None
+        envs.action_space.seed(seed)
+        self.raw_obs, _ = envs.reset(seed=seed)  # seeds copy i with seed + i
+        check_finite("observations", np.asarray(self.raw_obs, dtype=np.float64), 0)
+        self.autoreset = np.zeros(self.n_envs, dtype=bool)  # the next step of these copies is a reset step
+        self.ep_return = np.zeros(self.n_envs)
+        self.ep_steps, self.ep_returns = [], []
+        self.total_steps = 0
+
+    def _normalized(self, raw: np.ndarray, update: bool) -> np.ndarray:
+        if self.obs_normalizer is None:
+            return raw.astype(np.float32)
+        if update:
+            self.obs_normalizer.update(raw)
+        return self.obs_normalizer(raw)
+
+    def collect(self, actor: nn.Module, critic: nn.Module) -> RolloutBuffer:
+        """One rollout of ``n_steps`` vector steps; then compute ``last_values`` for bootstrapping."""
+        buf = self.buffer
+        buf.reset()
+        for _ in range(self.n_steps):
+            obs = self._normalized(self.raw_obs, update=True)
+            with torch.no_grad():
+                x = torch.as_tensor(obs, device=self.device)
+                dist = actor(x)
+                action = dist.sample()
+                log_prob = dist.log_prob(action).cpu().numpy()
+                value = critic(x).squeeze(-1).cpu().numpy()
+            action = action.cpu().numpy()
+            raw_next, reward, terminated, truncated, _ = self.envs.step(actor.to_env(action))
+            self.total_steps += self.n_envs
+            raw_next = np.asarray(raw_next)
+            check_finite("observations", raw_next.astype(np.float64), self.total_steps)
+            check_finite("rewards", np.asarray(reward, dtype=np.float64), self.total_steps)
+            valid = ~self.autoreset  # NEXT_STEP: a step right after an episode end only resets the copy
+            reward = np.where(valid, reward, 0.0)
+            self._track_episodes(reward, terminated | truncated, valid)
+            learn_reward = reward if self.reward_scaler is None else self.reward_scaler(reward, terminated | truncated)
+            buf.add(obs, action, log_prob, value, learn_reward, terminated, truncated, valid)
+            self.raw_obs, self.autoreset = raw_next, terminated | truncated
+        obs = self._normalized(self.raw_obs, update=False)
+        with torch.no_grad():
+            self.last_values = critic(torch.as_tensor(obs, device=self.device)).squeeze(-1).cpu().numpy()
+        return buf
+
+    def _track_episodes(self, reward, done, valid) -> None:
+        self.ep_return += reward
+        for i in np.flatnonzero(done & valid):
+            self.ep_steps.append(self.total_steps)
+            self.ep_returns.append(self.ep_return[i])
+            self.ep_return[i] = 0.0
+
+
+class Evaluator:
+    """Deterministic evaluation every ``every`` env steps (its time is not counted as training time)."""
+
+    def __init__(self, eval_env, train_env, every: int, episodes: int, seed: int):
+        self.every, self.episodes, self.seed = int(every), int(episodes), seed
+        self.env = single_env(eval_env, train_env) if every > 0 else None
+        self.next_at, self.steps, self.returns, self.seconds = int(every), [], [], 0.0
+
+    def maybe(self, step: int, policy: Callable, *, force: bool = False) -> None:
+        if self.env is None or (step < self.next_at and not force):
+            return
+        start = time.perf_counter()
+        returns = evaluate(self.env, policy, episodes=self.episodes, seed=self.seed + 10_000)
+        self.seconds += time.perf_counter() - start
+        self.steps.append(step)
+        self.returns.append(float(np.mean(returns)))
+        while self.next_at <= step:
+            self.next_at += self.every
+
+
+def finish_history(logs: dict[str, list], collector: Collector, evaluator: Evaluator) -> dict[str, np.ndarray]:
+    history = {k: np.asarray(v, dtype=np.float64) for k, v in logs.items()}
+    history["episode_steps"] = np.asarray(collector.ep_steps, dtype=np.int64)
+    history["episode_returns"] = np.asarray(collector.ep_returns, dtype=np.float64)
+    history["eval_steps"] = np.asarray(evaluator.steps, dtype=np.int64)
+    history["eval_returns"] = np.asarray(evaluator.returns, dtype=np.float64)
+    return history
+
+
+def make_adam(params, lr: float) -> torch.optim.Optimizer:
+    """Adam with eps 1e-5 (as in the PPO reference code); the fused kernel where torch has one (faster)."""
+    params = list(params)
+    try:
+        return torch.optim.Adam(params, lr=lr, eps=1e-5, fused=True)
+    except (RuntimeError, TypeError, ValueError):
+        return torch.optim.Adam(params, lr=lr, eps=1e-5)
+
+
+def check_positive(**kwargs) -> None:
+    for name, value in kwargs.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) or value <= 0:
+            raise ValueError(f"{name} must be a positive number, got {value!r}")

@@ -1,0 +1,105 @@
+"""Vanilla Policy Gradient (REINFORCE with a learned baseline; thesis §3.2.1, Algorithm 2).
+
+One iteration of Algorithm 2 on a batch of ``n_envs * n_steps`` env steps:
+
+* line 2: collect the batch with the current stochastic policy pi_theta;
+* line 3: the discounted reward-to-go R_t (``advantage="reward_to_go"``), or its lower-variance
+  GAE(lambda) refinement (``advantage="gae"``, the default; lambda = 1 is exactly R_t - b(s_t));
+* line 4: advantages A_t = R_t - b_phi(s_t), with the value network as the state-dependent baseline
+  (``baseline=False`` drops it: A_t = R_t, the plain likelihood-ratio estimator of Eq. 3.14 with b = 0);
+* line 5-6: one gradient *ascent* step on E[log pi_theta(a_t|s_t) A_t] (we descend on its negative,
+  with Adam instead of the fixed step alpha);
+* line 7: fit b_phi to R_t by a few epochs of squared-error regression.
+
+The thesis's Algorithm 2 averages over the m trajectories (1/m sum_i sum_t). We average over all
+time steps in the batch instead (as Spinning Up does), so that the step size does not depend on
+episode lengths; the direction is the same.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Sequence
+
+import numpy as np
+import torch
+
+from irl_course.deep.distributions import make_critic, make_policy
+from irl_course.deep.pg_common import (Collector, Evaluator, PolicyGradientResult, check_positive, finish_history,
+                                       make_adam, make_policy_fn, make_vector_env)
+from irl_course.utils.device import resolve_device
+from irl_course.utils.progress import progress as progress_bar
+
+
+def vpg(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int = 128, gamma: float = 0.99,
+        advantage: str = "gae", gae_lambda: float = 0.95, baseline: bool = True, pi_lr: float = 3e-3,
+        vf_lr: float = 1e-3, vf_epochs: int = 10, vf_batch_size: int = 256, ent_coef: float = 0.0,
+        normalize_advantages: bool = True, normalize_obs: bool = False, normalize_reward: bool = False,
+        hidden: Sequence[int] = (64, 64), activation: str = "tanh", log_std_init: float = 0.0,
+        eval_env=None, eval_every: int = 0, eval_episodes: int = 10, progress: bool | None = None,
+        device="auto") -> PolicyGradientResult:
+    """Train VPG (Algorithm 2) on ``env`` for ``total_steps`` env steps; see the module docstring."""
+    check_positive(total_steps=total_steps, n_envs=n_envs, n_steps=n_steps, pi_lr=pi_lr, vf_lr=vf_lr)
+    if advantage not in ("gae", "reward_to_go"):
+        raise ValueError(f"advantage must be 'gae' or 'reward_to_go', got {advantage!r}")
+    device = resolve_device(device)
+    torch.manual_seed(seed)
+    envs = make_vector_env(env, n_envs, algorithm="vpg")
+    actor = make_policy(envs.single_observation_space, envs.single_action_space, hidden, activation=activation,
+                        log_std_init=log_std_init, algorithm="vpg").to(device)
+    critic = make_critic(envs.single_observation_space.shape[0], hidden, activation=activation).to(device)
+    pi_optimizer, vf_optimizer = make_adam(actor.parameters(), pi_lr), make_adam(critic.parameters(), vf_lr)
+    collector = Collector(envs, n_steps, seed=seed, device=device, normalize_obs=normalize_obs,
+                          normalize_reward=normalize_reward, gamma=gamma)
+    policy = make_policy_fn(actor, collector.obs_normalizer, device)
+    evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, seed)
+    generator = torch.Generator().manual_seed(seed)
+
+    n_iters = max(1, int(np.ceil(total_steps / (n_envs * n_steps))))
+    logs = {k: [] for k in ("steps", "policy_loss", "value_loss", "entropy", "approx_kl", "grad_norm")}
+    start = time.perf_counter()
+    for _ in progress_bar(range(n_iters), desc="VPG", disable=None if progress is None else not progress):
+        buf = collector.collect(actor, critic)                                          # line 2
+        buf.finish(collector.last_values, gamma=gamma, lam=gae_lambda if advantage == "gae" else 1.0,
+                   estimator=advantage)                                                 # lines 3-4
+        data = buf.tensors(device)
+        adv = data["advantages"] if baseline else data["returns"]  # no baseline: A_t = R_t
+        if normalize_advantages:
+            adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+
+        dist = actor(data["obs"])                                                       # line 5
+        log_probs = dist.log_prob(data["actions"])
+        entropy = dist.entropy().mean()
+        policy_loss = -(log_probs * adv).mean() - ent_coef * entropy
+        pi_optimizer.zero_grad(set_to_none=True)
+        policy_loss.backward()
+        grad_norm = torch.sqrt(sum((p.grad**2).sum() for p in actor.parameters()))
+        pi_optimizer.step()                                                             # line 6
+
+        n = data["obs"].shape[0]
+        value_losses = []
+        for _ in range(vf_epochs):                                                      # line 7
+            order = torch.randperm(n, generator=generator).to(device)
+            for lo in range(0, n, vf_batch_size):
+                idx = order[lo:lo + vf_batch_size]
+                value_loss = ((critic(data["obs"][idx]).squeeze(-1) - data["returns"][idx]) ** 2).mean()
+                vf_optimizer.zero_grad(set_to_none=True)
+                value_loss.backward()
+                vf_optimizer.step()
+                value_losses.append(value_loss.detach())
+        with torch.no_grad():
+            approx_kl = float((log_probs - actor(data["obs"]).log_prob(data["actions"])).mean())
+        logs["steps"].append(collector.total_steps)
+        logs["policy_loss"].append(float(policy_loss.detach()))
+        logs["value_loss"].append(float(torch.stack(value_losses).mean()))
+        logs["entropy"].append(float(entropy.detach()))
+        logs["approx_kl"].append(approx_kl)
+        logs["grad_norm"].append(float(grad_norm))
+        eval_start = evaluator.seconds
+        evaluator.maybe(collector.total_steps, policy)
+        start += evaluator.seconds - eval_start
+    train_seconds = time.perf_counter() - start
+    envs.close()
+    return PolicyGradientResult(policy=policy, actor=actor, critic=critic, obs_normalizer=collector.obs_normalizer,
+                                history=finish_history(logs, collector, evaluator), train_seconds=train_seconds,
+                                env_steps=collector.total_steps)

@@ -1,0 +1,132 @@
+"""The chapter 04 checks accept correct answers and reject the stub and classic planted bugs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from irl_course.checks import ExerciseCheckFailed, ch04
+
+
+# -- correct answers --------------------------------------------------------------------------
+def good_rtg(rewards, gamma):
+    out, future = np.zeros(len(rewards)), 0.0
+    for t in reversed(range(len(rewards))):
+        out[t] = future = rewards[t] + gamma * future
+    return out
+
+
+def make_gae(*, bootstrap_truncated=True, cut=True, sign=1.0, use_lam=True):
+    def gae(rewards, values, next_values, terminated, truncated, gamma, lam):
+        lam = lam if use_lam else 1.0
+        out, running = np.zeros(len(rewards)), 0.0
+        for t in reversed(range(len(rewards))):
+            stop = terminated[t] or (truncated[t] and not bootstrap_truncated)
+            delta = rewards[t] + gamma * (0.0 if stop else next_values[t]) - sign * values[t]
+            ended = terminated[t] or truncated[t]
+            running = delta + gamma * lam * (0.0 if (ended and cut) else running)
+            out[t] = running
+        return out
+    return gae
+
+
+def make_clip(*, sign=-1.0, detach=True, clip_only=False, no_min=False):
+    def ppo_clip_loss(log_probs, old_log_probs, advantages, clip):
+        old = old_log_probs.detach() if detach else old_log_probs
+        ratio = torch.exp(log_probs - old)
+        clipped = torch.clamp(ratio, 1 - clip, 1 + clip) * advantages
+        if clip_only:
+            return sign * clipped.mean()
+        if no_min:
+            return sign * torch.max(ratio * advantages, clipped).mean()
+        return sign * torch.min(ratio * advantages, clipped).mean()
+    return ppo_clip_loss
+
+
+def make_cg(*, steepest=False, residual_sign=-1.0):
+    def conjugate_gradient(A_times, b, iters):
+        x, r = np.zeros_like(b), b.copy()
+        p, rr = r.copy(), r @ r
+        for _ in range(iters):
+            if rr < 1e-30:
+                break
+            Ap = A_times(p)
+            alpha = rr / (p @ Ap)
+            x = x + alpha * p
+            r = r + residual_sign * alpha * Ap
+            rr_new = r @ r
+            p = r.copy() if steepest else r + (rr_new / rr) * p
+            rr = rr_new
+        return x
+    return conjugate_gradient
+
+
+def stub(*args, **kwargs):
+    raise NotImplementedError
+
+
+CHECKS = [(ch04.reward_to_go, good_rtg), (ch04.gae, make_gae()), (ch04.ppo_clip_loss, make_clip()),
+          (ch04.conjugate_gradient, make_cg())]
+
+
+def test_correct_answers_pass(capsys):
+    for check, solution in CHECKS:
+        check(solution)
+    assert capsys.readouterr().out.count("\u2714") == 4
+
+
+@pytest.mark.parametrize("check", [c for c, _ in CHECKS])
+def test_stub_says_not_implemented(check):
+    with pytest.raises(ExerciseCheckFailed, match="not implemented yet"):
+        check(stub)
+
+
+# -- planted bugs -----------------------------------------------------------------------------
+@pytest.mark.parametrize("bug, message", [
+    (lambda rewards, gamma: np.full(len(rewards), good_rtg(rewards, gamma)[0]), "expected"),  # whole-episode return
+    (lambda rewards, gamma: np.cumsum(rewards[::-1])[::-1], "expected"),                       # forgets gamma
+    (lambda rewards, gamma: np.cumsum(rewards * gamma ** np.arange(len(rewards))), "expected"),  # from the start
+    (lambda rewards, gamma: list(good_rtg(rewards, gamma)), "numpy array"),
+])
+def test_reward_to_go_bugs_are_caught(bug, message):
+    with pytest.raises(ExerciseCheckFailed, match=message):
+        ch04.reward_to_go(bug)
+
+
+@pytest.mark.parametrize("bug, message", [
+    (make_gae(bootstrap_truncated=False), r"expected \[12"),   # treats a time limit as a terminal state
+    (make_gae(cut=False), "expected"),                          # lets advantages leak across episodes
+    (make_gae(sign=-1.0), "expected"),                          # wrong sign of V(s_t) in the TD error
+    (make_gae(use_lam=False), "lambda = 0"),                    # ignores lambda
+])
+def test_gae_bugs_are_caught(bug, message):
+    with pytest.raises(ExerciseCheckFailed, match=message):
+        ch04.gae(bug)
+
+
+@pytest.mark.parametrize("bug, message", [
+    (make_clip(sign=1.0), "wrong sign"),
+    (make_clip(detach=False), "detach"),
+    (make_clip(clip_only=True), "expected"),
+    (make_clip(no_min=True), "expected"),
+    (lambda lp, olp, a, c: float(make_clip()(lp, olp, a, c).detach()), "0-dimensional torch tensor"),
+])
+def test_ppo_clip_bugs_are_caught(bug, message):
+    with pytest.raises(ExerciseCheckFailed, match=message):
+        ch04.ppo_clip_loss(bug)
+
+
+@pytest.mark.parametrize("bug", [make_cg(steepest=True), make_cg(residual_sign=1.0)])
+def test_conjugate_gradient_bugs_are_caught(bug):
+    with pytest.raises(ExerciseCheckFailed, match="expected"):
+        ch04.conjugate_gradient(bug)
+
+
+def test_forming_extra_products_is_caught():
+    def wasteful(A_times, b, iters):
+        for _ in range(20):
+            A_times(b)
+        return make_cg()(A_times, b, iters)
+    with pytest.raises(ExerciseCheckFailed, match="matrix-vector products"):
+        ch04.conjugate_gradient(wasteful)
