@@ -89,6 +89,27 @@ def chapter_02(seed: int) -> None:
     print(f"  figure: {path}")
 
 
+def chapter_03(seed: int) -> None:
+    """A short DQN run on CartPole-v1, judged by a greedy evaluation."""
+    from irl_course.deep.dqn import demo_step
+
+    demo_step(seed)
+
+
+def chapter_04(seed: int) -> None:
+    """PPO on CartPole-v1, judged by deterministic evaluations during training."""
+    from irl_course.deep.ppo import demo_step
+
+    demo_step(seed)
+
+
+def chapter_06(seed: int) -> None:
+    """LP IRL on Ng & Russell's windy gridworld and on CliffWalking, measured against the expert."""
+    from irl_course.irl.irl_demo import demo_step
+
+    demo_step(seed)
+
+
 def chapter_08(seed: int) -> None:
     """The RLC scores of the thesis' 15 use cases (chapter 4): the top of the ranking and the overview."""
     import matplotlib.pyplot as plt
@@ -111,23 +132,9 @@ def chapter_08(seed: int) -> None:
     print(f"  figure: {path}")
 
 
-def chapter_03(seed: int) -> None:
-    """A short DQN run on CartPole-v1, judged by a greedy evaluation."""
-    from irl_course.deep.dqn import demo_step
-
-    demo_step(seed)
-
-
-def chapter_04(seed: int) -> None:
-    """PPO on CartPole-v1, judged by deterministic evaluations during training."""
-    from irl_course.deep.ppo import demo_step
-
-    demo_step(seed)
-
-
-def chapter_06(seed: int) -> None:
-    """LP IRL on Ng & Russell's windy gridworld and on CliffWalking, measured against the expert."""
-    from irl_course.irl.irl_demo import demo_step
+def chapter_09(seed: int) -> None:
+    """Hand-eye calibration of a simulated VIVE tracker against known ground truth."""
+    from irl_course.robot.calibration import demo_step
 
     demo_step(seed)
 
@@ -135,13 +142,6 @@ def chapter_06(seed: int) -> None:
 def chapter_10(seed: int) -> None:
     """The course's simulation environments: check_env, speed, IK accuracy and a rendered UR5 frame."""
     from irl_course.robot.envs.ur5_pybullet import demo_step
-
-    demo_step(seed)
-
-
-def chapter_09(seed: int) -> None:
-    """Hand-eye calibration of a simulated VIVE tracker against known ground truth."""
-    from irl_course.robot.calibration import demo_step
 
     demo_step(seed)
 
