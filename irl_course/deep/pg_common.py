@@ -205,6 +205,23 @@ def finish_history(logs: dict[str, list], collector: Collector, evaluator: Evalu
     return history
 
 
+def fit_value_function(critic: nn.Module, optimizer: torch.optim.Optimizer, obs: torch.Tensor, returns: torch.Tensor,
+                       *, epochs: int, batch_size: int, generator: torch.Generator) -> float:
+    """Regress V_phi(s) on the return targets by minibatch MSE (Algorithm 2, line 7); the mean loss."""
+    n = obs.shape[0]
+    losses = []
+    for _ in range(epochs):
+        order = torch.randperm(n, generator=generator).to(obs.device)
+        for lo in range(0, n, batch_size):
+            idx = order[lo:lo + batch_size]
+            loss = ((critic(obs[idx]).squeeze(-1) - returns[idx]) ** 2).mean()
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+            losses.append(loss.detach())
+    return float(torch.stack(losses).mean())
+
+
 def make_adam(params, lr: float) -> torch.optim.Optimizer:
     """Adam with eps 1e-5 (as in the PPO reference code); the fused kernel where torch has one (faster)."""
     params = list(params)

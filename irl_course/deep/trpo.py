@@ -25,7 +25,7 @@ from torch import nn
 
 from irl_course.deep.distributions import make_critic, make_policy
 from irl_course.deep.pg_common import (Collector, Evaluator, PolicyGradientResult, check_positive, finish_history,
-                                       make_adam, make_policy_fn, make_vector_env)
+                                       fit_value_function, make_adam, make_policy_fn, make_vector_env)
 from irl_course.utils.device import resolve_device
 from irl_course.utils.progress import progress as progress_bar
 
@@ -146,22 +146,13 @@ def trpo(env, *, total_steps: int, seed: int = 0, n_envs: int = 2, n_steps: int 
             adv = (adv - adv.mean()) / (adv.std() + 1e-8)
         info = trpo_step(actor, data["obs"], data["actions"], adv, data["log_probs"], max_kl=max_kl,
                          cg_iters=cg_iters, damping=damping, backtrack_iters=backtrack_iters)
-        n = data["obs"].shape[0]
-        value_losses = []
-        for _ in range(vf_epochs):  # fit V_phi to the TD(lambda) returns
-            order = torch.randperm(n, generator=generator).to(device)
-            for lo in range(0, n, vf_batch_size):
-                idx = order[lo:lo + vf_batch_size]
-                value_loss = ((critic(data["obs"][idx]).squeeze(-1) - data["returns"][idx]) ** 2).mean()
-                vf_optimizer.zero_grad(set_to_none=True)
-                value_loss.backward()
-                vf_optimizer.step()
-                value_losses.append(value_loss.detach())
+        value_loss = fit_value_function(critic, vf_optimizer, data["obs"], data["returns"],  # to the TD(lambda) returns
+                                        epochs=vf_epochs, batch_size=vf_batch_size, generator=generator)
         with torch.no_grad():
             entropy = float(actor(data["obs"]).entropy().mean())
         logs["steps"].append(collector.total_steps)
         logs["policy_loss"].append(-info["improvement"])
-        logs["value_loss"].append(float(torch.stack(value_losses).mean()))
+        logs["value_loss"].append(value_loss)
         logs["entropy"].append(entropy)
         logs["approx_kl"].append(info["kl"])
         logs["improvement"].append(info["improvement"])

@@ -26,7 +26,7 @@ import torch
 
 from irl_course.deep.distributions import make_critic, make_policy
 from irl_course.deep.pg_common import (Collector, Evaluator, PolicyGradientResult, check_positive, finish_history,
-                                       make_adam, make_policy_fn, make_vector_env)
+                                       fit_value_function, make_adam, make_policy_fn, make_vector_env)
 from irl_course.utils.device import resolve_device
 from irl_course.utils.progress import progress as progress_bar
 
@@ -76,22 +76,13 @@ def vpg(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
         grad_norm = torch.sqrt(sum((p.grad**2).sum() for p in actor.parameters()))
         pi_optimizer.step()                                                             # line 6
 
-        n = data["obs"].shape[0]
-        value_losses = []
-        for _ in range(vf_epochs):                                                      # line 7
-            order = torch.randperm(n, generator=generator).to(device)
-            for lo in range(0, n, vf_batch_size):
-                idx = order[lo:lo + vf_batch_size]
-                value_loss = ((critic(data["obs"][idx]).squeeze(-1) - data["returns"][idx]) ** 2).mean()
-                vf_optimizer.zero_grad(set_to_none=True)
-                value_loss.backward()
-                vf_optimizer.step()
-                value_losses.append(value_loss.detach())
+        value_loss = fit_value_function(critic, vf_optimizer, data["obs"], data["returns"],  # line 7
+                                        epochs=vf_epochs, batch_size=vf_batch_size, generator=generator)
         with torch.no_grad():
             approx_kl = float((log_probs - actor(data["obs"]).log_prob(data["actions"])).mean())
         logs["steps"].append(collector.total_steps)
         logs["policy_loss"].append(float(policy_loss.detach()))
-        logs["value_loss"].append(float(torch.stack(value_losses).mean()))
+        logs["value_loss"].append(value_loss)
         logs["entropy"].append(float(entropy.detach()))
         logs["approx_kl"].append(approx_kl)
         logs["grad_norm"].append(float(grad_norm))

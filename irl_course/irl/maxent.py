@@ -56,7 +56,7 @@ def soft_value_iteration(mdp: FiniteMDP, reward: np.ndarray, horizon: int) -> tu
 
 def expected_visitation(mdp: FiniteMDP, policy: np.ndarray, start: np.ndarray) -> np.ndarray:
     """Forward pass: D = sum_{t<T} d_t (S,) for a time-varying (T, S, A) or stationary (S, A) policy."""
-    S, A = mdp.n_states, mdp.n_actions
+    S = mdp.n_states
     policy = np.asarray(policy, dtype=float)
     if policy.ndim == 2:
         raise ValueError("pass a time-varying policy (T, S, A); for a stationary one use "
