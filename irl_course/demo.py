@@ -103,6 +103,13 @@ def chapter_04(seed: int) -> None:
     demo_step(seed)
 
 
+def chapter_05(seed: int) -> None:
+    """A short SAC run on Pendulum-v1 against a random policy."""
+    from irl_course.deep.sac import demo_step
+
+    demo_step(seed)
+
+
 def chapter_06(seed: int) -> None:
     """LP IRL on Ng & Russell's windy gridworld and on CliffWalking, measured against the expert."""
     from irl_course.irl.irl_demo import demo_step
@@ -151,6 +158,7 @@ CHAPTERS = [
     ("02", "Tabular methods: Sarsa vs Q-learning on the cliff", chapter_02),
     ("03", "Deep Q-learning: DQN on CartPole", chapter_03),
     ("04", "Policy gradients: PPO on CartPole", chapter_04),
+    ("05", "Actor-critic: SAC on Pendulum", chapter_05),
     ("06", "Linear IRL: recovering a reward the expert is optimal for", chapter_06),
     ("08", "RL complexity: scoring and ranking the thesis' use cases", chapter_08),
     ("09", "Expert data: VIVE hand-eye calibration, true errors", chapter_09),

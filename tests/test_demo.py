@@ -24,6 +24,9 @@ def test_demo_runs_and_saves_figures(tmp_path):
     assert greedy >= 100  # chapter 03: a 12k-step DQN run is far above random play (~22); seed-sensitive, so no more
     final_ppo = float(re.search(r"PPO on CartPole-v1: final deterministic 10-episode evaluation ([\d.]+)", done.stdout).group(1))
     assert final_ppo >= 300  # chapter 04: 25k PPO steps (seeds 0-3 end at 395-500; random play ~22)
+    first, final = (float(x) for x in re.search(
+        r"deterministic return over 5 episodes: (-?\d+) after 500 steps, (-?\d+) \+-", done.stdout).groups())
+    assert final > -1000 and final > first + 200  # chapter 05: SAC beats a random policy (about -1200) by a margin
     # chapter 06: the recovered reward explains the expert and reproduces its path
     assert "expert optimal in all states: True" in done.stdout
     assert "greedy path under recovered reward = expert path: True" in done.stdout

@@ -1,0 +1,263 @@
+"""Deep Deterministic Policy Gradient (thesis §3.3.1, Algorithm 3; Lillicrap et al. 2015).
+
+DDPG is DQN for continuous actions. The critic ``Q(s, a)`` takes the action as an input and is
+trained by TD learning from a replay buffer against slowly moving *target* networks; the actor
+``mu(s)`` is trained to output the action the critic likes best, by following
+``grad_a Q(s, a) * grad_theta mu(s)`` (thesis Eq. 3.20, the deterministic policy gradient).
+
+The loop below follows Algorithm 3 line by line. The thesis's extracted listing is garbled; we number
+it 1-2 initialise, 3-4 loops, 5 act with noise, 6 step, 7 store, 8 sample, 9 target ``y_i``,
+10 critic loss, 11 actor gradient, 12 target update. Three details the listing leaves out, which any
+working implementation needs:
+
+* ``y_i = r_i + gamma (1 - terminated_i) Q'(s_{i+1}, mu'(s_{i+1}))``: no bootstrap from a terminal
+  state. A time limit (``truncated``) is not terminal, so we *do* bootstrap through it.
+* Line 5 reads ``mu(s | theta^Q)``; it is the actor's weights ``theta^mu``.
+* The first ``learning_starts`` steps use uniform random actions to fill the buffer.
+
+The helpers at the bottom (:func:`check_box_env`, :func:`evaluate_actor`, :class:`ACResult`) are
+shared with :mod:`irl_course.deep.sac` and :mod:`irl_course.deep.td3`.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import gymnasium as gym
+import numpy as np
+import torch
+from torch import nn
+
+from irl_course.deep.actor_critic_nets import ActorPolicy, DeterministicActor, QCritic, box_bounds, freeze
+from irl_course.deep.buffers import ReplayBuffer
+from irl_course.deep.nets import polyak_update
+from irl_course.deep.noise import make_noise
+from irl_course.utils.device import resolve_device
+from irl_course.utils.envs import make_env
+from irl_course.utils.progress import progress as progress_bar
+
+
+@dataclass
+class ACHistory:
+    """Per-episode, per-evaluation and per-logging-step records, as NumPy arrays."""
+
+    episode_steps: np.ndarray       # env step at which each training episode ended
+    episode_returns: np.ndarray     # its undiscounted return (with exploration)
+    eval_steps: np.ndarray          # env step of each deterministic evaluation
+    eval_mean: np.ndarray           # mean return of ``eval_episodes`` deterministic episodes
+    eval_std: np.ndarray
+    log_steps: np.ndarray           # env step of each logged update
+    critic_loss: np.ndarray
+    actor_loss: np.ndarray
+    alpha: np.ndarray               # SAC's temperature (0 for DDPG/TD3)
+    entropy: np.ndarray             # SAC: -mean log pi of the sampled actions (nan for DDPG/TD3)
+
+
+@dataclass
+class ACResult:
+    """What an actor-critic run learned: networks, a ``policy`` and the ``history``."""
+
+    algorithm: str
+    actor: nn.Module
+    critic: nn.Module
+    policy: ActorPolicy                     # deterministic; ``stochastic_policy`` samples
+    stochastic_policy: ActorPolicy
+    history: ACHistory
+    train_seconds: float                    # wall-clock of the training loop, without evaluations
+    cpu_seconds: float                      # CPU time of this process over the same loop (less noisy when shared)
+    total_steps: int
+    config: dict = field(default_factory=dict)
+    extra: dict = field(default_factory=dict)   # e.g. SAC v1's value network, target networks
+
+    @property
+    def steps_per_second(self) -> float:
+        return self.total_steps / max(self.train_seconds, 1e-9)
+
+
+def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
+         actor_hidden: Sequence[int] = (256, 256), critic_hidden: Sequence[int] = (256, 256),
+         activation: str = "relu", actor_lr: float = 1e-3, critic_lr: float = 1e-3,
+         gamma: float = 0.98, tau: float = 0.005, batch_size: int = 256, buffer_size: int = 100_000,
+         learning_starts: int = 1_000, noise: str = "gaussian", noise_sigma: float = 0.1,
+         eval_every: int = 1_000, eval_episodes: int = 10, log_every: int = 100,
+         device="auto", progress: bool | None = None) -> ACResult:
+    """Train DDPG on ``env`` (flat Box observations and a bounded Box action space).
+
+    ``noise`` is ``"gaussian"``, ``"ou"`` (Ornstein-Uhlenbeck, the thesis's choice) or ``"none"``, with
+    standard deviation ``noise_sigma`` in units of the action box's half-width. ``eval_every`` env steps
+    (0: never) the deterministic policy plays ``eval_episodes`` episodes on a copy of the env; those
+    steps are not counted in ``train_seconds``. One gradient step per env step after ``learning_starts``.
+    """
+    env = make_env(env)
+    obs_dim, act_dim, low, high = check_box_env(env, "ddpg")
+    device = resolve_device(device)
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+
+    # Algorithm 3, line 1: critic Q(s, a | theta^Q) and actor mu(s | theta^mu)
+    actor = DeterministicActor(obs_dim, low, high, actor_hidden, activation).to(device)
+    critic = QCritic(obs_dim, act_dim, critic_hidden, activation).to(device)
+    # line 2: target networks start as copies
+    actor_targ, critic_targ = copy.deepcopy(actor), copy.deepcopy(critic)
+    freeze(actor_targ), freeze(critic_targ)
+    actor_opt = make_adam(actor.parameters(), actor_lr)
+    critic_opt = make_adam(critic.parameters(), critic_lr)
+    buffer = ReplayBuffer(buffer_size, (obs_dim,), action_shape=(act_dim,), action_dtype=np.float32)
+    explore = make_noise(noise, (act_dim,), sigma=noise_sigma, seed=seed)
+    half = (high - low) / 2
+
+    def update() -> tuple[torch.Tensor, torch.Tensor]:
+        o, a, r, o2, not_done = to_tensors(buffer.sample(batch_size, rng), device)   # line 8
+        with torch.no_grad():                                                          # line 9
+            y = r + gamma * not_done * critic_targ(o2, actor_targ(o2))
+        critic_loss = ((critic(o, a) - y) ** 2).mean()                                 # line 10
+        critic_opt.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        critic_opt.step()
+        freeze(critic)            # line 11: the actor ascends Q; the critic's weights stay put (Eq. 3.20)
+        actor_loss = -critic(o, actor(o)).mean()
+        actor_opt.zero_grad(set_to_none=True)
+        actor_loss.backward()
+        actor_opt.step()
+        freeze(critic, False)
+        polyak_update(critic_targ, critic, tau)                                        # line 12
+        polyak_update(actor_targ, actor, tau)
+        return critic_loss.detach(), actor_loss.detach()
+
+    @torch.no_grad()
+    def act(obs: np.ndarray) -> np.ndarray:                                            # line 5
+        a = actor(torch.from_numpy(obs).to(device)).cpu().numpy()
+        return np.clip(a + half * explore(), low, high).astype(np.float32)
+
+    return run_off_policy(
+        "DDPG", env, seed=seed, total_steps=total_steps, learning_starts=learning_starts, buffer=buffer,
+        act=act, update=update, on_reset=explore.reset, actor=actor, critic=critic, eval_every=eval_every,
+        eval_episodes=eval_episodes, log_every=log_every, device=device, progress=progress,
+        config=dict(actor_hidden=tuple(actor_hidden), critic_hidden=tuple(critic_hidden), activation=activation,
+                    actor_lr=actor_lr, critic_lr=critic_lr, gamma=gamma, tau=tau, batch_size=batch_size,
+                    learning_starts=learning_starts, noise=noise, noise_sigma=noise_sigma, updates_per_step=1),
+        extra={"actor_target": actor_targ, "critic_target": critic_targ})
+
+
+# ----------------------------------------------------------------------------------------------------
+# Shared by DDPG, TD3 and SAC
+# ----------------------------------------------------------------------------------------------------
+
+def check_box_env(env: gym.Env, name: str) -> tuple[int, int, np.ndarray, np.ndarray]:
+    """``(obs_dim, act_dim, low, high)``; a clear error for anything else than Box -> Box."""
+    if isinstance(env.action_space, gym.spaces.Discrete):
+        raise ValueError(f"{name} needs a continuous (Box) action space, got {env.action_space}. "
+                         "For Discrete actions use irl_course.deep.dqn.dqn or irl_course.deep.ppo.ppo.")
+    if not isinstance(env.action_space, gym.spaces.Box) or len(env.action_space.shape) != 1:
+        raise ValueError(f"{name} needs a one-dimensional Box action space, got {env.action_space}")
+    if not isinstance(env.observation_space, gym.spaces.Box) or len(env.observation_space.shape) != 1:
+        raise ValueError(f"{name} needs a flat Box observation space, got {env.observation_space}")
+    low, high = box_bounds(env.action_space)
+    return env.observation_space.shape[0], env.action_space.shape[0], low, high
+
+
+def make_adam(params, lr: float) -> torch.optim.Adam:
+    # fused=True: one kernel for all parameters; on a CPU it is ~2.5x faster than the default and the
+    # foreach implementations at 256x256 (measured by ``python -m benchmarks ac adam``).
+    return torch.optim.Adam(params, lr=lr, fused=True)
+
+
+def to_tensors(batch, device) -> tuple[torch.Tensor, ...]:
+    """Replay batch -> ``(obs, actions, rewards, next_obs, 1 - terminated)`` float32 tensors."""
+    return (torch.from_numpy(batch.obs).to(device), torch.from_numpy(batch.actions).to(device),
+            torch.from_numpy(batch.rewards).to(device), torch.from_numpy(batch.next_obs).to(device),
+            torch.from_numpy(1.0 - batch.terminated.astype(np.float32)).to(device))
+
+
+def eval_env_copies(env: gym.Env, n: int) -> list[gym.Env]:
+    """``n`` fresh copies of ``env`` for evaluation (from its spec when it has one)."""
+    if env.spec is not None:
+        return [gym.make(env.spec) for _ in range(n)]
+    return [copy.deepcopy(env) for _ in range(n)]
+
+
+def evaluate_actor(actor: nn.Module, envs: list[gym.Env], *, seed: int, deterministic: bool = True,
+                   device="cpu") -> np.ndarray:
+    """Returns of one episode per env, all envs stepped in lockstep with one batched forward pass."""
+    policy = ActorPolicy(actor, deterministic=deterministic, device=device)
+    obs = np.stack([e.reset(seed=seed + i)[0] for i, e in enumerate(envs)]).astype(np.float32)
+    returns, done = np.zeros(len(envs)), np.zeros(len(envs), dtype=bool)
+    while not done.all():
+        actions = policy(obs)
+        for i, e in enumerate(envs):
+            if done[i]:
+                continue
+            o, r, term, trunc, _ = e.step(actions[i])
+            returns[i] += r
+            obs[i] = o
+            done[i] = term or trunc
+    return returns
+
+
+def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, learning_starts: int,
+                   buffer: ReplayBuffer, act, update, on_reset, actor: nn.Module, critic: nn.Module,
+                   eval_every: int, eval_episodes: int, log_every: int, device, progress,
+                   config: dict, extra: dict, logged=None) -> ACResult:
+    """The interaction loop shared by DDPG, TD3 and SAC (Algorithm 3, lines 3-7, then ``update``).
+
+    ``act(obs) -> action`` explores, ``update() -> (critic_loss, actor_loss)`` does one gradient step,
+    ``on_reset()`` runs at every episode start, ``logged()`` returns extra ``(alpha, entropy)``.
+    """
+    if total_steps < 1 or learning_starts < 0:
+        raise ValueError(f"need total_steps >= 1 and learning_starts >= 0, got {total_steps}, {learning_starts}")
+    env.action_space.seed(seed)
+    obs, _ = env.reset(seed=seed)
+    obs = np.asarray(obs, dtype=np.float32)
+    on_reset()
+    eval_envs = eval_env_copies(env, eval_episodes) if eval_every > 0 else []
+    ep_steps, ep_returns, ev_steps, ev_mean, ev_std = [], [], [], [], []
+    logs: dict[str, list] = {k: [] for k in ("step", "critic", "actor", "alpha", "entropy")}
+    ep_ret, train_time, eval_time = 0.0, 0.0, 0.0
+    bar = progress_bar(total=total_steps, desc=name, disable=None if progress is None else not progress)
+    start, cpu_start, eval_cpu = time.perf_counter(), time.process_time(), 0.0
+    for t in range(1, total_steps + 1):                                  # lines 3-4
+        a = env.action_space.sample() if t <= learning_starts else act(obs)
+        next_obs, r, terminated, truncated, _ = env.step(a)              # line 6
+        next_obs = np.asarray(next_obs, dtype=np.float32)
+        buffer.add(obs, a, r, next_obs, terminated)                      # line 7 (terminated only, not truncated)
+        ep_ret += float(r)
+        if terminated or truncated:
+            ep_steps.append(t), ep_returns.append(ep_ret)
+            bar.set_postfix(ret=ep_ret)
+            obs, _ = env.reset()
+            obs, ep_ret = np.asarray(obs, dtype=np.float32), 0.0
+            on_reset()
+        else:
+            obs = next_obs
+        if t > learning_starts:
+            critic_loss, actor_loss = update()
+            if t % log_every == 0:
+                logs["step"].append(t), logs["critic"].append(critic_loss.item())
+                logs["actor"].append(actor_loss.item())
+                alpha, entropy = logged() if logged is not None else (0.0, float("nan"))
+                logs["alpha"].append(alpha), logs["entropy"].append(entropy)
+        if eval_every > 0 and (t % eval_every == 0 or t == total_steps):
+            e0, c0 = time.perf_counter(), time.process_time()
+            returns = evaluate_actor(actor, eval_envs, seed=10_000, device=device)
+            ev_steps.append(t), ev_mean.append(returns.mean()), ev_std.append(returns.std())
+            eval_time, eval_cpu = eval_time + time.perf_counter() - e0, eval_cpu + time.process_time() - c0
+        bar.update(1)
+    bar.close()
+    train_time = time.perf_counter() - start - eval_time
+    cpu_time = time.process_time() - cpu_start - eval_cpu
+    history = ACHistory(np.array(ep_steps), np.array(ep_returns), np.array(ev_steps), np.array(ev_mean),
+                        np.array(ev_std), np.array(logs["step"]), np.array(logs["critic"]),
+                        np.array(logs["actor"]), np.array(logs["alpha"]), np.array(logs["entropy"]))
+    return ACResult(name, actor, critic, ActorPolicy(actor, deterministic=True, device=device),
+                    ActorPolicy(actor, deterministic=False, device=device), history, train_time, cpu_time, total_steps,
+                    config, extra)
+
+
+def first_step_reaching(history: ACHistory, threshold: float) -> int | None:
+    """The first evaluation step whose mean return is ``>= threshold`` (None if never)."""
+    hits = np.flatnonzero(history.eval_mean >= threshold)
+    return int(history.eval_steps[hits[0]]) if hits.size else None
+

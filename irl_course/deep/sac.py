@@ -1,0 +1,208 @@
+"""Soft Actor-Critic (thesis §3.3.2, Eq. 3.21-3.24; Haarnoja et al. 2018a, 2018b).
+
+SAC maximises reward *plus* the policy's entropy (thesis Eq. 3.21),
+``J(pi) = sum_t E[R_t + alpha H(pi(.|s_t))]``, so the policy stays as random as the rewards allow.
+Its actor is a tanh-squashed Gaussian (:class:`~irl_course.deep.actor_critic_nets.SquashedGaussianActor`).
+
+Two forms, chosen with ``variant``:
+
+``"v1"`` (Haarnoja et al. 2018a, the form the thesis presents): a separate state-value network ``V``
+and its Polyak-averaged target ``V'``, with the squared errors of
+
+* Eq. 3.22: ``V(s) ~ min_k Q_k(s, a~) - alpha log pi(a~|s)``, ``a~ ~ pi(.|s)`` fresh from the policy,
+* Eq. 3.23: ``Q_k(s, a) ~ r + gamma (1 - terminated) V'(s')``,
+* Eq. 3.24: minimise ``KL(pi(.|s) || exp(Q(s, .) / alpha) / Z(s))``, i.e. ``E[alpha log pi(a~|s) - Q(s, a~)]``.
+
+The thesis's equations are written loosely: Eq. 3.22/3.23 are residuals, not objectives (the loss is
+their mean square), Eq. 3.23 has the wrong sign on ``R_t`` and omits ``gamma`` and the target network,
+and Eq. 3.22 uses the replayed ``a_t`` where the paper draws a fresh action from the current policy.
+We implement the paper; ``alpha`` is fixed in v1 (the paper used a reward scale instead, 1/alpha).
+
+``"v2"`` (Haarnoja et al. 2018b, the form in use today): no ``V``; twin Q-networks with target
+copies, the target ``y = r + gamma (1 - terminated) (min_k Q'_k(s', a') - alpha log pi(a'|s'))``,
+``a' ~ pi(.|s')``, and a learned temperature: ``alpha`` is tuned so that the policy's entropy stays near
+``target_entropy`` by minimising ``-log(alpha) (log pi(a~|s) + target_entropy)``.
+
+Both variants evaluate the twin critics as one batched module (:class:`EnsembleQ`).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from typing import Sequence
+
+import numpy as np
+import torch
+
+from irl_course.deep.actor_critic_nets import EnsembleQ, SquashedGaussianActor, ValueNet, freeze
+from irl_course.deep.buffers import ReplayBuffer
+from irl_course.deep.ddpg import ACResult, check_box_env, make_adam, run_off_policy, to_tensors
+from irl_course.deep.nets import polyak_update
+from irl_course.utils.device import resolve_device
+from irl_course.utils.envs import make_env
+
+
+def default_target_entropy(low: np.ndarray, high: np.ndarray) -> float:
+    """``-dim(A)`` in the normalised [-1, 1] action box (Haarnoja et al. 2018b), in env units.
+
+    Our log-probabilities are densities of the *env-scale* action, which adds ``-sum log h`` to
+    them (``h`` the half-widths); the heuristic target is shifted by the same amount.
+    """
+    half = (np.asarray(high) - np.asarray(low)) / 2
+    return float(-half.size + np.log(half).sum())
+
+
+def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
+        hidden: Sequence[int] = (256, 256), activation: str = "relu", lr: float = 1e-3,
+        gamma: float = 0.99, tau: float = 0.005, batch_size: int = 256, buffer_size: int = 100_000,
+        learning_starts: int = 100, alpha: float | str | None = None, target_entropy: float | None = None,
+        n_critics: int = 2, eval_every: int = 1_000, eval_episodes: int = 10, log_every: int = 100,
+        device="auto", progress: bool | None = None) -> ACResult:
+    """Train SAC on ``env`` (flat Box observations, bounded Box actions).
+
+    ``alpha``: ``"auto"`` (learned; the default of v2), or a fixed number (the default of v1 is 0.2;
+    ``alpha=0`` removes the entropy term). ``n_critics`` Q-networks (2: the clipped double-Q min).
+    One gradient step per env step after ``learning_starts`` uniform-random steps.
+    """
+    if variant not in ("v1", "v2"):
+        raise ValueError(f"variant must be 'v1' (state-value network) or 'v2' (twin Q + learned alpha), got {variant!r}")
+    if alpha is None:
+        alpha = "auto" if variant == "v2" else 0.2
+    if not (alpha == "auto" or (isinstance(alpha, (int, float)) and alpha >= 0)):
+        raise ValueError(f"alpha must be 'auto' or a non-negative number, got {alpha!r}")
+    env = make_env(env)
+    obs_dim, act_dim, low, high = check_box_env(env, "sac")
+    device = resolve_device(device)
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+
+    actor = SquashedGaussianActor(obs_dim, low, high, hidden, activation).to(device)
+    critic = EnsembleQ(obs_dim, act_dim, hidden, n_critics, activation).to(device)
+    actor_opt = make_adam(actor.parameters(), lr)
+    critic_opt = make_adam(critic.parameters(), lr)
+    buffer = ReplayBuffer(buffer_size, (obs_dim,), action_shape=(act_dim,), action_dtype=np.float32)
+
+    learn_alpha = alpha == "auto"
+    target_entropy = default_target_entropy(low, high) if target_entropy is None else float(target_entropy)
+    log_alpha = torch.zeros((), device=device, requires_grad=learn_alpha)   # alpha starts at 1
+    if not learn_alpha:
+        with torch.no_grad():
+            log_alpha.fill_(math.log(alpha) if alpha > 0 else -math.inf)
+    alpha_opt = make_adam([log_alpha], lr) if learn_alpha else None
+    last = {"alpha": log_alpha.detach(), "entropy": float("nan")}
+    extra: dict = {"log_alpha": log_alpha}
+
+    def step(opt, loss) -> None:
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+
+    def actor_and_alpha(o):
+        """Eq. 3.24 (both variants): minimise E[alpha log pi(a~|s) - min_k Q_k(s, a~)]; then alpha."""
+        a_pi, logp = actor(o)
+        freeze(critic)
+        q_pi = critic(o, a_pi).min(0).values
+        freeze(critic, False)
+        alpha_now = log_alpha.exp().detach()
+        actor_loss = (alpha_now * logp - q_pi).mean()
+        step(actor_opt, actor_loss)
+        if learn_alpha:   # temperature loss: raise alpha when the entropy -log pi is below the target
+            alpha_loss = -(log_alpha * (logp.detach() + target_entropy)).mean()
+            step(alpha_opt, alpha_loss)
+        last["alpha"], last["entropy"] = log_alpha.detach(), logp.detach()
+        return actor_loss, a_pi.detach(), logp.detach(), q_pi.detach()
+
+    if variant == "v2":
+        critic_targ = copy.deepcopy(critic)
+        freeze(critic_targ)
+        extra["critic_target"] = critic_targ
+
+        def update():
+            o, a, r, o2, not_done = to_tensors(buffer.sample(batch_size, rng), device)
+            with torch.no_grad():   # soft TD target from the twin target critics
+                a2, logp2 = actor(o2)
+                soft_q = critic_targ(o2, a2).min(0).values - log_alpha.exp() * logp2
+                y = r + gamma * not_done * soft_q
+            critic_loss = ((critic(o, a) - y) ** 2).mean(1).sum()   # sum over the critics of their MSE
+            step(critic_opt, critic_loss)
+            actor_loss, *_ = actor_and_alpha(o)
+            polyak_update(critic_targ, critic, tau)
+            return critic_loss.detach(), actor_loss.detach()
+    else:
+        value = ValueNet(obs_dim, hidden, activation).to(device)
+        value_targ = copy.deepcopy(value)
+        freeze(value_targ)
+        value_opt = make_adam(value.parameters(), lr)
+        extra.update(value=value, value_target=value_targ)
+
+        def update():
+            o, a, r, o2, not_done = to_tensors(buffer.sample(batch_size, rng), device)
+            with torch.no_grad():                                   # Eq. 3.23 target
+                y = r + gamma * not_done * value_targ(o2)
+            critic_loss = ((critic(o, a) - y) ** 2).mean(1).sum()
+            step(critic_opt, critic_loss)
+            actor_loss, _, logp, q_pi = actor_and_alpha(o)
+            v_target = q_pi - log_alpha.exp().detach() * logp       # Eq. 3.22 target
+            value_loss = ((value(o) - v_target) ** 2).mean()
+            step(value_opt, value_loss)
+            polyak_update(value_targ, value, tau)
+            return critic_loss.detach(), actor_loss.detach()
+
+    @torch.no_grad()
+    def act(obs: np.ndarray) -> np.ndarray:
+        a, _ = actor(torch.from_numpy(obs).to(device), with_log_prob=False)
+        return a.cpu().numpy()
+
+    def logged() -> tuple[float, float]:
+        return float(last["alpha"].exp()) if torch.is_tensor(last["alpha"]) else last["alpha"], \
+            float(-last["entropy"].mean()) if torch.is_tensor(last["entropy"]) else last["entropy"]
+
+    return run_off_policy(
+        f"SAC-{variant}", env, seed=seed, total_steps=total_steps, learning_starts=learning_starts, buffer=buffer,
+        act=act, update=update, on_reset=lambda: None, actor=actor, critic=critic, eval_every=eval_every,
+        eval_episodes=eval_episodes, log_every=log_every, device=device, progress=progress, logged=logged,
+        config=dict(variant=variant, hidden=tuple(hidden), activation=activation, lr=lr, gamma=gamma, tau=tau,
+                    batch_size=batch_size, learning_starts=learning_starts, alpha=alpha,
+                    target_entropy=target_entropy, n_critics=n_critics, updates_per_step=1),
+        extra=extra)
+
+
+def demo_step(seed: int = 0) -> None:
+    """A short SAC run on Pendulum-v1 (chapter 05): print its deterministic return; save the curve."""
+    import matplotlib.pyplot as plt
+
+    from irl_course.utils import plotting
+
+    torch.set_num_threads(1)
+    steps = 2_500   # small networks and batches so that the demo stays within ~10 CPU-seconds
+    result = sac("Pendulum-v1", total_steps=steps, seed=seed, hidden=(64, 64), lr=3e-3, batch_size=64,
+                 eval_every=500, eval_episodes=5, progress=False)
+    h = result.history
+    print(f"SAC (v2) on Pendulum-v1: {steps} env steps in {result.train_seconds:.1f} s "
+          f"({result.steps_per_second:.0f} steps/s, 64x64, batch 64, 1 gradient step per env step)")
+    print(f"deterministic return over 5 episodes: {h.eval_mean[0]:.0f} after 500 steps, "
+          f"{h.eval_mean[-1]:.0f} +- {h.eval_std[-1]:.0f} after {steps} (random policy about -1200; solved >= -200)")
+    plotting.use_style()
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    ax.plot(h.episode_steps, h.episode_returns, ".", alpha=0.6, label="training episode")
+    ax.errorbar(h.eval_steps, h.eval_mean, h.eval_std, marker="o", label="deterministic evaluation")
+    ax.set(xlabel="environment step (-)", ylabel="episode return (-)", title="SAC on Pendulum-v1")
+    ax.legend()
+    plotting.save_figure(fig, "ch05_sac_pendulum")
+    plt.close(fig)
+
+
+def pretrained_pendulum_actor() -> SquashedGaussianActor:
+    """The SAC (v2) Pendulum-v1 actor shipped in ``irl_course/data/sac_pendulum_actor.npz``.
+
+    Regenerate it with ``python benchmarks/make_ac_curves.py``; loaded without pickle.
+    """
+    from pathlib import Path
+
+    from irl_course.deep.actor_critic_nets import load_state_npz
+
+    state, meta = load_state_npz(Path(__file__).resolve().parents[1] / "data" / "sac_pendulum_actor.npz")
+    actor = SquashedGaussianActor(int(meta["obs_dim"]), meta["low"], meta["high"], tuple(int(h) for h in meta["hidden"]))
+    actor.load_state_dict(state)
+    return actor.eval()

@@ -1,0 +1,94 @@
+"""Twin Delayed DDPG (TD3; Fujimoto et al. 2018): DDPG with three fixes for Q overestimation.
+
+Not in the thesis; a small extension of :mod:`irl_course.deep.ddpg` (read that first). Changes to
+Algorithm 3:
+
+1. **Twin critics** (line 9): ``y = r + gamma (1 - terminated) min_k Q'_k(s', a')``, the smaller of two
+   target critics, which counters the upward bias of maximising a noisy critic.
+2. **Target policy smoothing** (line 9): ``a' = clip(mu'(s') + clip(eps, -c, c), low, high)``,
+   ``eps ~ N(0, sigma_target^2)``, so the target does not exploit narrow peaks of Q'.
+3. **Delayed updates** (lines 11-12): the actor and all targets are updated only every
+   ``policy_delay`` critic steps; the actor follows ``Q_1`` only.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Sequence
+
+import numpy as np
+import torch
+
+from irl_course.deep.actor_critic_nets import DeterministicActor, EnsembleQ, freeze
+from irl_course.deep.buffers import ReplayBuffer
+from irl_course.deep.ddpg import ACResult, check_box_env, make_adam, run_off_policy, to_tensors
+from irl_course.deep.nets import polyak_update
+from irl_course.deep.noise import make_noise
+from irl_course.utils.device import resolve_device
+from irl_course.utils.envs import make_env
+
+
+def td3(env, *, total_steps: int = 15_000, seed: int = 0, hidden: Sequence[int] = (256, 256),
+        activation: str = "relu", lr: float = 1e-3, gamma: float = 0.98, tau: float = 0.005,
+        batch_size: int = 256, buffer_size: int = 100_000, learning_starts: int = 1_000,
+        noise: str = "gaussian", noise_sigma: float = 0.1, target_noise: float = 0.2, target_noise_clip: float = 0.5,
+        policy_delay: int = 2, eval_every: int = 1_000, eval_episodes: int = 10, log_every: int = 100,
+        device="auto", progress: bool | None = None) -> ACResult:
+    """Train TD3 on ``env``; noises are in units of the action box's half-width (as in :func:`ddpg`)."""
+    if policy_delay < 1:
+        raise ValueError(f"policy_delay must be at least 1, got {policy_delay}")
+    env = make_env(env)
+    obs_dim, act_dim, low, high = check_box_env(env, "td3")
+    device = resolve_device(device)
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+
+    actor = DeterministicActor(obs_dim, low, high, hidden, activation).to(device)
+    critic = EnsembleQ(obs_dim, act_dim, hidden, 2, activation).to(device)
+    actor_targ, critic_targ = copy.deepcopy(actor), copy.deepcopy(critic)
+    freeze(actor_targ), freeze(critic_targ)
+    actor_opt, critic_opt = make_adam(actor.parameters(), lr), make_adam(critic.parameters(), lr)
+    buffer = ReplayBuffer(buffer_size, (obs_dim,), action_shape=(act_dim,), action_dtype=np.float32)
+    explore = make_noise(noise, (act_dim,), sigma=noise_sigma, seed=seed)
+    half = (high - low) / 2
+    half_t = torch.as_tensor(half, dtype=torch.float32, device=device)
+    low_t = torch.as_tensor(low, dtype=torch.float32, device=device)
+    high_t = torch.as_tensor(high, dtype=torch.float32, device=device)
+    state = {"updates": 0, "actor_loss": torch.zeros(())}
+
+    def update():
+        o, a, r, o2, not_done = to_tensors(buffer.sample(batch_size, rng), device)
+        with torch.no_grad():
+            eps = (torch.randn_like(a) * target_noise).clamp(-target_noise_clip, target_noise_clip)
+            a2 = torch.max(torch.min(actor_targ(o2) + half_t * eps, high_t), low_t)      # fix 2
+            y = r + gamma * not_done * critic_targ(o2, a2).min(0).values               # fix 1
+        critic_loss = ((critic(o, a) - y) ** 2).mean(1).sum()
+        critic_opt.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        critic_opt.step()
+        state["updates"] += 1
+        if state["updates"] % policy_delay == 0:                                          # fix 3
+            freeze(critic)
+            actor_loss = -critic(o, actor(o))[0].mean()
+            actor_opt.zero_grad(set_to_none=True)
+            actor_loss.backward()
+            actor_opt.step()
+            freeze(critic, False)
+            polyak_update(critic_targ, critic, tau)
+            polyak_update(actor_targ, actor, tau)
+            state["actor_loss"] = actor_loss.detach()
+        return critic_loss.detach(), state["actor_loss"]
+
+    @torch.no_grad()
+    def act(obs: np.ndarray) -> np.ndarray:
+        a = actor(torch.from_numpy(obs).to(device)).cpu().numpy()
+        return np.clip(a + half * explore(), low, high).astype(np.float32)
+
+    return run_off_policy(
+        "TD3", env, seed=seed, total_steps=total_steps, learning_starts=learning_starts, buffer=buffer, act=act,
+        update=update, on_reset=explore.reset, actor=actor, critic=critic, eval_every=eval_every,
+        eval_episodes=eval_episodes, log_every=log_every, device=device, progress=progress,
+        config=dict(hidden=tuple(hidden), activation=activation, lr=lr, gamma=gamma, tau=tau, batch_size=batch_size,
+                    learning_starts=learning_starts, noise=noise, noise_sigma=noise_sigma, target_noise=target_noise,
+                    target_noise_clip=target_noise_clip, policy_delay=policy_delay, updates_per_step=1),
+        extra={"actor_target": actor_targ, "critic_target": critic_targ})
