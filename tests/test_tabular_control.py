@@ -60,9 +60,10 @@ def test_mc_prediction_matches_the_model():
     _, policy = value_iteration(mdp)
     Q_true = bellman_backup(mdp, policy_evaluation(mdp, policy))
     for first_visit in (True, False):
-        Q = mc_prediction("FrozenLake-v1", policy, episodes=3000, gamma=0.9, first_visit=first_visit, seed=0)
+        no_limit = lambda: gym.make("FrozenLake-v1", max_episode_steps=10_000)  # noqa: E731 - no truncation bias
+        Q = mc_prediction(no_limit, policy, episodes=3000, gamma=0.9, first_visit=first_visit, seed=0)
         s0, a0 = 0, policy[0]
-        assert Q[s0, a0] == pytest.approx(Q_true[s0, a0], abs=0.03)
+        assert Q[s0, a0] == pytest.approx(Q_true[s0, a0], abs=0.02)
 
 
 @pytest.mark.parametrize("fn", CONTROL + [monte_carlo_control])
