@@ -145,3 +145,20 @@ def test_prioritized_buffer_weights_and_priority_updates():
     np.testing.assert_allclose(w0, 1.0)                      # beta = 0: no importance correction
     buf.add([9], 0, 0.0, [9], False)                         # new transitions get the maximal priority
     assert buf.tree.priorities[4] == pytest.approx(7.0)
+
+
+def test_sum_tree_never_samples_a_padding_leaf():
+    # Capacity 7 pads the tree to 8 leaves. Draws at the very top of [0, total) are where round-off can
+    # walk into the padding leaf 7; every returned slot must still be a real, non-empty one.
+    from irl_course.deep.prioritized_replay import SumTree
+
+    class TopOfRange:  # an "rng" whose uniforms are the largest float below 1
+        def random(self, n):
+            return np.full(n, np.nextafter(1.0, 0.0))
+
+    rng = np.random.default_rng(0)
+    for _ in range(2000):
+        tree = SumTree(7)
+        tree.update(np.arange(7), rng.random(7) * 10.0 ** rng.integers(-3, 3, size=7))
+        slots = tree.sample(1, TopOfRange())
+        assert 0 <= slots[0] < 7 and tree.priorities[slots[0]] > 0

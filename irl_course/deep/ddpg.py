@@ -87,7 +87,9 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
     """Train DDPG on ``env`` (flat Box observations and a bounded Box action space).
 
     ``noise`` is ``"gaussian"``, ``"ou"`` (Ornstein-Uhlenbeck, the thesis's choice) or ``"none"``, with
-    standard deviation ``noise_sigma`` in units of the action box's half-width. ``eval_every`` env steps
+    ``noise_sigma`` in units of the action box's half-width: the standard deviation of Gaussian noise, or
+    the per-step sigma of the OU process (whose stationary standard deviation is sigma / sqrt(2 theta),
+    about 1.8 sigma for theta = 0.15). ``eval_every`` env steps
     (0: never) the deterministic policy plays ``eval_episodes`` episodes on a copy of the env; those
     steps are not counted in ``train_seconds``. One gradient step per env step after ``learning_starts``.
     """
@@ -161,8 +163,13 @@ def check_box_env(env: gym.Env, name: str) -> tuple[int, int, np.ndarray, np.nda
 
 def make_adam(params, lr: float) -> torch.optim.Adam:
     # fused=True: one kernel for all parameters; on a CPU it is ~2.5x faster than the default and the
-    # foreach implementations at 256x256 (measured by ``python -m benchmarks ac adam``).
-    return torch.optim.Adam(params, lr=lr, fused=True)
+    # foreach implementations at 256x256 (measured by ``python -m benchmarks ac adam``). Older torch
+    # releases have no fused CPU kernel: fall back to the default then.
+    params = list(params)
+    try:
+        return torch.optim.Adam(params, lr=lr, fused=True)
+    except (RuntimeError, TypeError, ValueError):
+        return torch.optim.Adam(params, lr=lr)
 
 
 def to_tensors(batch, device) -> tuple[torch.Tensor, ...]:

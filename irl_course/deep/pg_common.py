@@ -185,7 +185,9 @@ class Evaluator:
         self.next_at, self.steps, self.returns, self.seconds = int(every), [], [], 0.0
 
     def maybe(self, step: int, policy: Callable, *, force: bool = False) -> None:
-        if self.env is None or (step < self.next_at and not force):
+        """Evaluate when ``step`` has reached the next evaluation point (or always with ``force``,
+        unless this very step was already evaluated)."""
+        if self.env is None or (step < self.next_at and not force) or (self.steps and self.steps[-1] == step):
             return
         start = time.perf_counter()
         returns = evaluate(self.env, policy, episodes=self.episodes, seed=self.seed + 10_000)

@@ -87,8 +87,9 @@ class SumTree:
             raise ValueError("cannot sample from a sum tree whose priorities are all zero")
         u = (np.arange(batch_size) + rng.random(batch_size)) * (total / batch_size)
         slots = self.find(np.minimum(u, np.nextafter(total, 0)))
-        # Round-off can land on an empty leaf at the very end; step back to the last non-empty slot.
-        empty = self.priorities[np.minimum(slots, self.capacity - 1)] <= 0
+        # Round-off can land on an empty leaf at the very end, or on a padding leaf past the capacity
+        # (the tree has a power-of-two number of leaves); step back to the last non-empty slot.
+        empty = (slots >= self.capacity) | (self.priorities[np.minimum(slots, self.capacity - 1)] <= 0)
         if np.any(empty):
             last = int(np.flatnonzero(self.priorities > 0)[-1])
             slots = np.where(empty, last, slots)

@@ -90,6 +90,7 @@ def vpg(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
         evaluator.maybe(collector.total_steps, policy)
         start += evaluator.seconds - eval_start
     train_seconds = time.perf_counter() - start
+    evaluator.maybe(collector.total_steps, policy, force=True)  # always judge the final policy too
     envs.close()
     return PolicyGradientResult(policy=policy, actor=actor, critic=critic, obs_normalizer=collector.obs_normalizer,
                                 history=finish_history(logs, collector, evaluator), train_seconds=train_seconds,

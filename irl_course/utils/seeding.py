@@ -1,8 +1,9 @@
 """Seeding: one call for the global generators, explicit generators everywhere else.
 
 ``seed_everything(seed)`` seeds Python's ``random``, NumPy's legacy global generator and torch (if it
-is installed). The course's own code never relies on those globals: every entry point takes a
-``seed`` and builds its own ``numpy.random.Generator``. Gymnasium environments are seeded through
+is installed). The course's own code does not rely on Python's or NumPy's globals: every entry point
+takes a ``seed`` and builds its own ``numpy.random.Generator``. The deep entry points also call
+``torch.manual_seed(seed)``, which resets torch's global generator as a side effect. Gymnasium environments are seeded through
 their API, once, at the first reset::
 
     rng = np.random.default_rng(seed)
