@@ -258,3 +258,9 @@ def test_vpg_reward_to_go_without_baseline_uses_the_returns():
     result = vpg("CartPole-v1", total_steps=512, n_envs=2, n_steps=128, advantage="reward_to_go", baseline=False,
                  seed=0, progress=False)
     assert len(result.history["steps"]) == 2 and np.all(np.isfinite(result.history["grad_norm"]))
+    with_baseline = vpg("CartPole-v1", total_steps=512, n_envs=2, n_steps=128, advantage="reward_to_go",
+                        baseline=True, seed=0, progress=False)
+    # same seed, same first rollout: only the weights of the log-probabilities differ, so the losses must
+    assert result.history["policy_loss"][0] != pytest.approx(with_baseline.history["policy_loss"][0])
+    with pytest.raises(ValueError, match="baseline=False"):
+        vpg("CartPole-v1", total_steps=512, baseline=False, advantage="gae", progress=False)

@@ -42,6 +42,9 @@ def vpg(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
     check_positive(total_steps=total_steps, n_envs=n_envs, n_steps=n_steps, pi_lr=pi_lr, vf_lr=vf_lr)
     if advantage not in ("gae", "reward_to_go"):
         raise ValueError(f"advantage must be 'gae' or 'reward_to_go', got {advantage!r}")
+    if not baseline and advantage != "reward_to_go":
+        raise ValueError("baseline=False weights log-probabilities by the reward-to-go itself: use "
+                         "advantage='reward_to_go' (GAE's returns are built from the critic, a baseline in disguise)")
     device = resolve_device(device)
     torch.manual_seed(seed)
     envs = make_vector_env(env, n_envs, algorithm="vpg")
@@ -64,8 +67,8 @@ def vpg(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
                    estimator=advantage)                                                 # lines 3-4
         data = buf.tensors(device)
         adv = data["advantages"] if baseline else data["returns"]  # no baseline: A_t = R_t
-        if normalize_advantages:
-            adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+        if normalize_advantages:  # without a baseline only rescale: centring would subtract mean(R), a baseline
+            adv = (adv - adv.mean()) / (adv.std() + 1e-8) if baseline else adv / (adv.std() + 1e-8)
 
         dist = actor(data["obs"])                                                       # line 5
         log_probs = dist.log_prob(data["actions"])
