@@ -117,6 +117,13 @@ def chapter_06(seed: int) -> None:
     demo_step(seed)
 
 
+def chapter_07(seed: int) -> None:
+    """Behaviour cloning from the shipped CartPole expert."""
+    from irl_course.irl.bc import demo_step
+
+    demo_step(seed)
+
+
 def chapter_08(seed: int) -> None:
     """The RLC scores of the thesis' 15 use cases (chapter 4): the top of the ranking and the overview."""
     import matplotlib.pyplot as plt
@@ -160,6 +167,7 @@ CHAPTERS = [
     ("04", "Policy gradients: PPO on CartPole", chapter_04),
     ("05", "Actor-critic: SAC on Pendulum", chapter_05),
     ("06", "Linear IRL: recovering a reward the expert is optimal for", chapter_06),
+    ("07", "Imitation: behaviour cloning from expert trajectories", chapter_07),
     ("08", "RL complexity: scoring and ranking the thesis' use cases", chapter_08),
     ("09", "Expert data: VIVE hand-eye calibration, true errors", chapter_09),
     ("10", "Simulation environments: TCP simulation, PyBullet UR5, pymunk rack", chapter_10),

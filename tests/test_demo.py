@@ -31,6 +31,9 @@ def test_demo_runs_and_saves_figures(tmp_path):
     assert "expert optimal in all states: True" in done.stdout
     assert "greedy path under recovered reward = expert path: True" in done.stdout
     assert "check_env: 5/5 irl_course envs pass" in done.stdout  # chapter 10
+    expert, bc10 = (float(x) for x in re.search(
+        r"BC on CartPole-v1: expert return ([\d.]+).*BC\(10 traj\) return ([\d.]+)", done.stdout).groups())
+    assert bc10 >= 0.9 * expert  # chapter 07: cloning 10 expert trajectories recovers the expert
     # chapter 09: 12 noisy poses calibrate X to within a few millimetres of the truth
     mm, deg = (float(x) for x in re.search(r"true error of X: ([\d.]+) mm, ([\d.]+) deg", done.stdout).groups())
     assert mm < 5.0 and deg < 0.5

@@ -1,0 +1,72 @@
+import numpy as np
+import pytest
+
+from irl_course.irl.bc import (
+    bc_loss,
+    behaviour_cloning,
+    first_episodes,
+    state_action_pairs,
+)
+from irl_course.irl.demonstrations import Trajectories
+from irl_course.irl.experts import load_expert
+from irl_course.utils.envs import evaluate
+
+
+def test_shipped_experts_load_and_are_experts():
+    cart = load_expert("cartpole")
+    assert cart.n_episodes == 25 and cart.observations.dtype == np.float32
+    assert cart.rewards.sum() / cart.n_episodes >= 475
+    pend = load_expert("pendulum")
+    assert pend.n_episodes == 25 and np.all(pend.lengths == 200)
+    assert pend.rewards.sum() / pend.n_episodes > -250  # a random policy scores about -1200
+    with pytest.raises(ValueError, match="unknown expert"):
+        load_expert("mountaincar")
+
+
+def test_bc_cartpole_from_10_trajectories_reaches_90_percent_of_expert():
+    expert = load_expert("cartpole")
+    expert_return = expert.rewards.sum() / expert.n_episodes
+    result = behaviour_cloning(first_episodes(expert, 10), "CartPole-v1", epochs=30, seed=0, progress=False)
+    returns = evaluate("CartPole-v1", result.policy, episodes=10, seed=123)
+    assert returns.mean() >= 0.9 * expert_return
+    assert result.history["loss"][-1] < result.history["loss"][0]
+
+
+def test_bc_pendulum_gaussian_nll_beats_random():
+    expert = load_expert("pendulum")
+    result = behaviour_cloning(first_episodes(expert, 10), "Pendulum-v1", epochs=40, seed=0, progress=False)
+    a = result.policy(expert.observations[0])
+    assert a.shape == (1,) and a.dtype == np.float32
+    returns = evaluate("Pendulum-v1", result.policy, episodes=5, seed=123)
+    assert returns.mean() > -600  # random ~ -1200, expert ~ -140
+
+
+def test_bc_loss_matches_hand_computation():
+    import torch
+
+    logits = torch.tensor([[0.0, np.log(3.0)]])
+    assert bc_loss(logits, torch.tensor([1])).item() == pytest.approx(-np.log(0.75))
+    mean, a, log_std = torch.tensor([[0.0]]), torch.tensor([[1.0]]), torch.tensor([0.0])
+    assert bc_loss(mean, a, log_std).item() == pytest.approx(0.5 + 0.5 * np.log(2 * np.pi))
+
+
+def test_state_action_pairs_drop_last_observation():
+    traj = Trajectories.from_episodes([np.arange(3.0)[:, None], np.arange(10.0, 12.0)[:, None]], [[0, 1], [1]])
+    obs, act = state_action_pairs(traj)
+    assert obs[:, 0].tolist() == [0.0, 1.0, 10.0] and act.tolist() == [0, 1, 1]
+
+
+def test_bc_clear_errors():
+    empty = Trajectories(np.zeros((1, 4), np.float32), np.zeros(0, np.int64), np.array([0]))
+    with pytest.raises(ValueError, match="no \\(state, action\\) pairs"):
+        behaviour_cloning(empty, "CartPole-v1", epochs=1)
+    wrong_obs = Trajectories.from_episodes([np.zeros((3, 3))], [[0, 1]])
+    with pytest.raises(ValueError, match="observations have shape"):
+        behaviour_cloning(wrong_obs, "CartPole-v1", epochs=1)
+    wrong_act = Trajectories.from_episodes([np.zeros((3, 4))], [[0, 5]])
+    with pytest.raises(ValueError, match="outside"):
+        behaviour_cloning(wrong_act, "CartPole-v1", epochs=1)
+    with pytest.raises(ValueError, match="actions have shape"):
+        behaviour_cloning(Trajectories.from_episodes([np.zeros((3, 3))], [np.zeros((2, 2))]), "Pendulum-v1", epochs=1)
+    with pytest.raises(TypeError, match="Trajectories"):
+        behaviour_cloning({"obs": 1}, "CartPole-v1", epochs=1)

@@ -1,0 +1,82 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from gymnasium.utils.env_checker import check_env
+
+from irl_course.irl.bc import first_episodes
+from irl_course.irl.experts import load_expert
+from irl_course.irl.gail import (
+    discriminator_input,
+    discriminator_loss,
+    gail,
+    reward_from_logits,
+)
+from irl_course.irl.wrappers import FixedHorizon, fixed_horizon
+from irl_course.utils.envs import evaluate
+
+
+def test_fixed_horizon_passes_check_env_and_freezes_after_termination():
+    env = fixed_horizon("CartPole-v1", 50)()
+    check_env(env, skip_render_check=True)
+    env = FixedHorizon(gym.make("CartPole-v1"), 50)
+    obs, _ = env.reset(seed=0)
+    steps, absorbing, frozen, total = 0, 0, None, 0.0
+    truncated = False
+    while not truncated:
+        obs, reward, terminated, truncated, info = env.step(0)  # always push left: falls in ~10 steps
+        assert not terminated
+        steps += 1
+        total += reward
+        if info["absorbing"]:
+            absorbing += 1
+            assert reward == 0.0 and np.array_equal(obs, frozen)
+        frozen = obs
+    assert steps == 50 and absorbing > 30 and total == 50 - absorbing
+    with pytest.raises(ValueError, match="horizon"):
+        FixedHorizon(gym.make("CartPole-v1"), 0)
+
+
+def test_gail_reward_is_positive_and_matches_hand_computation():
+    d = 0.8  # D(s, a)
+    logit = np.log(d / (1 - d))
+    assert reward_from_logits(torch.tensor([logit])).item() == pytest.approx(-np.log(1 - d), rel=1e-5)
+    assert reward_from_logits(torch.tensor([logit]), "log_d").item() == pytest.approx(np.log(d), rel=1e-5)
+    assert reward_from_logits(torch.tensor([logit]), "airl").item() == pytest.approx(np.log(d) - np.log(1 - d))
+    assert torch.all(reward_from_logits(torch.linspace(-20, 20, 41)) > 0)
+    with pytest.raises(ValueError, match="reward must be one of"):
+        reward_from_logits(torch.zeros(1), "wrong")
+
+
+def test_discriminator_loss_and_input():
+    # expert logit +inf-ish and policy logit -inf-ish: loss ~ 0; swapped: large
+    good = discriminator_loss(torch.tensor([10.0]), torch.tensor([-10.0])).item()
+    bad = discriminator_loss(torch.tensor([-10.0]), torch.tensor([10.0])).item()
+    assert good < 1e-3 and bad > 19
+    assert discriminator_loss(torch.zeros(3), torch.zeros(3)).item() == pytest.approx(2 * np.log(2))
+    x = discriminator_input(np.zeros((2, 4)), np.array([0, 1]), gym.spaces.Discrete(2))
+    assert x.shape == (2, 6) and x[:, 4:].tolist() == [[1.0, 0.0], [0.0, 1.0]]
+
+
+def test_gail_improves_true_return_on_fixed_horizon_cartpole():
+    result = gail(fixed_horizon("CartPole-v1", 500), first_episodes(load_expert("cartpole"), 10),
+                  total_steps=25_000, seed=0, progress=False)
+    h = result.history
+    true = h["true_return"][~np.isnan(h["true_return"])]
+    assert true[0] < 30  # the initial, random-ish policy falls within ~20 steps
+    final = evaluate("CartPole-v1", result.policy, episodes=10, seed=123).mean()
+    assert final >= max(40.0, 2 * true[0])  # measured: 16 -> 49.5 with seed 0 (a short run: far from the expert)
+    assert h["d_acc_policy"].max() > 0.7  # the discriminator did learn something
+    assert set(h) >= {"steps", "d_loss", "d_acc_expert", "gail_reward", "policy_loss"}
+
+
+def test_gail_runs_on_continuous_actions_and_rejects_bad_input():
+    expert = first_episodes(load_expert("pendulum"), 2)
+    result = gail("Pendulum-v1", expert, total_steps=1024, seed=0, n_envs=2, n_steps=256, progress=False)
+    a = result.policy(np.zeros(3, dtype=np.float32))
+    assert a.shape == (1,) and np.all(np.abs(a) <= 2)
+    assert np.all(np.isfinite(result.history["d_loss"]))
+    with pytest.raises(ValueError, match="observations have shape"):
+        gail("CartPole-v1", expert, total_steps=100)
+    with pytest.raises(ValueError, match="reward must be one of"):
+        gail("Pendulum-v1", expert, total_steps=100, reward="nope")
