@@ -112,22 +112,8 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
     half = (high - low) / 2
 
     def update() -> tuple[torch.Tensor, torch.Tensor]:
-        o, a, r, o2, not_done = to_tensors(buffer.sample(batch_size, rng), device)   # line 8
-        with torch.no_grad():                                                          # line 9
-            y = r + gamma * not_done * critic_targ(o2, actor_targ(o2))
-        critic_loss = ((critic(o, a) - y) ** 2).mean()                                 # line 10
-        critic_opt.zero_grad(set_to_none=True)
-        critic_loss.backward()
-        critic_opt.step()
-        freeze(critic)            # line 11: the actor ascends Q; the critic's weights stay put (Eq. 3.20)
-        actor_loss = -critic(o, actor(o)).mean()
-        actor_opt.zero_grad(set_to_none=True)
-        actor_loss.backward()
-        actor_opt.step()
-        freeze(critic, False)
-        polyak_update(critic_targ, critic, tau)                                        # line 12
-        polyak_update(actor_targ, actor, tau)
-        return critic_loss.detach(), actor_loss.detach()
+        batch = to_tensors(buffer.sample(batch_size, rng), device)                    # line 8
+        return ddpg_update(actor, critic, actor_targ, critic_targ, actor_opt, critic_opt, batch, gamma=gamma, tau=tau)
 
     @torch.no_grad()
     def act(obs: np.ndarray) -> np.ndarray:                                            # line 5
@@ -142,6 +128,28 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
                     actor_lr=actor_lr, critic_lr=critic_lr, gamma=gamma, tau=tau, batch_size=batch_size,
                     learning_starts=learning_starts, noise=noise, noise_sigma=noise_sigma, updates_per_step=1),
         extra={"actor_target": actor_targ, "critic_target": critic_targ})
+
+
+def ddpg_update(actor, critic, actor_targ, critic_targ, actor_opt, critic_opt, batch, *, gamma: float,
+                tau: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """One DDPG update on a minibatch ``(obs, actions, rewards, next_obs, 1 - terminated)``: Algorithm 3,
+    lines 9-12. Returns the (detached) critic and actor losses."""
+    o, a, r, o2, not_done = batch
+    with torch.no_grad():                                                              # line 9
+        y = r + gamma * not_done * critic_targ(o2, actor_targ(o2))
+    critic_loss = ((critic(o, a) - y) ** 2).mean()                                     # line 10
+    critic_opt.zero_grad(set_to_none=True)
+    critic_loss.backward()
+    critic_opt.step()
+    freeze(critic)            # line 11: the actor ascends Q; the critic's weights stay put (Eq. 3.20)
+    actor_loss = -critic(o, actor(o)).mean()
+    actor_opt.zero_grad(set_to_none=True)
+    actor_loss.backward()
+    actor_opt.step()
+    freeze(critic, False)
+    polyak_update(critic_targ, critic, tau)                                            # line 12
+    polyak_update(actor_targ, actor, tau)
+    return critic_loss.detach(), actor_loss.detach()
 
 
 # ----------------------------------------------------------------------------------------------------

@@ -41,8 +41,7 @@ from irl_course.deep.actor_critic_nets import (
     freeze,
 )
 from irl_course.deep.buffers import ReplayBuffer
-from irl_course.deep.ddpg import make_adam, to_tensors
-from irl_course.deep.nets import polyak_update
+from irl_course.deep.ddpg import ddpg_update, make_adam, to_tensors
 from irl_course.deep.noise import make_noise
 from irl_course.robot.envs.tcp_sim import TCPReachEnv
 from irl_course.robot.envs.ur5_pybullet import UR5ReachEnv
@@ -170,22 +169,9 @@ def train_ddpg(env, nets: Nets, *, steps: int, seed: int, learning_starts: int =
         next_obs, r, terminated, truncated, _ = env.step(a)                     # line 6
         buffer.add(obs, a, r, next_obs, terminated)                             # line 7
         obs = env.reset()[0] if terminated or truncated else next_obs
-        if t > learning_starts and len(buffer) >= batch_size:
-            o, act, rew, o2, not_done = to_tensors(buffer.sample(batch_size, rng), "cpu")   # line 8
-            with torch.no_grad():                                               # line 9
-                y = rew + gamma * not_done * critic_targ(o2, actor_targ(o2))
-            critic_loss = ((critic(o, act) - y) ** 2).mean()                    # line 10
-            critic_opt.zero_grad(set_to_none=True)
-            critic_loss.backward()
-            critic_opt.step()
-            freeze(critic)                                                      # line 11 (Eq. 3.20)
-            actor_loss = -critic(o, actor(o)).mean()
-            actor_opt.zero_grad(set_to_none=True)
-            actor_loss.backward()
-            actor_opt.step()
-            freeze(critic, False)
-            polyak_update(critic_targ, critic, tau)                             # line 12
-            polyak_update(actor_targ, actor, tau)
+        if t > learning_starts and len(buffer) >= batch_size:                   # lines 8-12, as in ddpg()
+            ddpg_update(actor, critic, actor_targ, critic_targ, actor_opt, critic_opt,
+                        to_tensors(buffer.sample(batch_size, rng), "cpu"), gamma=gamma, tau=tau)
         if eval_env is not None and eval_every > 0 and (t % eval_every == 0 or t == steps):
             train_time += time.perf_counter() - start
             evaluate(t)
