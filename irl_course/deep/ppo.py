@@ -135,10 +135,8 @@ def ppo(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
         logs["epochs"].append(epoch + (0 if stop else 1))  # full epochs completed
         logs["lr"].append(lr_now)
         logs["clip"].append(clip_now)
-        eval_start = evaluator.seconds
         evaluator.maybe(collector.total_steps, policy)
-        start += evaluator.seconds - eval_start  # evaluation time is not training time
-    train_seconds = time.perf_counter() - start
+    train_seconds = time.perf_counter() - start - evaluator.seconds  # evaluation time is not training time
     evaluator.maybe(collector.total_steps, policy, force=True)  # always judge the final policy too
     envs.close()
     return PolicyGradientResult(policy=policy, actor=actor, critic=critic, obs_normalizer=collector.obs_normalizer,

@@ -157,10 +157,8 @@ def trpo(env, *, total_steps: int, seed: int = 0, n_envs: int = 2, n_steps: int 
         logs["approx_kl"].append(info["kl"])
         logs["improvement"].append(info["improvement"])
         logs["step_fraction"].append(info["step_fraction"])
-        eval_start = evaluator.seconds
         evaluator.maybe(collector.total_steps, policy)
-        start += evaluator.seconds - eval_start
-    train_seconds = time.perf_counter() - start
+    train_seconds = time.perf_counter() - start - evaluator.seconds  # evaluation time is not training time
     evaluator.maybe(collector.total_steps, policy, force=True)  # always judge the final policy too
     envs.close()
     return PolicyGradientResult(policy=policy, actor=actor, critic=critic, obs_normalizer=collector.obs_normalizer,

@@ -89,10 +89,8 @@ def vpg(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
         logs["entropy"].append(float(entropy.detach()))
         logs["approx_kl"].append(approx_kl)
         logs["grad_norm"].append(float(grad_norm))
-        eval_start = evaluator.seconds
         evaluator.maybe(collector.total_steps, policy)
-        start += evaluator.seconds - eval_start
-    train_seconds = time.perf_counter() - start
+    train_seconds = time.perf_counter() - start - evaluator.seconds  # evaluation time is not training time
     evaluator.maybe(collector.total_steps, policy, force=True)  # always judge the final policy too
     envs.close()
     return PolicyGradientResult(policy=policy, actor=actor, critic=critic, obs_normalizer=collector.obs_normalizer,
