@@ -208,3 +208,13 @@ def test_quick_sac_beats_a_random_policy_on_pendulum():
     baseline = evaluate("Pendulum-v1", random_policy, episodes=5, seed=100)
     assert learned.mean() > baseline.mean() + 300, (learned.mean(), baseline.mean())
     assert r.history.alpha[-1] < 1.0    # the learned temperature moved down from its start at 1
+
+
+def test_ddpg_evaluates_at_start_and_records_final_info_keys():
+    r = ddpg("Pendulum-v1", total_steps=300, seed=0, learning_starts=100, batch_size=32, actor_hidden=(16,),
+             critic_hidden=(16,), eval_every=300, eval_episodes=2, eval_at_start=True,
+             eval_info=("is_success",), progress=False)
+    assert list(r.history.eval_steps) == [0, 300]
+    # Pendulum reports no "is_success": recorded as nan, not as a made-up 0
+    assert r.history.eval_info["is_success"].shape == (2,) and np.isnan(r.history.eval_info["is_success"]).all()
+    assert ddpg("Pendulum-v1", total_steps=10, learning_starts=5, progress=False, eval_every=0).history.eval_info == {}

@@ -1,4 +1,5 @@
-"""Pre-train in the TCP simulation, fine-tune in PyBullet (irl_course.robot.envs.transfer)."""
+"""Pre-train in the TCP simulation, fine-tune in PyBullet (irl_course.robot.envs.transfer), and the
+``ddpg(init_from=...)`` it is built on."""
 
 from __future__ import annotations
 
@@ -6,13 +7,9 @@ import numpy as np
 import pytest
 import torch
 
-from irl_course.robot.envs.transfer import (
-    Nets,
-    evaluate_success,
-    make_reach,
-    pretrain_finetune,
-    train_ddpg,
-)
+from irl_course.deep.actor_critic_nets import DeterministicActor, box_bounds
+from irl_course.deep.ddpg import ddpg
+from irl_course.robot.envs.transfer import STUDY_DDPG, evaluate_success, make_reach, pretrain_finetune
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -31,17 +28,28 @@ def ur5():
     env.close()
 
 
+def tcp_ddpg(steps: int, seed: int, **kwargs):
+    return ddpg(make_reach("tcp"), total_steps=steps, seed=seed, progress=False,
+                **{**STUDY_DDPG, "eval_every": 0, **kwargs})
+
+
+def state_dicts(result) -> dict:
+    nets = {"actor": result.actor, "critic": result.critic, "actor_targ": result.extra["actor_target"],
+            "critic_targ": result.extra["critic_target"]}
+    return {k: {n: t.clone() for n, t in m.state_dict().items()} for k, m in nets.items()}
+
+
 @pytest.fixture(scope="module")
 def tcp_trained():
-    tcp = make_reach("tcp")
-    nets = Nets.build(tcp, seed=0)
-    train_ddpg(tcp, nets, steps=3_000, seed=0)
-    return nets
+    return tcp_ddpg(3_000, seed=0)
 
 
 def test_pretrained_policy_transfers_to_pybullet(tcp_trained, ur5):
     success, ret, dist = evaluate_success(tcp_trained.actor, ur5)
-    r_success, r_ret, r_dist = evaluate_success(Nets.build(ur5, seed=1).actor, ur5)
+    torch.manual_seed(1)
+    low, high = box_bounds(ur5.action_space)
+    fresh = DeterministicActor(ur5.observation_space.shape[0], low, high, (64, 64))
+    r_success, r_ret, r_dist = evaluate_success(fresh, ur5)
     # an untrained actor ends ~1 m from the goal; the TCP-trained one must end far closer, in PyBullet
     assert r_dist > 0.5
     assert dist < 0.3 * r_dist, (dist, r_dist)
@@ -50,35 +58,48 @@ def test_pretrained_policy_transfers_to_pybullet(tcp_trained, ur5):
 
 
 def test_same_seed_same_weights_and_different_seed_differs():
-    def weights(seed):
-        tcp = make_reach("tcp")
-        nets = Nets.build(tcp, seed=seed)
-        train_ddpg(tcp, nets, steps=500, seed=seed, learning_starts=200)
-        return nets.state_dicts()
-
-    a, b, c = weights(5), weights(5), weights(6)
+    a, b = state_dicts(tcp_ddpg(500, seed=5, learning_starts=200)), state_dicts(tcp_ddpg(500, seed=5, learning_starts=200))
+    c = state_dicts(tcp_ddpg(500, seed=6, learning_starts=200))
     for part in a:
         for name in a[part]:
             assert torch.equal(a[part][name], b[part][name]), (part, name)
     assert not torch.equal(a["actor"]["net.0.weight"], c["actor"]["net.0.weight"])
 
 
-def test_finetuning_starts_from_the_tcp_weights(ur5):
-    h = pretrain_finetune(pretrain_steps=800, finetune_steps=200, seed=3, eval_every=200)
-    # the same TCP phase on its own (deterministic from the seed)
-    tcp = make_reach("tcp")
-    alone = Nets.build(tcp, seed=3)
-    train_ddpg(tcp, alone, steps=800, seed=3)
-    # PyBullet step 0 of the fine-tuning arm is exactly the TCP-trained policy...
-    assert h.eval_steps[0] == 0
-    _, r, d = evaluate_success(alone.actor, ur5)
-    assert h.mean_return[0] == pytest.approx(r) and h.final_distance[0] == pytest.approx(d)
-    # ... which is not what a fresh network does,
-    assert evaluate_success(Nets.build(tcp, seed=3).actor, ur5)[1] != pytest.approx(r)
-    # ... and fine-tuning then changed those weights (all four networks), without replacing them
-    after, before = h.nets.state_dicts(), alone.state_dicts()
+def test_init_from_continues_all_four_networks_and_leaves_the_original_alone(tcp_trained, ur5):
+    before = state_dicts(tcp_trained)
+    fine = ddpg(make_reach("pybullet"), total_steps=300, seed=1, init_from=tcp_trained, progress=False,
+                eval_every=300, eval_at_start=True, eval_info=("is_success", "distance"),
+                **{**STUDY_DDPG, "learning_starts": 0, "noise_sigma": 0.05})
+    # step 0 of the fine-tuning run is exactly the TCP-trained policy, on the same evaluation goals
+    success, ret, dist = evaluate_success(tcp_trained.actor, ur5)
+    assert list(fine.history.eval_steps) == [0, 300]
+    assert fine.history.eval_mean[0] == pytest.approx(ret)
+    assert fine.history.eval_info["distance"][0] == pytest.approx(dist)
+    assert fine.history.eval_info["is_success"][0] == pytest.approx(success)
+    # fine-tuning changed every one of the four networks ...
+    after = state_dicts(fine)
     for part in after:
-        diffs = [float((after[part][n] - before[part][n]).abs().max()) for n in after[part]]
-        assert max(diffs) > 0, part
+        assert max(float((after[part][n] - before[part][n]).abs().max()) for n in after[part]) > 0, part
+    # ... and trained copies: the pre-trained result is untouched
+    for part, tensors in state_dicts(tcp_trained).items():
+        for name, t in tensors.items():
+            assert torch.equal(t, before[part][name]), (part, name)
+
+
+def test_init_from_refuses_networks_that_do_not_fit(tcp_trained):
+    with pytest.raises(ValueError, match="9-dimensional observations; this env has 3"):
+        ddpg("Pendulum-v1", total_steps=10, init_from=tcp_trained, progress=False)
+    with pytest.raises(TypeError, match="result of ddpg"):
+        ddpg(make_reach("tcp"), total_steps=10, init_from={"actor": tcp_trained.actor}, progress=False)
+
+
+def test_pretrain_finetune_records_both_phases():
+    h = pretrain_finetune(pretrain_steps=800, finetune_steps=200, seed=3, eval_every=200)
+    assert h.eval_steps[0] == 0 and h.eval_steps[-1] == 200
+    assert list(h.pretrain["steps"]) == [200, 400, 600, 800]
     assert h.seconds["tcp"] > 0 and h.seconds["pybullet"] > 0
     assert np.all((h.success_rate >= 0) & (h.success_rate <= 1))
+    assert np.all(h.final_distance > 0)
+    # PyBullet step 0 is where the TCP phase left off (same policy, but another simulator: close, not equal)
+    assert abs(h.final_distance[0] - h.pretrain["final_distance"][-1]) < 0.1

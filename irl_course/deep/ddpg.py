@@ -54,6 +54,8 @@ class ACHistory:
     actor_loss: np.ndarray
     alpha: np.ndarray               # SAC's temperature (0 for DDPG/TD3)
     entropy: np.ndarray             # SAC: -mean log pi of the sampled actions (nan for DDPG/TD3)
+    eval_info: dict = field(default_factory=dict)  # key -> mean over the evaluation episodes of that key of
+                                                   # their final ``info`` (e.g. "is_success"), per evaluation
 
 
 @dataclass
@@ -82,8 +84,8 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
          activation: str = "relu", actor_lr: float = 1e-3, critic_lr: float = 1e-3,
          gamma: float = 0.98, tau: float = 0.005, batch_size: int = 256, buffer_size: int = 100_000,
          learning_starts: int = 1_000, noise: str = "gaussian", noise_sigma: float = 0.1,
-         eval_every: int = 1_000, eval_episodes: int = 10, log_every: int = 100,
-         device="auto", progress: bool | None = None) -> ACResult:
+         eval_every: int = 1_000, eval_episodes: int = 10, eval_info: Sequence[str] = (),
+         eval_at_start: bool = False, log_every: int = 100, init_from: ACResult | None = None, device="auto", progress: bool | None = None) -> ACResult:
     """Train DDPG on ``env`` (flat Box observations and a bounded Box action space).
 
     ``noise`` is ``"gaussian"``, ``"ou"`` (Ornstein-Uhlenbeck, the thesis's choice) or ``"none"``, with
@@ -92,6 +94,14 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
     about 1.8 sigma for theta = 0.15). ``eval_every`` env steps
     (0: never) the deterministic policy plays ``eval_episodes`` episodes on a copy of the env; those
     steps are not counted in ``train_seconds``. One gradient step per env step after ``learning_starts``.
+    ``eval_info`` names keys of the evaluation episodes' final ``info`` to average and record in
+    ``history.eval_info`` (e.g. ``("is_success", "distance")`` for the reach tasks; nan where absent);
+    ``eval_at_start`` adds an evaluation at step 0, before any training.
+
+    ``init_from``: an earlier DDPG result whose four networks (actor, critic and both targets) are copied
+    and trained further, instead of new ones: pre-training in one simulator and fine-tuning in another
+    (thesis §7.4). The copies leave ``init_from`` untouched; the architecture arguments are then ignored,
+    and the observation and action spaces must match the ones it was trained on.
     """
     env = make_env(env)
     obs_dim, act_dim, low, high = check_box_env(env, "ddpg")
@@ -99,11 +109,14 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
 
-    # Algorithm 3, line 1: critic Q(s, a | theta^Q) and actor mu(s | theta^mu)
-    actor = DeterministicActor(obs_dim, low, high, actor_hidden, activation).to(device)
-    critic = QCritic(obs_dim, act_dim, critic_hidden, activation).to(device)
-    # line 2: target networks start as copies
-    actor_targ, critic_targ = copy.deepcopy(actor), copy.deepcopy(critic)
+    if init_from is None:
+        # Algorithm 3, line 1: critic Q(s, a | theta^Q) and actor mu(s | theta^mu)
+        actor = DeterministicActor(obs_dim, low, high, actor_hidden, activation).to(device)
+        critic = QCritic(obs_dim, act_dim, critic_hidden, activation).to(device)
+        # line 2: target networks start as copies
+        actor_targ, critic_targ = copy.deepcopy(actor), copy.deepcopy(critic)
+    else:
+        actor, critic, actor_targ, critic_targ = copies_to_continue(init_from, obs_dim, low, high, device)
     freeze(actor_targ), freeze(critic_targ)
     actor_opt = make_adam(actor.parameters(), actor_lr)
     critic_opt = make_adam(critic.parameters(), critic_lr)
@@ -123,11 +136,30 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
     return run_off_policy(
         "DDPG", env, seed=seed, total_steps=total_steps, learning_starts=learning_starts, buffer=buffer,
         act=act, update=update, on_reset=explore.reset, actor=actor, critic=critic, eval_every=eval_every,
-        eval_episodes=eval_episodes, log_every=log_every, device=device, progress=progress,
+        eval_episodes=eval_episodes, eval_info=eval_info, eval_at_start=eval_at_start, log_every=log_every, device=device, progress=progress,
         config=dict(actor_hidden=tuple(actor_hidden), critic_hidden=tuple(critic_hidden), activation=activation,
                     actor_lr=actor_lr, critic_lr=critic_lr, gamma=gamma, tau=tau, batch_size=batch_size,
-                    learning_starts=learning_starts, noise=noise, noise_sigma=noise_sigma, updates_per_step=1),
+                    learning_starts=learning_starts, noise=noise, noise_sigma=noise_sigma, updates_per_step=1,
+                    init_from=None if init_from is None else init_from.config),
         extra={"actor_target": actor_targ, "critic_target": critic_targ})
+
+
+def copies_to_continue(init_from: ACResult, obs_dim: int, low: np.ndarray, high: np.ndarray, device):
+    """Copies of ``init_from``'s actor, critic, target actor and target critic, after checking that they
+    fit this env: same observation size, same action box."""
+    if not isinstance(init_from, ACResult) or init_from.algorithm != "DDPG":
+        raise TypeError(f"init_from must be the result of ddpg(), got {type(init_from).__name__}"
+                        + (f" of {init_from.algorithm}" if isinstance(init_from, ACResult) else ""))
+    actor = init_from.actor
+    trained_obs_dim = actor.net[0].in_features
+    trained_low, trained_high = actor.rescale.low.cpu().numpy(), actor.rescale.high.cpu().numpy()
+    if trained_obs_dim != obs_dim:
+        raise ValueError(f"init_from was trained on {trained_obs_dim}-dimensional observations; this env has {obs_dim}")
+    if trained_low.shape != low.shape or not (np.allclose(trained_low, low) and np.allclose(trained_high, high)):
+        raise ValueError(f"init_from's actor acts in the box [{trained_low}, {trained_high}]; this env's action "
+                         f"space is [{low}, {high}]")
+    nets = (init_from.actor, init_from.critic, init_from.extra["actor_target"], init_from.extra["critic_target"])
+    return tuple(copy.deepcopy(n).to(device) for n in nets)
 
 
 def ddpg_update(actor, critic, actor_targ, critic_targ, actor_opt, critic_opt, batch, *, gamma: float,
@@ -197,29 +229,39 @@ def eval_env_copies(env: gym.Env, n: int) -> list[gym.Env]:
 def evaluate_actor(actor: nn.Module, envs: list[gym.Env], *, seed: int, deterministic: bool = True,
                    device="cpu") -> np.ndarray:
     """Returns of one episode per env, all envs stepped in lockstep with one batched forward pass."""
+    return play_episodes(actor, envs, seed=seed, deterministic=deterministic, device=device)[0]
+
+
+def play_episodes(actor: nn.Module, envs: list[gym.Env], *, seed: int, deterministic: bool = True,
+                  device="cpu") -> tuple[np.ndarray, list[dict]]:
+    """:func:`evaluate_actor`, also returning each episode's final ``info`` dict."""
     policy = ActorPolicy(actor, deterministic=deterministic, device=device)
     obs = np.stack([e.reset(seed=seed + i)[0] for i, e in enumerate(envs)]).astype(np.float32)
     returns, done = np.zeros(len(envs)), np.zeros(len(envs), dtype=bool)
+    final_infos: list[dict] = [{} for _ in envs]
     while not done.all():
         actions = policy(obs)
         for i, e in enumerate(envs):
             if done[i]:
                 continue
-            o, r, term, trunc, _ = e.step(actions[i])
+            o, r, term, trunc, final_infos[i] = e.step(actions[i])
             returns[i] += r
             obs[i] = o
             done[i] = term or trunc
-    return returns
+    return returns, final_infos
 
 
 def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, learning_starts: int,
                    buffer: ReplayBuffer, act, update, on_reset, actor: nn.Module, critic: nn.Module,
                    eval_every: int, eval_episodes: int, log_every: int, device, progress,
-                   config: dict, extra: dict, logged=None) -> ACResult:
+                   config: dict, extra: dict, logged=None, eval_info: Sequence[str] = (),
+                   eval_at_start: bool = False) -> ACResult:
     """The interaction loop shared by DDPG, TD3 and SAC (Algorithm 3, lines 3-7, then ``update``).
 
     ``act(obs) -> action`` explores, ``update() -> (critic_loss, actor_loss)`` does one gradient step,
-    ``on_reset()`` runs at every episode start, ``logged()`` returns extra ``(alpha, entropy)``.
+    ``on_reset()`` runs at every episode start, ``logged()`` returns extra ``(alpha, entropy)``,
+    ``eval_info`` names final-``info`` keys to average over each evaluation's episodes; ``eval_at_start``
+    also evaluates before the first step. Evaluation copies of the env are closed at the end.
     """
     if total_steps < 1 or learning_starts < 0:
         raise ValueError(f"need total_steps >= 1 and learning_starts >= 0, got {total_steps}, {learning_starts}")
@@ -229,10 +271,24 @@ def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, lear
     on_reset()
     eval_envs = eval_env_copies(env, eval_episodes) if eval_every > 0 else []
     ep_steps, ep_returns, ev_steps, ev_mean, ev_std = [], [], [], [], []
+    ev_info: dict[str, list] = {k: [] for k in eval_info}
     logs: dict[str, list] = {k: [] for k in ("step", "critic", "actor", "alpha", "entropy")}
-    ep_ret, train_time, eval_time = 0.0, 0.0, 0.0
+    ep_ret = 0.0
+    clocks = {"eval_wall": 0.0, "eval_cpu": 0.0}
+
+    def evaluate(t: int) -> None:   # deterministic policy, fixed seeds; its time is not training time
+        e0, c0 = time.perf_counter(), time.process_time()
+        returns, infos = play_episodes(actor, eval_envs, seed=10_000, device=device)
+        ev_steps.append(t), ev_mean.append(returns.mean()), ev_std.append(returns.std())
+        for k in eval_info:
+            ev_info[k].append(np.mean([float(i.get(k, np.nan)) for i in infos]))
+        clocks["eval_wall"] += time.perf_counter() - e0
+        clocks["eval_cpu"] += time.process_time() - c0
+
+    start, cpu_start = time.perf_counter(), time.process_time()
+    if eval_every > 0 and eval_at_start:
+        evaluate(0)
     bar = progress_bar(total=total_steps, desc=name, disable=None if progress is None else not progress)
-    start, cpu_start, eval_cpu = time.perf_counter(), time.process_time(), 0.0
     for t in range(1, total_steps + 1):                                  # lines 3-4
         a = env.action_space.sample() if t <= learning_starts else act(obs)
         next_obs, r, terminated, truncated, _ = env.step(a)              # line 6
@@ -255,17 +311,17 @@ def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, lear
                 alpha, entropy = logged() if logged is not None else (0.0, float("nan"))
                 logs["alpha"].append(alpha), logs["entropy"].append(entropy)
         if eval_every > 0 and (t % eval_every == 0 or t == total_steps):
-            e0, c0 = time.perf_counter(), time.process_time()
-            returns = evaluate_actor(actor, eval_envs, seed=10_000, device=device)
-            ev_steps.append(t), ev_mean.append(returns.mean()), ev_std.append(returns.std())
-            eval_time, eval_cpu = eval_time + time.perf_counter() - e0, eval_cpu + time.process_time() - c0
+            evaluate(t)
         bar.update(1)
     bar.close()
-    train_time = time.perf_counter() - start - eval_time
-    cpu_time = time.process_time() - cpu_start - eval_cpu
+    for e in eval_envs:
+        e.close()
+    train_time = time.perf_counter() - start - clocks["eval_wall"]
+    cpu_time = time.process_time() - cpu_start - clocks["eval_cpu"]
     history = ACHistory(np.array(ep_steps), np.array(ep_returns), np.array(ev_steps), np.array(ev_mean),
                         np.array(ev_std), np.array(logs["step"]), np.array(logs["critic"]),
-                        np.array(logs["actor"]), np.array(logs["alpha"]), np.array(logs["entropy"]))
+                        np.array(logs["actor"]), np.array(logs["alpha"]), np.array(logs["entropy"]),
+                        {k: np.array(v) for k, v in ev_info.items()})
     return ACResult(name, actor, critic, ActorPolicy(actor, deterministic=True, device=device),
                     ActorPolicy(actor, deterministic=False, device=device), history, train_time, cpu_time, total_steps,
                     config, extra)

@@ -5,5 +5,7 @@
 * :mod:`irl_course.robot.envs.tcp_sim` - the TCP simulation (thesis §7.3), single and batched;
 * :mod:`irl_course.robot.envs.ur5_pybullet` - the UR5 in PyBullet with table, hook rack and floor;
 * :mod:`irl_course.robot.envs.pymunk_rack` - the swinging hook rack in the plane (pymunk);
-* :mod:`irl_course.robot.envs.registration` - ``register_envs()`` for the ``irl_course/`` ids.
+* :mod:`irl_course.robot.envs.registration` - ``register_envs()`` for the ``irl_course/`` ids;
+* :mod:`irl_course.robot.envs.monitor` - time per step and collisions per episode (the stability test, §7.2.2);
+* :mod:`irl_course.robot.envs.transfer` - pre-train in the TCP simulation, fine-tune in PyBullet (§7.4).
 """
