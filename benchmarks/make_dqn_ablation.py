@@ -9,9 +9,9 @@ writes ``irl_course/data/dqn_ablation_cartpole.npz``. ``mountaincar`` trains the
 the thesis's (three hidden layers of 16 units, epsilon 1 -> 0 over 100k steps, thesis section 8.1.2)
 and writes ``irl_course/data/dqn_mountaincar.npz``. Each file holds, per configuration and seed, the
 mean 10-episode greedy return at every evaluation and the mean training-episode return in the same
-step bins. Runs use one torch thread. The shipped CartPole file is the smaller run
-``cartpole --seeds 0 1 --steps 20000 --eval-every 2000 --jobs 2`` (about 15 minutes on 2 busy cores; the
-default 3 seeds x 50k steps takes several times longer); ``--only NAME ... --merge`` redoes some configurations.
+step bins. Runs use one torch thread. The shipped CartPole file is the default run
+``cartpole --seeds 0 1 2 --steps 50000`` (21 runs, about 30 minutes on 2 cores shared with other jobs);
+``--only NAME ... --merge`` redoes some configurations.
 """
 
 from __future__ import annotations
