@@ -57,13 +57,15 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
         hidden: Sequence[int] = (256, 256), activation: str = "relu", lr: float = 1e-3,
         gamma: float = 0.99, tau: float = 0.005, batch_size: int = 256, buffer_size: int = 100_000,
         learning_starts: int = 100, alpha: float | str | None = None, target_entropy: float | None = None,
-        n_critics: int = 2, eval_every: int = 1_000, eval_episodes: int = 10, log_every: int = 100,
+        n_critics: int = 2, eval_every: int = 1_000, eval_episodes: int = 10, eval_info: Sequence[str] = (),
+        eval_at_start: bool = False, log_every: int = 100,
         device="auto", progress: bool | None = None) -> ACResult:
     """Train SAC on ``env`` (flat Box observations, bounded Box actions).
 
     ``alpha``: ``"auto"`` (learned; the default of v2), or a fixed number (the default of v1 is 0.2;
     ``alpha=0`` removes the entropy term). ``n_critics`` Q-networks (2: the clipped double-Q min).
-    One gradient step per env step after ``learning_starts`` uniform-random steps.
+    One gradient step per env step after ``learning_starts`` uniform-random steps. ``eval_info`` and
+    ``eval_at_start`` as in :func:`~irl_course.deep.ddpg.ddpg`.
     """
     if variant not in ("v1", "v2"):
         raise ValueError(f"variant must be 'v1' (state-value network) or 'v2' (twin Q + learned alpha), got {variant!r}")
@@ -161,7 +163,8 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
     return run_off_policy(
         f"SAC-{variant}", env, seed=seed, total_steps=total_steps, learning_starts=learning_starts, buffer=buffer,
         act=act, update=update, on_reset=lambda: None, actor=actor, critic=critic, eval_every=eval_every,
-        eval_episodes=eval_episodes, log_every=log_every, device=device, progress=progress, logged=logged,
+        eval_episodes=eval_episodes, eval_info=eval_info, eval_at_start=eval_at_start, log_every=log_every,
+        device=device, progress=progress, logged=logged,
         config=dict(variant=variant, hidden=tuple(hidden), activation=activation, lr=lr, gamma=gamma, tau=tau,
                     batch_size=batch_size, learning_starts=learning_starts, alpha=alpha,
                     target_entropy=target_entropy, n_critics=n_critics, updates_per_step=1),
