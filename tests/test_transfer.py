@@ -3,13 +3,19 @@
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import torch
 
 from irl_course.deep.actor_critic_nets import DeterministicActor, box_bounds
 from irl_course.deep.ddpg import ddpg
-from irl_course.robot.envs.transfer import STUDY_DDPG, evaluate_success, make_reach, pretrain_finetune
+from irl_course.robot.envs.transfer import (
+    STUDY_DDPG,
+    evaluate_success,
+    make_reach,
+    pretrain_finetune,
+)
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -58,8 +64,7 @@ def test_pretrained_policy_transfers_to_pybullet(tcp_trained, ur5):
 
 
 def test_same_seed_same_weights_and_different_seed_differs():
-    a, b = state_dicts(tcp_ddpg(500, seed=5, learning_starts=200)), state_dicts(tcp_ddpg(500, seed=5, learning_starts=200))
-    c = state_dicts(tcp_ddpg(500, seed=6, learning_starts=200))
+    a, b, c = (state_dicts(tcp_ddpg(500, seed=seed, learning_starts=200)) for seed in (5, 5, 6))
     for part in a:
         for name in a[part]:
             assert torch.equal(a[part][name], b[part][name]), (part, name)
@@ -77,6 +82,7 @@ def test_init_from_continues_all_four_networks_and_leaves_the_original_alone(tcp
     assert fine.history.eval_mean[0] == pytest.approx(ret)
     assert fine.history.eval_info["distance"][0] == pytest.approx(dist)
     assert fine.history.eval_info["is_success"][0] == pytest.approx(success)
+    assert fine.config["actor_hidden"] == (64, 64)        # the architecture it really has, from init_from
     # fine-tuning changed every one of the four networks ...
     after = state_dicts(fine)
     for part in after:
@@ -90,6 +96,9 @@ def test_init_from_continues_all_four_networks_and_leaves_the_original_alone(tcp
 def test_init_from_refuses_networks_that_do_not_fit(tcp_trained):
     with pytest.raises(ValueError, match="9-dimensional observations; this env has 3"):
         ddpg("Pendulum-v1", total_steps=10, init_from=tcp_trained, progress=False)
+    rescaled = gym.wrappers.RescaleAction(make_reach("tcp"), np.full(3, -1, np.float32), np.ones(3, np.float32))   # same observations, another action box
+    with pytest.raises(ValueError, match="acts in the box"):
+        ddpg(rescaled, total_steps=10, init_from=tcp_trained, progress=False)
     with pytest.raises(TypeError, match="result of ddpg"):
         ddpg(make_reach("tcp"), total_steps=10, init_from={"actor": tcp_trained.actor}, progress=False)
 

@@ -31,13 +31,24 @@ import numpy as np
 import torch
 from torch import nn
 
-from irl_course.deep.actor_critic_nets import ActorPolicy, DeterministicActor, QCritic, box_bounds, freeze
+from irl_course.deep.actor_critic_nets import (
+    ActorPolicy,
+    DeterministicActor,
+    QCritic,
+    box_bounds,
+    freeze,
+)
 from irl_course.deep.buffers import ReplayBuffer
 from irl_course.deep.nets import polyak_update
 from irl_course.deep.noise import make_noise
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import make_env
 from irl_course.utils.progress import progress as progress_bar
+
+# Evaluation episode i is reset with seed EVAL_SEED + i at every evaluation of every run, whatever the training
+# seed: all runs and all arms of a comparison are evaluated on the same start states (DQN and the policy-gradient
+# code use seed + 10_000 instead, a different set per training seed).
+EVAL_SEED = 10_000
 
 
 @dataclass
@@ -85,7 +96,8 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
          gamma: float = 0.98, tau: float = 0.005, batch_size: int = 256, buffer_size: int = 100_000,
          learning_starts: int = 1_000, noise: str = "gaussian", noise_sigma: float = 0.1,
          eval_every: int = 1_000, eval_episodes: int = 10, eval_info: Sequence[str] = (),
-         eval_at_start: bool = False, log_every: int = 100, init_from: ACResult | None = None, device="auto", progress: bool | None = None) -> ACResult:
+         eval_at_start: bool = False, log_every: int = 100, init_from: ACResult | None = None,
+         device="auto", progress: bool | None = None) -> ACResult:
     """Train DDPG on ``env`` (flat Box observations and a bounded Box action space).
 
     ``noise`` is ``"gaussian"``, ``"ou"`` (Ornstein-Uhlenbeck, the thesis's choice) or ``"none"``, with
@@ -93,15 +105,17 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
     the per-step sigma of the OU process (whose stationary standard deviation is sigma / sqrt(2 theta),
     about 1.8 sigma for theta = 0.15). ``eval_every`` env steps
     (0: never) the deterministic policy plays ``eval_episodes`` episodes on a copy of the env; those
-    steps are not counted in ``train_seconds``. One gradient step per env step after ``learning_starts``.
-    ``eval_info`` names keys of the evaluation episodes' final ``info`` to average and record in
+    steps are not counted in ``train_seconds``. One gradient step per env step after ``learning_starts``
+    uniform-random steps, once the buffer holds ``batch_size`` transitions. ``eval_info`` names keys of
+    the evaluation episodes' final ``info`` to average and record in
     ``history.eval_info`` (e.g. ``("is_success", "distance")`` for the reach tasks; nan where absent);
     ``eval_at_start`` adds an evaluation at step 0, before any training.
 
     ``init_from``: an earlier DDPG result whose four networks (actor, critic and both targets) are copied
     and trained further, instead of new ones: pre-training in one simulator and fine-tuning in another
-    (thesis §7.4). The copies leave ``init_from`` untouched; the architecture arguments are then ignored,
-    and the observation and action spaces must match the ones it was trained on.
+    (thesis §7.4). The copies leave ``init_from`` untouched; the architecture arguments are then ignored
+    (``config`` records ``init_from``'s), and the observation and action spaces must match the ones it was
+    trained on. Only the weights carry over: the replay buffer and the Adam moments start afresh.
     """
     env = make_env(env)
     obs_dim, act_dim, low, high = check_box_env(env, "ddpg")
@@ -118,6 +132,9 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
     else:
         actor, critic, actor_targ, critic_targ = copies_to_continue(init_from, obs_dim, low, high, device)
     freeze(actor_targ), freeze(critic_targ)
+    architecture = (dict(actor_hidden=tuple(actor_hidden), critic_hidden=tuple(critic_hidden), activation=activation)
+                    if init_from is None else {k: init_from.config[k] for k in ("actor_hidden", "critic_hidden",
+                                                                                 "activation")})
     actor_opt = make_adam(actor.parameters(), actor_lr)
     critic_opt = make_adam(critic.parameters(), critic_lr)
     buffer = ReplayBuffer(buffer_size, (obs_dim,), action_shape=(act_dim,), action_dtype=np.float32)
@@ -135,10 +152,10 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
 
     return run_off_policy(
         "DDPG", env, seed=seed, total_steps=total_steps, learning_starts=learning_starts, buffer=buffer,
-        act=act, update=update, on_reset=explore.reset, actor=actor, critic=critic, eval_every=eval_every,
-        eval_episodes=eval_episodes, eval_info=eval_info, eval_at_start=eval_at_start, log_every=log_every, device=device, progress=progress,
-        config=dict(actor_hidden=tuple(actor_hidden), critic_hidden=tuple(critic_hidden), activation=activation,
-                    actor_lr=actor_lr, critic_lr=critic_lr, gamma=gamma, tau=tau, batch_size=batch_size,
+        act=act, update=update, on_reset=explore.reset, actor=actor, critic=critic, min_buffer=batch_size,
+        eval_every=eval_every, eval_episodes=eval_episodes, eval_info=eval_info, eval_at_start=eval_at_start,
+        log_every=log_every, device=device, progress=progress,
+        config=dict(**architecture, actor_lr=actor_lr, critic_lr=critic_lr, gamma=gamma, tau=tau, batch_size=batch_size,
                     learning_starts=learning_starts, noise=noise, noise_sigma=noise_sigma, updates_per_step=1,
                     init_from=None if init_from is None else init_from.config),
         extra={"actor_target": actor_targ, "critic_target": critic_targ})
@@ -255,16 +272,19 @@ def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, lear
                    buffer: ReplayBuffer, act, update, on_reset, actor: nn.Module, critic: nn.Module,
                    eval_every: int, eval_episodes: int, log_every: int, device, progress,
                    config: dict, extra: dict, logged=None, eval_info: Sequence[str] = (),
-                   eval_at_start: bool = False) -> ACResult:
+                   eval_at_start: bool = False, min_buffer: int = 1) -> ACResult:
     """The interaction loop shared by DDPG, TD3 and SAC (Algorithm 3, lines 3-7, then ``update``).
 
     ``act(obs) -> action`` explores, ``update() -> (critic_loss, actor_loss)`` does one gradient step,
     ``on_reset()`` runs at every episode start, ``logged()`` returns extra ``(alpha, entropy)``,
     ``eval_info`` names final-``info`` keys to average over each evaluation's episodes; ``eval_at_start``
-    also evaluates before the first step. Evaluation copies of the env are closed at the end.
+    also evaluates before the first step. Updates start after ``learning_starts`` steps and once the buffer
+    holds ``min_buffer`` transitions. Evaluation copies of the env are closed at the end, also on errors.
     """
     if total_steps < 1 or learning_starts < 0:
         raise ValueError(f"need total_steps >= 1 and learning_starts >= 0, got {total_steps}, {learning_starts}")
+    if eval_at_start and eval_every <= 0:
+        raise ValueError("eval_at_start=True needs evaluations: set eval_every > 0")
     env.action_space.seed(seed)
     obs, _ = env.reset(seed=seed)
     obs = np.asarray(obs, dtype=np.float32)
@@ -278,7 +298,7 @@ def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, lear
 
     def evaluate(t: int) -> None:   # deterministic policy, fixed seeds; its time is not training time
         e0, c0 = time.perf_counter(), time.process_time()
-        returns, infos = play_episodes(actor, eval_envs, seed=10_000, device=device)
+        returns, infos = play_episodes(actor, eval_envs, seed=EVAL_SEED, device=device)
         ev_steps.append(t), ev_mean.append(returns.mean()), ev_std.append(returns.std())
         for k in eval_info:
             ev_info[k].append(np.mean([float(i.get(k, np.nan)) for i in infos]))
@@ -286,38 +306,40 @@ def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, lear
         clocks["eval_cpu"] += time.process_time() - c0
 
     start, cpu_start = time.perf_counter(), time.process_time()
-    if eval_every > 0 and eval_at_start:
-        evaluate(0)
     bar = progress_bar(total=total_steps, desc=name, disable=None if progress is None else not progress)
-    for t in range(1, total_steps + 1):                                  # lines 3-4
-        a = env.action_space.sample() if t <= learning_starts else act(obs)
-        next_obs, r, terminated, truncated, _ = env.step(a)              # line 6
-        next_obs = np.asarray(next_obs, dtype=np.float32)
-        buffer.add(obs, a, r, next_obs, terminated)                      # line 7 (terminated only, not truncated)
-        ep_ret += float(r)
-        if terminated or truncated:
-            ep_steps.append(t), ep_returns.append(ep_ret)
-            bar.set_postfix(ret=ep_ret)
-            obs, _ = env.reset()
-            obs, ep_ret = np.asarray(obs, dtype=np.float32), 0.0
-            on_reset()
-        else:
-            obs = next_obs
-        if t > learning_starts:
-            critic_loss, actor_loss = update()
-            if t % log_every == 0:
-                logs["step"].append(t), logs["critic"].append(critic_loss.item())
-                logs["actor"].append(actor_loss.item())
-                alpha, entropy = logged() if logged is not None else (0.0, float("nan"))
-                logs["alpha"].append(alpha), logs["entropy"].append(entropy)
-        if eval_every > 0 and (t % eval_every == 0 or t == total_steps):
-            evaluate(t)
-        bar.update(1)
-    bar.close()
-    for e in eval_envs:
-        e.close()
-    train_time = time.perf_counter() - start - clocks["eval_wall"]
-    cpu_time = time.process_time() - cpu_start - clocks["eval_cpu"]
+    try:
+        if eval_every > 0 and eval_at_start:
+            evaluate(0)
+        for t in range(1, total_steps + 1):                                  # lines 3-4
+            a = env.action_space.sample() if t <= learning_starts else act(obs)
+            next_obs, r, terminated, truncated, _ = env.step(a)              # line 6
+            next_obs = np.asarray(next_obs, dtype=np.float32)
+            buffer.add(obs, a, r, next_obs, terminated)                      # line 7 (terminated only, not truncated)
+            ep_ret += float(r)
+            if terminated or truncated:
+                ep_steps.append(t), ep_returns.append(ep_ret)
+                bar.set_postfix(ret=ep_ret)
+                obs, _ = env.reset()
+                obs, ep_ret = np.asarray(obs, dtype=np.float32), 0.0
+                on_reset()
+            else:
+                obs = next_obs
+            if t > learning_starts and len(buffer) >= min_buffer:
+                critic_loss, actor_loss = update()
+                if t % log_every == 0:
+                    logs["step"].append(t), logs["critic"].append(critic_loss.item())
+                    logs["actor"].append(actor_loss.item())
+                    alpha, entropy = logged() if logged is not None else (0.0, float("nan"))
+                    logs["alpha"].append(alpha), logs["entropy"].append(entropy)
+            if eval_every > 0 and (t % eval_every == 0 or t == total_steps):
+                evaluate(t)
+            bar.update(1)
+    finally:
+        train_time = time.perf_counter() - start - clocks["eval_wall"]
+        cpu_time = time.process_time() - cpu_start - clocks["eval_cpu"]
+        bar.close()
+        for e in eval_envs:
+            e.close()
     history = ACHistory(np.array(ep_steps), np.array(ep_returns), np.array(ev_steps), np.array(ev_mean),
                         np.array(ev_std), np.array(logs["step"]), np.array(logs["critic"]),
                         np.array(logs["actor"]), np.array(logs["alpha"]), np.array(logs["entropy"]),

@@ -11,10 +11,13 @@ crashes had forced hundreds of respawns; that drift is what a simulator for RL m
 * ``loop_ms`` - the mean time from one ``step`` call returning to the next one returning, so it includes
   whatever the agent did in between (choosing the action, its gradient steps); the thesis's "time per
   timestep" is of this kind;
-* ``steps`` and ``collisions`` - how many steps reported ``info["collision"]``, and ``crashed`` - whether
-  any did (the thesis counts crashed *episodes*).
+* ``reset_ms`` - the time of the ``reset`` that began the episode (Gazebo's respawns were resets),
+* ``steps``, ``collisions`` (how many steps reported ``info["collision"]``) and ``crashed`` (whether any did;
+  the thesis counts crashed *episodes*), ``return`` (the sum of rewards), and ``finished``: False for an
+  episode cut short by a ``reset`` before it terminated or was truncated (recorded too, not dropped).
 
 The first step of an episode has no previous step to time from, so ``loop_ms`` starts at the ``reset``.
+Wrap the bare environment: under an autoreset wrapper (vector envs) the wrapper would never see the resets.
 :func:`drift` compares the start and the end of a run, which is the figure the stability target asks for.
 """
 
@@ -26,24 +29,35 @@ import gymnasium as gym
 import numpy as np
 
 
-class StepClock(gym.Wrapper):
-    """Records per-episode timing and collisions of the wrapped env in :attr:`records` (see module doc)."""
+class StepClock(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """Records per-episode timing, collisions and returns of the wrapped env in :attr:`records`."""
 
-    FIELDS = ("steps", "env_ms", "loop_ms", "collisions", "crashed")
+    FIELDS = ("steps", "env_ms", "loop_ms", "reset_ms", "collisions", "crashed", "return", "finished")
 
     def __init__(self, env: gym.Env):
+        gym.utils.RecordConstructorArgs.__init__(self)
         super().__init__(env)
         self._rows: list[tuple] = []
-        self._reset_episode()
+        self._start_episode(0.0)
         self._last = None
 
-    def _reset_episode(self) -> None:
-        self._steps, self._env_s, self._loop_s, self._collisions = 0, 0.0, 0.0, 0
+    def _start_episode(self, reset_s: float) -> None:
+        self._steps, self._env_s, self._loop_s, self._reset_s = 0, 0.0, 0.0, reset_s
+        self._collisions, self._return = 0, 0.0
+
+    def _record(self, finished: bool) -> None:
+        n = self._steps
+        self._rows.append((n, 1e3 * self._env_s / n, 1e3 * self._loop_s / n, 1e3 * self._reset_s, self._collisions,
+                           self._collisions > 0, self._return, finished))
+        self._start_episode(0.0)
 
     def reset(self, **kwargs):
+        if self._steps > 0:                   # an episode cut short by this reset
+            self._record(finished=False)
+        start = time.perf_counter()
         out = self.env.reset(**kwargs)
-        self._reset_episode()
         self._last = time.perf_counter()
+        self._start_episode(self._last - start)
         return out
 
     def step(self, action):
@@ -55,19 +69,20 @@ class StepClock(gym.Wrapper):
         self._loop_s += end - (self._last if self._last is not None else start)
         self._last = end
         self._collisions += bool(info.get("collision", False))
+        self._return += float(reward)
         if terminated or truncated:
-            n = self._steps
-            self._rows.append((n, 1e3 * self._env_s / n, 1e3 * self._loop_s / n, self._collisions,
-                               self._collisions > 0))
+            self._record(finished=True)
         return obs, reward, terminated, truncated, info
 
     @property
     def records(self) -> dict[str, np.ndarray]:
-        """One entry per finished episode: ``steps``, ``env_ms``, ``loop_ms``, ``collisions``, ``crashed``."""
+        """One entry per recorded episode, a NumPy array per name in :attr:`FIELDS`."""
         rows = np.array(self._rows, dtype=float).reshape(-1, len(self.FIELDS))
         out = {k: rows[:, i] for i, k in enumerate(self.FIELDS)}
-        out["steps"], out["collisions"] = out["steps"].astype(int), out["collisions"].astype(int)
-        out["crashed"] = out["crashed"].astype(bool)
+        for k in ("steps", "collisions"):
+            out[k] = out[k].astype(int)
+        for k in ("crashed", "finished"):
+            out[k] = out[k].astype(bool)
         return out
 
 
@@ -96,8 +111,10 @@ def stability_test(env_id: str = "irl_course/UR5Reach-v0", *, total_steps: int =
                    progress: bool | None = None, **dqn_kwargs) -> dict[str, np.ndarray]:
     """Thesis §7.2.2: a DQN learns the discrete reach task (the thesis's start and goal by default) for
     ``total_steps`` steps while :class:`StepClock` times every episode. Returns its :attr:`~StepClock.records`
-    plus ``"learning_from"``: the first episode that began after ``learning_starts`` (before it the agent
-    plays uniformly at random and takes no gradient steps, so its time per step is lower)."""
+    plus ``"greedy_from"``: the first episode that began after epsilon reached its final value. Before that the
+    share of greedy actions (one network forward pass each) grows from 0 to 1 - epsilon, and gradient steps
+    start after ``learning_starts``, so the agent's time per step rises for reasons that have nothing to do
+    with the simulator; drift is measured from ``greedy_from`` on."""
     from irl_course.deep.dqn import dqn
 
     settings = {**STABILITY_DQN, **dqn_kwargs}
@@ -108,5 +125,6 @@ def stability_test(env_id: str = "irl_course/UR5Reach-v0", *, total_steps: int =
         env.close()
     records = env.records
     started = np.cumsum(records["steps"]) - records["steps"]          # env steps before each episode began
-    records["learning_from"] = np.array(int(np.searchsorted(started, settings["learning_starts"])))
+    explored = max(settings["learning_starts"], settings["exploration_fraction"] * total_steps)
+    records["greedy_from"] = np.array(int(np.searchsorted(started, explored)))
     return records

@@ -29,9 +29,8 @@ import numpy as np
 import torch
 
 from irl_course.deep.actor_critic_nets import DeterministicActor, box_bounds
-from irl_course.deep.ddpg import ACResult, ddpg
+from irl_course.deep.ddpg import EVAL_SEED, ACResult, ddpg
 
-EVAL_SEED = 10_000
 # Success radius of the study (m). The envs' default is 0.02 m; at that radius this small DDPG (64x64, up to
 # 20k TCP steps, measured) gets within ~7 cm on average but rarely inside 2 cm, so a 0.02 m success rate
 # stays near 0 for both arms and compares nothing. 0.05 m is the radius used here; pass tolerance=0.02 for
@@ -104,8 +103,8 @@ def pretrain_finetune(*, pretrain_steps: int = 6_000, finetune_steps: int = 4_00
                       eval_episodes: int = 10, **ddpg_kwargs) -> History:
     """Thesis §7.4: DDPG in the TCP simulation for ``pretrain_steps``, then the same networks continue in
     PyBullet for ``finetune_steps`` with no random warm-up and exploration noise ``finetune_sigma``."""
-    settings = {**STUDY_DDPG, "eval_every": eval_every, "eval_episodes": eval_episodes, "eval_info": INFO,
-                "progress": False, **ddpg_kwargs}
+    settings = {**STUDY_DDPG, "eval_every": eval_every, "eval_episodes": eval_episodes, "progress": False,
+                **ddpg_kwargs, "eval_info": INFO}
     tcp, ur5 = make_reach("tcp", tolerance=tolerance), make_reach("pybullet", tolerance=tolerance)
     try:
         pre = ddpg(tcp, total_steps=pretrain_steps, seed=seed, **settings)
@@ -122,8 +121,8 @@ def pretrain_finetune(*, pretrain_steps: int = 6_000, finetune_steps: int = 4_00
 def train_from_scratch(*, steps: int = 10_000, seed: int = 0, tolerance: float = TOLERANCE,
                        eval_every: int = 1_000, eval_episodes: int = 10, **ddpg_kwargs) -> History:
     """The baseline: DDPG in PyBullet only, from freshly initialised networks."""
-    settings = {**STUDY_DDPG, "eval_every": eval_every, "eval_episodes": eval_episodes, "eval_info": INFO,
-                "progress": False, **ddpg_kwargs}
+    settings = {**STUDY_DDPG, "eval_every": eval_every, "eval_episodes": eval_episodes, "progress": False,
+                **ddpg_kwargs, "eval_info": INFO}
     ur5 = make_reach("pybullet", tolerance=tolerance)
     try:
         result = ddpg(ur5, total_steps=steps, seed=seed, eval_at_start=True, **settings)
@@ -143,18 +142,19 @@ def demo_step(seed: int) -> None:
 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
+    tcp, ur5 = make_reach("tcp"), make_reach("pybullet")
     try:
-        tcp, ur5 = make_reach("tcp"), make_reach("pybullet")
         result = ddpg(tcp, total_steps=3_000, seed=seed, eval_every=0, progress=False, **STUDY_DDPG)
         trained = evaluate_success(result.actor, ur5)
         torch.manual_seed(seed + 1)
         low, high = box_bounds(tcp.action_space)
         fresh = evaluate_success(DeterministicActor(tcp.observation_space.shape[0], low, high, (64, 64)), ur5)
-        tcp.close(), ur5.close()
     finally:
+        tcp.close(), ur5.close()
         torch.set_num_threads(threads)
-    print(f"transfer: DDPG trained 3000 steps in the TCP sim ({result.train_seconds:.1f} s) ends {trained[2]:.3f} m from "
-          f"random goals in PyBullet (success {trained[0]:.1f}) vs {fresh[2]:.3f} m untrained (success {fresh[0]:.1f})")
+    print(f"transfer: DDPG trained 3000 steps in the TCP sim ({result.train_seconds:.1f} s) ends {trained[2]:.3f} m "
+          f"from random goals in PyBullet (success {trained[0]:.1f}) vs {fresh[2]:.3f} m untrained "
+          f"(success {fresh[0]:.1f})")
     plotting.use_style()
     fig, ax = plt.subplots(figsize=(4.8, 3.4))
     ax.bar(["untrained", "TCP-trained"], [fresh[2], trained[2]], color=["C0", "C1"])
