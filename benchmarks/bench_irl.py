@@ -3,7 +3,9 @@
 * LP IRL on Ng and Russell's 5x5 windy gridworld (target: under 1 s per solve);
 * apprenticeship learning, projection and max-margin, on a 32x32 windy gridworld with 64 macro-cell
   features (4x4 cells each), gamma = 0.99, exact feature expectations: seconds per iteration (target
-  well under 5 s) and |mu_E - mu_bar|_2 after 30 iterations, for five random sparse true rewards;
+  well under 5 s) and |mu_E - mu_bar|_2 after 30 iterations, for five random sparse true rewards, then one line
+  counting how many of the five meet the target 0.005 by each measure (projection point, QP mixture of the
+  projection's policies, max-margin point);
 * MaxEnt IRL on an 8x8 two-peak gridworld from the exact expert visitation.
 
     python -m benchmarks irl
@@ -39,6 +41,7 @@ def main() -> None:
     Phi = macro_cell_features(32, 32, 4) * (1 - gamma)
     solver = value_iteration_solver(grid, Phi, tol=1e-6)
     evaluate = lambda p: exact_feature_expectations(grid, p, Phi)  # noqa: E731
+    met = {"projection point": 0, "QP mixture of the projection policies": 0, "max-margin point": 0}
     for seed in range(5):
         rng = np.random.default_rng(seed)
         w_true = np.where(rng.random(64) < 0.1, rng.random(64), 0.0)
@@ -54,6 +57,13 @@ def main() -> None:
                   "distance_after": round(float(res.history["distance"][-1]), 5),
                   "mixture_distance": round(float(np.linalg.norm(mu_E - res.mu_mixture)), 5),
                   "margin_never_increases": bool(np.all(np.diff(t) <= 1e-9))})
+            if method == "projection":
+                met["projection point"] += int(res.history["distance"][-1] <= 0.005)
+                met["QP mixture of the projection policies"] += int(np.linalg.norm(mu_E - res.mu_mixture) <= 0.005)
+            else:
+                met["max-margin point"] += int(res.history["distance"][-1] <= 0.005)
+    emit({"benchmark": "irl", "case": "apprenticeship 32x32 macro-cells, target |mu_E - mu_bar| <= 0.005 in 30 iterations",
+          "rewards_meeting_target_of_5": met})
 
     n, T = 8, 20
     r, c = np.divmod(np.arange(n * n), n)

@@ -111,10 +111,13 @@ def chapter_05(seed: int) -> None:
 
 
 def chapter_06(seed: int) -> None:
-    """LP IRL on Ng & Russell's windy gridworld and on CliffWalking, measured against the expert."""
-    from irl_course.irl.irl_demo import demo_step
+    """LP IRL on Ng & Russell's windy gridworld and on CliffWalking, measured against the expert; then the
+    Pendulum features of thesis §8.1.3, with SAC trained on the recovered reward."""
+    from irl_course.irl.continuous_irl import demo_step as pendulum_step
+    from irl_course.irl.irl_demo import demo_step as gridworld_step
 
-    demo_step(seed)
+    gridworld_step(seed)
+    pendulum_step(seed)
 
 
 def chapter_07(seed: int) -> None:

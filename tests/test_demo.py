@@ -30,6 +30,9 @@ def test_demo_runs_and_saves_figures(tmp_path):
     # chapter 06: the recovered reward explains the expert and reproduces its path
     assert "expert optimal in all states: True" in done.stdout
     assert "greedy path under recovered reward = expert path: True" in done.stdout
+    assert "LP step w/|w| = [-0.577 -0.577 -0.577]" in done.stdout      # the thesis's Pendulum result, explained
+    pendulum = float(re.search(r"on the recovered reward \([\d.]+ s\): true return (-?\d+)", done.stdout).group(1))
+    assert pendulum > -400  # SAC on the projection step's reward swings the pendulum up (random: about -1200)
     assert "check_env: 5/5 irl_course envs pass" in done.stdout  # chapter 10
     expert, bc10 = (float(x) for x in re.search(
         r"BC on CartPole-v1: expert return ([\d.]+).*BC\(10 traj\) return ([\d.]+)", done.stdout).groups())

@@ -113,6 +113,27 @@ def feature_expectations(trajectories: Trajectories, features, gamma: float) -> 
     return (discount @ phi) / trajectories.n_episodes
 
 
+def state_action_feature_expectations(trajectories: Trajectories, features, gamma: float) -> np.ndarray:
+    """mu = 1/m sum_i sum_{t=0}^{T_i - 1} gamma^t phi(s_t^(i), a_t^(i)), shape (k,): Eq. 3.29 for features of a
+    state *and* the action taken in it (the Pendulum's torque u^2, thesis section 8.1.3). ``features`` maps a
+    batch (observations (n, ...), actions (n, ...)) to (n, k). The last state of each episode, where no action
+    is taken, does not count."""
+    if not isinstance(trajectories, Trajectories):
+        raise TypeError(f"trajectories must be a Trajectories, got {type(trajectories).__name__}")
+    gamma = _check_gamma(gamma)
+    acting = np.ones(trajectories.observations.shape[0], dtype=bool)
+    acting[trajectories.obs_starts() + trajectories.lengths] = False        # s_T of each episode takes no action
+    obs, actions = trajectories.observations[acting], trajectories.actions
+    phi = np.asarray(features(obs, actions), dtype=float)
+    if phi.ndim != 2 or phi.shape[0] != actions.shape[0]:
+        raise ValueError(f"features(observations, actions) must map {actions.shape[0]} pairs to an array "
+                         f"({actions.shape[0]}, k), got shape {phi.shape}")
+    if not np.all(np.isfinite(phi)):
+        raise ValueError("features(observations, actions) returned NaN or infinite values")
+    discount = gamma ** trajectories.time_steps()[acting]
+    return (discount @ phi) / trajectories.n_episodes
+
+
 def occupancy(mdp: FiniteMDP, policy, *, start=None) -> np.ndarray:
     """Discounted state occupancy d(s) = sum_t gamma^t Pr(S_t = s), shape (S,), solved exactly.
 

@@ -161,22 +161,33 @@ class SampledLPResult:
     history: dict = field(default_factory=dict)  # "w" (J, k), "mu" (J, k), "gap" (J,) = w.(mu_E - mu_j)
 
 
-def lp_irl_sampled(env, features, expert_trajectories: Trajectories, *, solver: Callable, iterations: int = 10,
-                   gamma: float = 0.99, penalty: float = 2.0, episodes: int = 20, max_steps: int | None = None,
-                   evaluate: Callable | None = None, seed: int = 0, progress: bool | None = None) -> SampledLPResult:
+def lp_irl_sampled(env, features, expert_trajectories: Trajectories | np.ndarray, *, solver: Callable,
+                   iterations: int = 10, gamma: float = 0.99, penalty: float = 2.0, episodes: int = 20,
+                   max_steps: int | None = None, evaluate: Callable | None = None, seed: int = 0,
+                   progress: bool | None = None) -> SampledLPResult:
     """Algorithm 4 (Ng and Russell 2000, section 5) with the MDP solved in the loop by ``solver``.
 
     ``solver(w)`` returns a policy for the reward w . phi; ``evaluate(policy)`` its feature
     expectations (default: ``episodes`` rollouts in ``env``, Eq. 3.29). ``features`` maps a batch of
-    observations to (batch, k).
+    observations to (batch, k). ``expert_trajectories`` may also be a NumPy array mu_E (k,) computed
+    elsewhere (e.g. from state-action features, :func:`~irl_course.irl.features.state_action_feature_expectations`);
+    then pass ``evaluate`` too, and ``env`` and ``features`` may be None.
     """
-    if not isinstance(expert_trajectories, Trajectories):
-        raise TypeError(f"expert_trajectories must be a Trajectories, got {type(expert_trajectories).__name__}")
+    if isinstance(expert_trajectories, Trajectories):
+        mu_E = feature_expectations(expert_trajectories, features, gamma)    # line 2
+    elif isinstance(expert_trajectories, np.ndarray):
+        mu_E = expert_trajectories.astype(float)
+        if mu_E.ndim != 1 or mu_E.size == 0 or not np.all(np.isfinite(mu_E)):
+            raise ValueError(f"an expert mu_E must be a finite non-empty 1-D array, got shape {mu_E.shape}")
+        if evaluate is None:
+            raise ValueError("with an expert mu_E array, pass evaluate(policy) -> mu computed the same way")
+    else:
+        raise TypeError(f"expert_trajectories must be a Trajectories or a NumPy array mu_E, "
+                        f"got {type(expert_trajectories).__name__}")
     if isinstance(iterations, bool) or not isinstance(iterations, numbers.Integral) or iterations < 1:
         raise ValueError(f"iterations must be an integer >= 1, got {iterations!r}")
     if not penalty >= 1:
         raise ValueError(f"penalty must be >= 1 (1: the thesis' Eq. 3.28, 2: Ng and Russell), got {penalty}")
-    mu_E = feature_expectations(expert_trajectories, features, gamma)        # line 2
     k = mu_E.size
     if evaluate is None:
         evaluate = sampling_evaluator(env, features, gamma, episodes=episodes, seed=seed, max_steps=max_steps)
