@@ -121,10 +121,12 @@ def chapter_06(seed: int) -> None:
 
 
 def chapter_07(seed: int) -> None:
-    """Behaviour cloning from the shipped CartPole expert."""
-    from irl_course.irl.bc import demo_step
+    """Behaviour cloning from the shipped CartPole expert, then a short GAIL run against its control."""
+    from irl_course.irl.bc import demo_step as bc_step
+    from irl_course.irl.gail import demo_step as gail_step
 
-    demo_step(seed)
+    bc_step(seed)
+    gail_step(seed)
 
 
 def chapter_08(seed: int) -> None:
@@ -170,7 +172,7 @@ CHAPTERS = [
     ("04", "Policy gradients: PPO on CartPole", chapter_04),
     ("05", "Actor-critic: SAC on Pendulum", chapter_05),
     ("06", "Linear IRL: recovering a reward the expert is optimal for", chapter_06),
-    ("07", "Imitation: behaviour cloning from expert trajectories", chapter_07),
+    ("07", "Imitation: behaviour cloning and GAIL from expert trajectories", chapter_07),
     ("08", "RL complexity: scoring and ranking the thesis' use cases", chapter_08),
     ("09", "Expert data: VIVE hand-eye calibration, true errors", chapter_09),
     ("10", "Simulation environments: TCP simulation, PyBullet UR5, pymunk rack", chapter_10),

@@ -37,6 +37,10 @@ def test_demo_runs_and_saves_figures(tmp_path):
     expert, bc10 = (float(x) for x in re.search(
         r"BC on CartPole-v1: expert return ([\d.]+).*BC\(10 traj\) return ([\d.]+)", done.stdout).groups())
     assert bc10 >= 0.9 * expert  # chapter 07: cloning 10 expert trajectories recovers the expert
+    gail_return, control = (float(x) for x in re.search(
+        r"GAIL on CartPole-v1 \(fixed 500-step horizon.*greedy return ([\d.]+); untrained-discriminator control ([\d.]+)",
+        done.stdout).groups())
+    assert gail_return > 3 * control  # chapter 07: the trained discriminator's reward teaches; the untrained one does not
     # chapter 09: 12 noisy poses calibrate X to within a few millimetres of the truth
     mm, deg = (float(x) for x in re.search(r"true error of X: ([\d.]+) mm, ([\d.]+) deg", done.stdout).groups())
     assert mm < 5.0 and deg < 0.5

@@ -5,6 +5,7 @@ import torch
 from gymnasium.utils.env_checker import check_env
 
 from irl_course.irl.bc import first_episodes
+from irl_course.irl.demonstrations import Trajectories
 from irl_course.irl.experts import load_expert
 from irl_course.irl.gail import (
     discriminator_input,
@@ -12,7 +13,13 @@ from irl_course.irl.gail import (
     gail,
     reward_from_logits,
 )
-from irl_course.irl.wrappers import FixedHorizon, fixed_horizon
+from irl_course.irl.wrappers import (
+    DiscreteActions,
+    FixedHorizon,
+    discrete_actions,
+    discretize_actions,
+    fixed_horizon,
+)
 from irl_course.utils.envs import evaluate
 
 
@@ -80,3 +87,59 @@ def test_gail_runs_on_continuous_actions_and_rejects_bad_input():
         gail("CartPole-v1", expert, total_steps=100)
     with pytest.raises(ValueError, match="reward must be one of"):
         gail("Pendulum-v1", expert, total_steps=100, reward="nope")
+
+
+def test_discrete_actions_wrapper_and_discretized_expert():
+    env = DiscreteActions(gym.make("Pendulum-v1"), 5)
+    check_env(env, skip_render_check=True)
+    assert env.action_space == gym.spaces.Discrete(5) and env.levels.tolist() == [-2.0, -1.0, 0.0, 1.0, 2.0]
+    expert = first_episodes(load_expert("pendulum"), 2)
+    disc = discretize_actions(expert, env.levels)
+    assert disc.actions.dtype == np.int64 and disc.actions.shape == (expert.n_steps,)
+    # nearest level: the rounding error is at most half a level step (1.0 / 2)
+    assert np.max(np.abs(env.levels[disc.actions] - expert.actions[:, 0])) <= 0.5 + 1e-6
+    assert np.array_equal(disc.observations, expert.observations)
+    with pytest.raises(ValueError, match="bins"):
+        DiscreteActions(gym.make("Pendulum-v1"), 1)
+    with pytest.raises(TypeError, match="Box action space"):
+        DiscreteActions(gym.make("CartPole-v1"), 3)
+    with pytest.raises(ValueError, match="1-D continuous actions"):
+        discretize_actions(first_episodes(load_expert("cartpole"), 1), env.levels)
+    result = gail(discrete_actions("Pendulum-v1", 5), disc, total_steps=512, seed=0, n_envs=2, n_steps=256,
+                  progress=False)
+    assert result.policy(np.zeros(3, dtype=np.float32)) in range(5)
+
+
+def test_gail_trpo_normalisation_and_evaluation_options_run():
+    expert = first_episodes(load_expert("cartpole"), 2)
+    result = gail("CartPole-v1", expert, total_steps=2048, seed=0, policy_optimizer="trpo", n_envs=2,
+                  n_steps=512, normalize_obs=True, normalize_reward=True, grad_penalty=1.0, ent_coef=0.01,
+                  eval_env="CartPole-v1", eval_every=1024, eval_episodes=2, progress=False)
+    h = result.history
+    assert h["eval_steps"].tolist() == [1024, 2048] and h["eval_returns"].shape == (2,)
+    assert result.obs_normalizer is not None and result.cpu_seconds > 0 and result.env_steps == 2048
+    assert np.all(np.isfinite(h["policy_loss"])) and np.all(np.isfinite(h["value_loss"]))
+    with pytest.raises(ValueError, match="policy_optimizer must be one of"):
+        gail("CartPole-v1", expert, total_steps=100, policy_optimizer="sac")
+
+
+def test_gail_same_seed_same_numbers():
+    expert = first_episodes(load_expert("cartpole"), 2)
+    runs = [gail("CartPole-v1", expert, total_steps=1024, seed=3, n_envs=2, n_steps=256, progress=False)
+            for _ in range(2)]
+    for key in ("d_loss", "gail_reward", "policy_loss"):
+        assert np.array_equal(runs[0].history[key], runs[1].history[key])
+
+
+def test_gail_rejects_empty_or_mismatched_expert_data():
+    empty = Trajectories(np.zeros((1, 4), np.float32), np.zeros(0, np.int64), np.array([0]))
+    with pytest.raises(ValueError, match="no \\(state, action\\) pairs"):
+        gail("CartPole-v1", empty, total_steps=100)
+    with pytest.raises(ValueError, match="outside"):
+        gail("CartPole-v1", Trajectories.from_episodes([np.zeros((3, 4))], [[0, 5]]), total_steps=100)
+    with pytest.raises(ValueError, match="actions have shape"):
+        gail("Pendulum-v1", Trajectories.from_episodes([np.zeros((3, 3))], [np.zeros((2, 2))]), total_steps=100)
+    with pytest.raises(TypeError, match="Trajectories"):
+        gail("CartPole-v1", {"obs": 1}, total_steps=100)
+    with pytest.raises(ValueError, match="grad_penalty"):
+        gail("CartPole-v1", first_episodes(load_expert("cartpole"), 1), total_steps=100, grad_penalty=-1.0)

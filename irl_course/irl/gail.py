@@ -5,12 +5,12 @@ from the policy's pairs (label 0) by logistic regression,
 
     max_w  E_expert[log D_w(s, a)] + E_pi[log(1 - D_w(s, a))],                       (GAN objective)
 
-and the policy maximises a reward built from D with any RL algorithm; here PPO-clip (thesis Eq. 3.19).
-One iteration, alternating:
+and the policy maximises a reward built from D with any RL algorithm; here PPO-clip (thesis Eq. 3.19,
+the default) or TRPO (Eq. 3.17-3.18, as in Ho & Ermon), both from chapter 04. One iteration, alternating:
 
 1. play pi for ``n_steps`` steps in ``n_envs`` env copies (the env's own reward is only *recorded*);
 2. take ``d_steps`` Adam steps on the discriminator loss (optionally with a gradient penalty);
-3. replace the rewards of the rollout by r(s, a) from the updated D, then the usual PPO update.
+3. replace the rewards of the rollout by r(s, a) from the updated D, then the usual PPO (or TRPO) update.
 
 The reward from D. With D = sigmoid(logit):
 
@@ -25,6 +25,15 @@ to measure what the discriminator itself has learned. ``train_discriminator=Fals
 experiment: the reward from an untrained, frozen D.
 
 Discrete actions enter D one-hot; continuous actions as they are sent to the env (clipped to the bounds).
+
+Measured (``python -m benchmarks gail``, 3 seeds, greedy evaluation; 2 shared CPU cores, ~20 CPU s per
+200k-step CartPole run): CartPole under FixedHorizon(500) reaches 0.9 x the expert's return in 2 of 3 seeds
+(with 10 or 25 demonstrations); the failing seed sits for the whole budget on a policy that drops the pole
+after ~50 steps while D rejects all its pairs (a saturated reward: -log(1 - D) ~ 0 for all of them). Gradient
+penalty, a weaker or stronger D, the log D or logit rewards, reward normalisation, longer rollouts and fewer
+PPO epochs did not remove that failure in single-seed trials. Pendulum-v1 (``HYPERPARAMETERS``, 10
+demonstrations) passes 0.8 of the way from random to expert within 300k steps in 2 of 3 seeds, but its final
+policy is not stable across start states.
 """
 
 from __future__ import annotations
@@ -40,14 +49,19 @@ from torch import nn
 
 from irl_course.deep.distributions import make_critic, make_policy
 from irl_course.deep.nets import mlp
+from irl_course.deep.normalization import ObsNormalizer, RewardScaler
 from irl_course.deep.pg_common import (
     Collector,
+    Evaluator,
     check_positive,
+    finish_history,
+    fit_value_function,
     make_adam,
     make_policy_fn,
     make_vector_env,
 )
 from irl_course.deep.ppo import ppo_clip_loss
+from irl_course.deep.trpo import trpo_step
 from irl_course.irl.bc import check_spaces, state_action_pairs
 from irl_course.irl.demonstrations import Trajectories
 from irl_course.utils.device import resolve_device
@@ -55,18 +69,32 @@ from irl_course.utils.envs import make_env
 from irl_course.utils.progress import progress as progress_bar
 
 REWARDS = ("gail", "log_d", "airl")
+POLICY_OPTIMIZERS = ("ppo", "trpo")
+
+# Measured settings per env (see benchmarks/bench_gail.py): ``gail(env, expert, total_steps=...,
+# **HYPERPARAMETERS[env_id])``. CartPole's are gail()'s defaults; Pendulum's are chapter 04's PPO settings
+# for Pendulum (benchmarks/bench_pg.py, PENDULUM_PPO) with the learning rate held constant.
+HYPERPARAMETERS = {
+    "CartPole-v1": dict(),
+    "Pendulum-v1": dict(n_envs=4, n_steps=1024, batch_size=256, n_epochs=10, gamma=0.9, gae_lambda=0.95, lr=1e-3,
+                        normalize_obs=True, normalize_reward=True),
+}
 
 
 @dataclass
 class GAILResult:
-    """``policy(obs, deterministic=True) -> action``; ``discriminator(x)`` gives logits of D for x = [s, a]."""
+    """``policy(obs, deterministic=True) -> action``; ``discriminator(x)`` gives logits of D for x = [s, a]
+    (with ``obs_normalizer``, s normalised by it). ``train_seconds`` (wall clock) and ``cpu_seconds``
+    (``time.process_time``) cover training only, evaluations excluded."""
 
     policy: Callable
     actor: nn.Module
     critic: nn.Module
     discriminator: nn.Module
+    obs_normalizer: ObsNormalizer | None = None
     history: dict[str, np.ndarray] = field(default_factory=dict)
     train_seconds: float = 0.0
+    cpu_seconds: float = 0.0
     env_steps: int = 0
 
 
@@ -112,23 +140,37 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
          reward: str = "gail", train_discriminator: bool = True, d_hidden: Sequence[int] = (64, 64),
          d_lr: float = 1e-3, d_steps: int = 5, d_batch_size: int = 256, grad_penalty: float = 0.0,
          n_envs: int = 8, n_steps: int = 64, batch_size: int = 256, n_epochs: int = 10, gamma: float = 0.99,
-         gae_lambda: float = 0.95, clip: float = 0.2, lr: float = 3e-4, vf_coef: float = 0.5,
-         ent_coef: float = 0.0, max_grad_norm: float = 0.5, hidden: Sequence[int] = (64, 64),
-         log_std_init: float = 0.0, progress: bool | None = None, device="auto") -> GAILResult:
+         gae_lambda: float = 0.95, clip: float = 0.2, lr: float = 3e-4, lr_anneal: bool = False,
+         vf_coef: float = 0.5, ent_coef: float = 0.0, max_grad_norm: float = 0.5, max_kl: float = 0.01,
+         vf_lr: float = 1e-3, vf_epochs: int = 5, normalize_obs: bool = False, normalize_reward: bool = False,
+         hidden: Sequence[int] = (64, 64), log_std_init: float = 0.0, eval_env=None, eval_every: int = 0,
+         eval_episodes: int = 10, progress: bool | None = None, device="auto") -> GAILResult:
     """Imitate ``expert`` in ``env`` (an id or a zero-argument factory, e.g. ``fixed_horizon("CartPole-v1", 500)``).
+
+    The defaults are the measured CartPole settings; :data:`HYPERPARAMETERS` holds them per env.
+    ``policy_optimizer``: ``"ppo"`` (PPO-clip, ``n_epochs`` minibatch passes, Eq. 3.19) or ``"trpo"``
+    (one natural-gradient step with KL bound ``max_kl`` per iteration, Eq. 3.17-3.18, as in Ho & Ermon;
+    its critic is fitted by ``vf_epochs`` passes of Adam at ``vf_lr``). ``normalize_obs``: policy, critic
+    *and* discriminator see observations standardised by running statistics of the policy's rollouts
+    (the expert's observations pass through the same normaliser). ``normalize_reward``: the reward from D is
+    divided by a running std of its discounted return before PPO sees it (:class:`RewardScaler`).
+    ``eval_every > 0``: a greedy evaluation of ``eval_episodes`` episodes on ``eval_env`` (default: a copy of
+    ``env``) every that many env steps; its time is not counted in ``train_seconds``.
 
     ``history`` per iteration: ``steps``, ``true_return`` (mean env return of the episodes finished in the
     iteration, NaN if none), ``d_loss``, ``d_acc_expert``, ``d_acc_policy`` (fraction classified right,
-    measured before the update), ``gail_reward`` (mean reward from D), ``policy_loss``, ``value_loss``.
+    measured before the update), ``gail_reward`` (mean reward from D), ``policy_loss``, ``value_loss``;
+    per evaluation ``eval_steps``, ``eval_returns``; per training episode ``episode_steps``, ``episode_returns``.
     """
-    if policy_optimizer != "ppo":
-        raise ValueError(f"policy_optimizer must be 'ppo' (the only one implemented), got {policy_optimizer!r}")
+    if policy_optimizer not in POLICY_OPTIMIZERS:
+        raise ValueError(f"policy_optimizer must be one of {POLICY_OPTIMIZERS}, got {policy_optimizer!r}")
     if reward not in REWARDS:
         raise ValueError(f"reward must be one of {REWARDS}, got {reward!r}")
     check_positive(total_steps=total_steps, n_envs=n_envs, n_steps=n_steps, batch_size=batch_size,
-                   n_epochs=n_epochs, lr=lr, d_lr=d_lr, d_steps=d_steps, d_batch_size=d_batch_size)
-    if grad_penalty < 0:
-        raise ValueError(f"grad_penalty must be >= 0, got {grad_penalty}")
+                   n_epochs=n_epochs, lr=lr, d_lr=d_lr, d_steps=d_steps, d_batch_size=d_batch_size, max_kl=max_kl,
+                   vf_lr=vf_lr, vf_epochs=vf_epochs)
+    if grad_penalty < 0 or ent_coef < 0:
+        raise ValueError(f"grad_penalty and ent_coef must be >= 0, got {grad_penalty}, {ent_coef}")
     device = resolve_device(device)
     torch.manual_seed(seed)
     generator = torch.Generator().manual_seed(seed)
@@ -136,17 +178,20 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
     act_space = envs.single_action_space
     exp_obs, exp_act = state_action_pairs(expert)
     check_spaces(exp_obs, exp_act, envs.envs[0] if hasattr(envs, "envs") else make_env(env))
-    x_expert_all = discriminator_input(exp_obs, exp_act, act_space)
 
     actor = make_policy(envs.single_observation_space, act_space, hidden, log_std_init=log_std_init,
                         algorithm="gail").to(device)
     critic = make_critic(envs.single_observation_space.shape[0], hidden).to(device)
     params = [*actor.parameters(), *critic.parameters()]
-    optimizer = make_adam(params, lr)
-    discriminator = mlp(x_expert_all.shape[1], 1, d_hidden)  # outputs the logit of D(s, a)
+    optimizer = make_adam(params if policy_optimizer == "ppo" else critic.parameters(),
+                          lr if policy_optimizer == "ppo" else vf_lr)
+    d_in = discriminator_input(exp_obs[:1], exp_act[:1], act_space).shape[1]
+    discriminator = mlp(d_in, 1, d_hidden)  # outputs the logit of D(s, a)
     d_optimizer = torch.optim.Adam(discriminator.parameters(), lr=d_lr)
-    collector = Collector(envs, n_steps, seed=seed, device=device, gamma=gamma)
-    policy = make_policy_fn(actor, None, device)
+    collector = Collector(envs, n_steps, seed=seed, device=device, normalize_obs=normalize_obs, gamma=gamma)
+    reward_scaler = RewardScaler(n_envs, gamma) if normalize_reward else None
+    policy = make_policy_fn(actor, collector.obs_normalizer, device)
+    evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, seed)
 
     def d_logits(x: torch.Tensor) -> torch.Tensor:
         return discriminator(x).squeeze(-1)
@@ -154,14 +199,19 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
     n_iters = max(1, int(np.ceil(total_steps / (n_envs * n_steps))))
     logs = {k: [] for k in ("steps", "true_return", "d_loss", "d_acc_expert", "d_acc_policy", "gail_reward",
                             "policy_loss", "value_loss")}
-    start = time.perf_counter()
-    for _ in progress_bar(range(n_iters), desc="GAIL", disable=None if progress is None else not progress):
+    start, cpu_start, eval_cpu = time.perf_counter(), time.process_time(), 0.0
+    for it in progress_bar(range(n_iters), desc="GAIL", disable=None if progress is None else not progress):
+        if lr_anneal and policy_optimizer == "ppo":
+            for group in optimizer.param_groups:
+                group["lr"] = lr * (1.0 - it / n_iters)
         n_episodes_before = len(collector.ep_returns)
         buf = collector.collect(actor, critic)                                    # step 1: rollout
         valid = buf.valid.reshape(-1)
         env_actions = actor.to_env(buf.actions.reshape(-1, *buf.actions.shape[2:]))
         x_all = discriminator_input(buf.obs.reshape(-1, buf.obs.shape[-1]), env_actions, act_space)
         x_policy = x_all[torch.as_tensor(valid)]
+        norm = collector.obs_normalizer  # D sees the expert through the policy's (current) normaliser
+        x_expert_all = discriminator_input(exp_obs if norm is None else norm(exp_obs), exp_act, act_space)
 
         with torch.no_grad():  # accuracy of D before this update (threshold D = 1/2, i.e. logit 0)
             idx = torch.randint(len(x_expert_all), (len(x_policy),), generator=generator)
@@ -183,28 +233,26 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
 
         with torch.no_grad():                                                     # step 3: reward from D
             r = reward_from_logits(d_logits(x_all), reward).numpy().reshape(buf.rewards.shape)
-        buf.rewards[:] = np.where(buf.valid, r, 0.0)
+        r = np.where(buf.valid, r, 0.0)
+        if reward_scaler is not None:  # row by row, in the order the steps happened
+            done = buf.terminated | buf.truncated
+            learn_r = np.stack([reward_scaler(r[t], done[t]) for t in range(n_steps)])
+        else:
+            learn_r = r
+        buf.rewards[:] = learn_r
         buf.finish(collector.last_values, gamma=gamma, lam=gae_lambda)
         data = buf.tensors(device)
-        n = data["obs"].shape[0]
-        stats = []
-        for _ in range(n_epochs):                                                 # PPO-clip (Eq. 3.19)
-            order = torch.randperm(n, generator=generator).to(device)
-            for lo in range(0, n, batch_size):
-                i = order[lo:lo + batch_size]
-                adv = data["advantages"][i]
-                adv = (adv - adv.mean()) / (adv.std() + 1e-8) if len(i) > 1 else adv
-                dist = actor(data["obs"][i])
-                policy_loss, _ = ppo_clip_loss(dist.log_prob(data["actions"][i]), data["log_probs"][i], adv, clip)
-                value_loss = ((critic(data["obs"][i]).squeeze(-1) - data["returns"][i]) ** 2).mean()
-                loss = policy_loss + vf_coef * value_loss
-                if ent_coef:
-                    loss = loss - ent_coef * dist.entropy().mean()
-                optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                nn.utils.clip_grad_norm_(params, max_grad_norm)
-                optimizer.step()
-                stats.append((policy_loss.item(), value_loss.item()))
+        if policy_optimizer == "ppo":
+            policy_loss, value_loss = ppo_update(actor, critic, optimizer, params, data, n_epochs=n_epochs,
+                                                 batch_size=batch_size, clip=clip, vf_coef=vf_coef,
+                                                 ent_coef=ent_coef, max_grad_norm=max_grad_norm, generator=generator)
+        else:                                                                     # TRPO (Eq. 3.17-3.18)
+            adv = data["advantages"]
+            adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+            info = trpo_step(actor, data["obs"], data["actions"], adv, data["log_probs"], max_kl=max_kl)
+            policy_loss = -info["improvement"]
+            value_loss = fit_value_function(critic, optimizer, data["obs"], data["returns"], epochs=vf_epochs,
+                                            batch_size=batch_size, generator=generator)
 
         finished = collector.ep_returns[n_episodes_before:]
         logs["steps"].append(collector.total_steps)
@@ -213,13 +261,75 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
         logs["d_acc_expert"].append(acc_e)
         logs["d_acc_policy"].append(acc_p)
         logs["gail_reward"].append(float(r[buf.valid].mean()))
-        pl, vl = np.mean(stats, axis=0)
-        logs["policy_loss"].append(float(pl))
-        logs["value_loss"].append(float(vl))
-    train_seconds = time.perf_counter() - start
+        logs["policy_loss"].append(float(policy_loss))
+        logs["value_loss"].append(float(value_loss))
+        eval_cpu_start = time.process_time()
+        evaluator.maybe(collector.total_steps, policy)
+        eval_cpu += time.process_time() - eval_cpu_start
+    train_seconds = time.perf_counter() - start - evaluator.seconds  # evaluations are not training time
+    cpu_seconds = time.process_time() - cpu_start - eval_cpu
+    evaluator.maybe(collector.total_steps, policy, force=True)  # always judge the final policy too
     envs.close()
-    history = {k: np.asarray(v, dtype=np.float64) for k, v in logs.items()}
-    history["episode_steps"] = np.asarray(collector.ep_steps, dtype=np.int64)
-    history["episode_returns"] = np.asarray(collector.ep_returns, dtype=np.float64)
-    return GAILResult(policy=policy, actor=actor, critic=critic, discriminator=discriminator, history=history,
-                      train_seconds=train_seconds, env_steps=collector.total_steps)
+    return GAILResult(policy=policy, actor=actor, critic=critic, discriminator=discriminator,
+                      obs_normalizer=collector.obs_normalizer, history=finish_history(logs, collector, evaluator),
+                      train_seconds=train_seconds, cpu_seconds=cpu_seconds, env_steps=collector.total_steps)
+
+
+def ppo_update(actor, critic, optimizer, params, data, *, n_epochs: int, batch_size: int, clip: float,
+               vf_coef: float, ent_coef: float, max_grad_norm: float, generator: torch.Generator):
+    """``n_epochs`` passes of minibatch Adam on the PPO-clip loss (Eq. 3.19) + value loss - entropy bonus."""
+    n = data["obs"].shape[0]
+    stats = []
+    for _ in range(n_epochs):
+        order = torch.randperm(n, generator=generator).to(data["obs"].device)
+        for lo in range(0, n, batch_size):
+            i = order[lo:lo + batch_size]
+            adv = data["advantages"][i]
+            adv = (adv - adv.mean()) / (adv.std() + 1e-8) if len(i) > 1 else adv
+            dist = actor(data["obs"][i])
+            policy_loss, _ = ppo_clip_loss(dist.log_prob(data["actions"][i]), data["log_probs"][i], adv, clip)
+            value_loss = ((critic(data["obs"][i]).squeeze(-1) - data["returns"][i]) ** 2).mean()
+            loss = policy_loss + vf_coef * value_loss
+            if ent_coef:
+                loss = loss - ent_coef * dist.entropy().mean()
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            nn.utils.clip_grad_norm_(params, max_grad_norm)
+            optimizer.step()
+            stats.append((policy_loss.item(), value_loss.item()))
+    return tuple(np.mean(stats, axis=0))
+
+
+def demo_step(seed: int) -> None:
+    """Chapter 07 in the tour: GAIL against the untrained-discriminator control, both on CartPole-v1 under a
+    fixed 500-step horizon (30k env steps each, a few seconds), judged by the greedy policy; saves a figure."""
+    import matplotlib.pyplot as plt
+
+    from irl_course.irl.bc import first_episodes
+    from irl_course.irl.experts import load_expert
+    from irl_course.irl.wrappers import fixed_horizon
+    from irl_course.utils import plotting
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        demos = first_episodes(load_expert("cartpole"), 10)
+        runs = {label: gail(fixed_horizon("CartPole-v1", 500), demos, total_steps=30_720, seed=seed,
+                            train_discriminator=train, eval_env="CartPole-v1", eval_every=5_120, eval_episodes=5,
+                            progress=False)
+                for label, train in (("GAIL", True), ("untrained D", False))}
+    finally:
+        torch.set_num_threads(threads)
+    g, c = (runs[k].history["eval_returns"][-1] for k in ("GAIL", "untrained D"))
+    print(f"  GAIL on CartPole-v1 (fixed 500-step horizon, {runs['GAIL'].env_steps} env steps, 10 expert "
+          f"trajectories): greedy return {g:.1f}; untrained-discriminator control {c:.1f} (expert 500)")
+    plotting.use_style()
+    fig, ax = plt.subplots()
+    for label, run in runs.items():
+        ax.plot(run.history["eval_steps"], run.history["eval_returns"], "o-", label=label)
+    ax.set(xlabel="environment steps (-)", ylabel="greedy episode return (-)",
+           title=f"GAIL vs. an untrained discriminator, CartPole-v1 fixed horizon (seed {seed})")
+    ax.legend()
+    path = plotting.save_figure(fig, "ch07_gail_cartpole")
+    plt.close(fig)
+    print(f"  figure: {path}")

@@ -1,0 +1,86 @@
+"""Train the curves that notebooks/07_imitation_and_gail.ipynb plots at full budget: ``irl_course/data/gail_curves.npz``.
+
+* CartPole-v1: BC (30 epochs) and GAIL (FixedHorizon(500), 200k env steps, gail()'s defaults) from the first
+  1, 4, 10 and 25 expert trajectories, for each seed: the greedy return over 20 fresh episodes of plain
+  CartPole-v1 after training (``cartpole_bc``, ``cartpole_gail``: shape (seeds, counts)).
+* Pendulum-v1, 10 expert trajectories, seed 0: GAIL with continuous actions (``HYPERPARAMETERS["Pendulum-v1"]``)
+  and the discretised GAIL of thesis §8.3 (a discrete PPO on ``DiscreteActions(Pendulum-v1, BINS)``,
+  the expert's torques rounded to the nearest level), 300k env steps each: greedy evaluation curves
+  (``pendulum_steps``, ``pendulum_continuous``, ``pendulum_discrete``, 5 episodes per point).
+
+    .venv/bin/python -m benchmarks.make_gail_curves          # ~15 min on 2 shared cores
+    .venv/bin/python -m benchmarks.make_gail_curves --seeds 0  # CartPole with one seed only
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from irl_course.irl.bc import behaviour_cloning, first_episodes
+from irl_course.irl.experts import load_expert
+from irl_course.irl.gail import HYPERPARAMETERS, gail
+from irl_course.irl.wrappers import DiscreteActions, discrete_actions, discretize_actions, fixed_horizon
+from irl_course.utils.envs import evaluate
+
+DATA = Path(__file__).resolve().parent.parent / "irl_course" / "data"
+COUNTS = (1, 4, 10, 25)
+CARTPOLE_STEPS, PENDULUM_STEPS, BINS = 200_000, 300_000, 9
+
+
+def cartpole(seeds) -> dict[str, np.ndarray]:
+    expert = load_expert("cartpole")
+    bc = np.zeros((len(seeds), len(COUNTS)))
+    gl = np.zeros((len(seeds), len(COUNTS)))
+    for i, seed in enumerate(seeds):
+        for j, n in enumerate(COUNTS):
+            demos = first_episodes(expert, n)
+            start = time.perf_counter()
+            clone = behaviour_cloning(demos, "CartPole-v1", epochs=30, seed=seed, progress=False)
+            bc[i, j] = evaluate("CartPole-v1", clone.policy, episodes=20, seed=10_000 + seed).mean()
+            result = gail(fixed_horizon("CartPole-v1", 500), demos, total_steps=CARTPOLE_STEPS, seed=seed,
+                          progress=False, **HYPERPARAMETERS["CartPole-v1"])
+            gl[i, j] = evaluate("CartPole-v1", result.policy, episodes=20, seed=10_000 + seed).mean()
+            print(f"CartPole seed {seed}, {n:2d} trajectories: BC {bc[i, j]:6.1f}, GAIL {gl[i, j]:6.1f} "
+                  f"({time.perf_counter() - start:.0f} s)", flush=True)
+    return {"counts": np.array(COUNTS), "seeds": np.array(seeds), "cartpole_bc": bc, "cartpole_gail": gl,
+            "cartpole_expert_return": np.array(expert.rewards.sum() / expert.n_episodes)}
+
+
+def pendulum(seed: int = 0) -> dict[str, np.ndarray]:
+    expert = first_episodes(load_expert("pendulum"), 10)
+    levels = DiscreteActions(gym.make("Pendulum-v1"), BINS).levels
+    out = {}
+    for name, env, demos in (("continuous", "Pendulum-v1", expert),
+                             ("discrete", discrete_actions("Pendulum-v1", BINS), discretize_actions(expert, levels))):
+        start = time.perf_counter()
+        result = gail(env, demos, total_steps=PENDULUM_STEPS, seed=seed, eval_env=env, eval_every=12_288,
+                      eval_episodes=5, progress=False, **HYPERPARAMETERS["Pendulum-v1"])
+        out["pendulum_steps"] = result.history["eval_steps"]
+        out[f"pendulum_{name}"] = result.history["eval_returns"]
+        print(f"Pendulum {name}: final greedy return {result.history['eval_returns'][-1]:.1f} "
+              f"({time.perf_counter() - start:.0f} s)", flush=True)
+    out["pendulum_expert_return"] = np.array(load_expert("pendulum").rewards.sum() / 25)
+    out["pendulum_random_return"] = np.array(evaluate("Pendulum-v1", None, episodes=20, seed=5_000).mean())
+    out["pendulum_bins"] = np.array(BINS)
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    data = {**cartpole(args.seeds), **pendulum()}
+    path = DATA / "gail_curves.npz"
+    np.savez_compressed(path, **data)
+    print(f"wrote {path} ({path.stat().st_size} bytes)")
+
+
+if __name__ == "__main__":
+    main()
