@@ -5,6 +5,7 @@ Cases (``CASES``):
 * ``gail_cartpole_fixed_horizon``: GAIL on CartPole-v1 under FixedHorizon(500), all 25 expert trajectories,
   200k env steps (target: >= 0.9 x expert return within 200k steps in 2 of 3 seeds, < 5 min each);
 * ``gail_cartpole_fixed_horizon_10traj``: the same from 10 trajectories;
+* ``gail_cartpole_fixed_horizon_state_only``: the first case with D(s, s') instead of D(s, a) (no expert actions);
 * ``untrained_d_cartpole_fixed_horizon``: GAIL with a frozen, untrained discriminator (should not learn);
 * ``untrained_d_cartpole_variable_length``: frozen untrained D on plain CartPole-v1: the survival bonus alone;
 * ``gail_pendulum``: GAIL on Pendulum-v1, 10 expert trajectories, 300k env steps (target: >= 0.8 of the
@@ -50,6 +51,8 @@ CASES = {  # name: expert, expert trajectories used, training env (factory), tra
                                         steps=200_000, eval_every=10_240),
     "gail_cartpole_fixed_horizon_10traj": dict(expert="cartpole", n_traj=10, env=cartpole_fixed, train_d=True,
                                                steps=200_000, eval_every=10_240),
+    "gail_cartpole_fixed_horizon_state_only": dict(expert="cartpole", n_traj=25, env=cartpole_fixed, train_d=True,
+                                                   steps=200_000, eval_every=10_240, d_input="state_next_state"),
     "untrained_d_cartpole_fixed_horizon": dict(expert="cartpole", n_traj=25, env=cartpole_fixed, train_d=False,
                                                steps=200_000, eval_every=10_240),
     "untrained_d_cartpole_variable_length": dict(expert="cartpole", n_traj=25, env=lambda: "CartPole-v1",
@@ -80,11 +83,12 @@ def run(case: str, seed: int, steps: int | None = None) -> dict:
     expert = first_episodes(load_expert(c["expert"]), c["n_traj"])
     result = gail(c["env"](), expert, total_steps=steps, seed=seed, train_discriminator=c["train_d"],
                   eval_env=eval_env, eval_every=c["eval_every"], eval_episodes=5, progress=False,
-                  **HYPERPARAMETERS[eval_env])
+                  **{**HYPERPARAMETERS[eval_env], "d_input": c.get("d_input", "state_action")})
     h = result.history
     hit = np.flatnonzero(h["eval_returns"] >= goal["target"])
     final = evaluate(eval_env, result.policy, episodes=20, seed=10_000 + seed)
     return {"bench": "gail", "case": case, "seed": seed, "expert_trajectories": c["n_traj"],
+            "d_input": c.get("d_input", "state_action"),
             "total_steps": result.env_steps, **goal,
             "steps_to_target": int(h["eval_steps"][hit[0]]) if hit.size else None,
             "final_return": round(float(final.mean()), 1), "final_return_std": round(float(final.std()), 1),

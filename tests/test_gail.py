@@ -10,8 +10,10 @@ from irl_course.irl.experts import load_expert
 from irl_course.irl.gail import (
     discriminator_input,
     discriminator_loss,
+    expert_next_states,
     gail,
     reward_from_logits,
+    transition_input,
 )
 from irl_course.irl.wrappers import (
     DiscreteActions,
@@ -143,3 +145,19 @@ def test_gail_rejects_empty_or_mismatched_expert_data():
         gail("CartPole-v1", {"obs": 1}, total_steps=100)
     with pytest.raises(ValueError, match="grad_penalty"):
         gail("CartPole-v1", first_episodes(load_expert("cartpole"), 1), total_steps=100, grad_penalty=-1.0)
+
+
+def test_state_only_discriminator_sees_transitions():
+    # two hand-made episodes: s' of each pair is the next row of the same episode, never across episodes
+    traj = Trajectories.from_episodes([np.arange(12.0).reshape(3, 4), 100 + np.arange(8.0).reshape(2, 4)],
+                                      [[0, 1], [1]])
+    expected = np.array([[4, 5, 6, 7], [8, 9, 10, 11], [104, 105, 106, 107]])
+    np.testing.assert_array_equal(expert_next_states(traj), expected)
+    x = transition_input(np.zeros((2, 4)), np.ones((2, 4)))
+    assert x.shape == (2, 8) and x.dtype == torch.float32 and x[:, 4:].eq(1).all()
+    result = gail(fixed_horizon("CartPole-v1", 500), first_episodes(load_expert("cartpole"), 2), total_steps=1024,
+                  seed=0, n_envs=2, n_steps=256, d_input="state_next_state", progress=False)
+    assert result.discriminator[0].in_features == 8          # [s, s'] for CartPole's 4-dimensional state
+    assert np.isfinite(result.history["d_loss"]).all()
+    with pytest.raises(ValueError, match="d_input must be one of"):
+        gail("CartPole-v1", first_episodes(load_expert("cartpole"), 1), total_steps=100, d_input="actions")

@@ -24,7 +24,10 @@ The sign biases only matter when episode lengths vary: use :class:`~irl_course.i
 to measure what the discriminator itself has learned. ``train_discriminator=False`` is the control
 experiment: the reward from an untrained, frozen D.
 
-Discrete actions enter D one-hot; continuous actions as they are sent to the env (clipped to the bounds).
+What D sees (``d_input``): ``"state_action"`` (the default, Ho & Ermon's D(s, a)): discrete actions one-hot,
+continuous actions as they are sent to the env (clipped to the bounds); or ``"state_next_state"``: D(s, s'),
+transitions without actions, as in imitation from observation (Torabi et al. 2019, GAIfO), for an expert whose
+actions were never recorded (a human demonstrator tracked by a VIVE, chapter 09) or live in another action space.
 
 Measured (``python -m benchmarks gail``, 3 seeds, greedy evaluation; 2 shared CPU cores, ~20 CPU s per
 200k-step CartPole run): CartPole under FixedHorizon(500) reaches 0.9 x the expert's return in 2 of 3 seeds
@@ -69,6 +72,7 @@ from irl_course.utils.envs import make_env
 from irl_course.utils.progress import progress as progress_bar
 
 REWARDS = ("gail", "log_d", "airl")
+D_INPUTS = ("state_action", "state_next_state")
 POLICY_OPTIMIZERS = ("ppo", "trpo")
 
 # Measured settings per env (see benchmarks/bench_gail.py): ``gail(env, expert, total_steps=...,
@@ -109,6 +113,19 @@ def discriminator_input(obs: np.ndarray | torch.Tensor, actions, action_space: g
     return torch.cat([obs.reshape(len(obs), -1), a], dim=1)
 
 
+def transition_input(obs, next_obs) -> torch.Tensor:
+    """x = [s, s'] as float32: D(s, s') for ``d_input="state_next_state"``."""
+    obs, next_obs = np.asarray(obs, dtype=np.float32), np.asarray(next_obs, dtype=np.float32)
+    return torch.as_tensor(np.concatenate([obs.reshape(len(obs), -1), next_obs.reshape(len(next_obs), -1)], axis=1))
+
+
+def expert_next_states(expert: Trajectories) -> np.ndarray:
+    """s_{t+1} for every (s_t, a_t) pair of :func:`~irl_course.irl.bc.state_action_pairs`, in the same order."""
+    keep = np.ones(expert.observations.shape[0], dtype=bool)
+    keep[expert.obs_starts()] = False  # drop s_0 of each episode
+    return expert.observations[keep]
+
+
 def discriminator_loss(expert_logits: torch.Tensor, policy_logits: torch.Tensor) -> torch.Tensor:
     """Binary cross-entropy with expert label 1, policy label 0: minus the GAN objective above."""
     bce = nn.functional.binary_cross_entropy_with_logits
@@ -137,7 +154,8 @@ def reward_from_logits(logits: torch.Tensor | np.ndarray, kind: str = "gail") ->
 
 
 def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_optimizer: str = "ppo",
-         reward: str = "gail", train_discriminator: bool = True, d_hidden: Sequence[int] = (64, 64),
+         reward: str = "gail", train_discriminator: bool = True, d_input: str = "state_action",
+         d_hidden: Sequence[int] = (64, 64),
          d_lr: float = 1e-3, d_steps: int = 5, d_batch_size: int = 256, grad_penalty: float = 0.0,
          n_envs: int = 8, n_steps: int = 64, batch_size: int = 256, n_epochs: int = 10, gamma: float = 0.99,
          gae_lambda: float = 0.95, clip: float = 0.2, lr: float = 3e-4, lr_anneal: bool = False,
@@ -148,6 +166,7 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
     """Imitate ``expert`` in ``env`` (an id or a zero-argument factory, e.g. ``fixed_horizon("CartPole-v1", 500)``).
 
     The defaults are the measured CartPole settings; :data:`HYPERPARAMETERS` holds them per env.
+    ``d_input``: ``"state_action"`` (D(s, a)) or ``"state_next_state"`` (D(s, s'); see the module docstring).
     ``policy_optimizer``: ``"ppo"`` (PPO-clip, ``n_epochs`` minibatch passes, Eq. 3.19) or ``"trpo"``
     (one natural-gradient step with KL bound ``max_kl`` per iteration, Eq. 3.17-3.18, as in Ho & Ermon;
     its critic is fitted by ``vf_epochs`` passes of Adam at ``vf_lr``). ``normalize_obs``: policy, critic
@@ -166,6 +185,8 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
         raise ValueError(f"policy_optimizer must be one of {POLICY_OPTIMIZERS}, got {policy_optimizer!r}")
     if reward not in REWARDS:
         raise ValueError(f"reward must be one of {REWARDS}, got {reward!r}")
+    if d_input not in D_INPUTS:
+        raise ValueError(f"d_input must be one of {D_INPUTS}, got {d_input!r}")
     check_positive(total_steps=total_steps, n_envs=n_envs, n_steps=n_steps, batch_size=batch_size,
                    n_epochs=n_epochs, lr=lr, d_lr=d_lr, d_steps=d_steps, d_batch_size=d_batch_size, max_kl=max_kl,
                    vf_lr=vf_lr, vf_epochs=vf_epochs)
@@ -185,8 +206,15 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
     params = [*actor.parameters(), *critic.parameters()]
     optimizer = make_adam(params if policy_optimizer == "ppo" else critic.parameters(),
                           lr if policy_optimizer == "ppo" else vf_lr)
-    d_in = discriminator_input(exp_obs[:1], exp_act[:1], act_space).shape[1]
-    discriminator = mlp(d_in, 1, d_hidden)  # outputs the logit of D(s, a)
+    exp_next = expert_next_states(expert) if d_input == "state_next_state" else None
+
+    def d_features(obs, actions, next_obs) -> torch.Tensor:   # x = [s, a] or [s, s']
+        if d_input == "state_action":
+            return discriminator_input(obs, actions, act_space)
+        return transition_input(obs, next_obs)
+
+    d_in = d_features(exp_obs[:1], exp_act[:1], None if exp_next is None else exp_next[:1]).shape[1]
+    discriminator = mlp(d_in, 1, d_hidden)  # outputs the logit of D(s, a) or D(s, s')
     d_optimizer = torch.optim.Adam(discriminator.parameters(), lr=d_lr)
     collector = Collector(envs, n_steps, seed=seed, device=device, normalize_obs=normalize_obs, gamma=gamma)
     reward_scaler = RewardScaler(n_envs, gamma) if normalize_reward else None
@@ -208,10 +236,17 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
         buf = collector.collect(actor, critic)                                    # step 1: rollout
         valid = buf.valid.reshape(-1)
         env_actions = actor.to_env(buf.actions.reshape(-1, *buf.actions.shape[2:]))
-        x_all = discriminator_input(buf.obs.reshape(-1, buf.obs.shape[-1]), env_actions, act_space)
-        x_policy = x_all[torch.as_tensor(valid)]
         norm = collector.obs_normalizer  # D sees the expert through the policy's (current) normaliser
-        x_expert_all = discriminator_input(exp_obs if norm is None else norm(exp_obs), exp_act, act_space)
+        next_obs = None
+        if d_input == "state_next_state":
+            # s' of row t is row t + 1's obs, also when step t ended an episode (NEXT_STEP autoreset stores the
+            # final observation there); the last row's s' is the observation the collector stopped at
+            last = collector.raw_obs.astype(np.float32) if norm is None else norm(collector.raw_obs)
+            next_obs = np.concatenate([buf.obs[1:], last[None]], axis=0).reshape(-1, buf.obs.shape[-1])
+        x_all = d_features(buf.obs.reshape(-1, buf.obs.shape[-1]), env_actions, next_obs)
+        x_policy = x_all[torch.as_tensor(valid)]
+        x_expert_all = d_features(exp_obs if norm is None else norm(exp_obs), exp_act,
+                                  None if exp_next is None else (exp_next if norm is None else norm(exp_next)))
 
         with torch.no_grad():  # accuracy of D before this update (threshold D = 1/2, i.e. logit 0)
             idx = torch.randint(len(x_expert_all), (len(x_policy),), generator=generator)
