@@ -86,7 +86,7 @@ def run(case: str, seed: int, steps: int | None = None) -> dict:
                   **{**HYPERPARAMETERS[eval_env], "d_input": c.get("d_input", "state_action")})
     h = result.history
     hit = np.flatnonzero(h["eval_returns"] >= goal["target"])
-    final = evaluate(eval_env, result.policy, episodes=20, seed=10_000 + seed)
+    final = evaluate(eval_env, result.policy, episodes=20, seed=60_000 + seed)
     return {"bench": "gail", "case": case, "seed": seed, "expert_trajectories": c["n_traj"],
             "d_input": c.get("d_input", "state_action"),
             "total_steps": result.env_steps, **goal,

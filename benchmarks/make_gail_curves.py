@@ -42,10 +42,10 @@ def cartpole(seeds) -> dict[str, np.ndarray]:
             demos = first_episodes(expert, n)
             start = time.perf_counter()
             clone = behaviour_cloning(demos, "CartPole-v1", epochs=30, seed=seed, progress=False)
-            bc[i, j] = evaluate("CartPole-v1", clone.policy, episodes=20, seed=10_000 + seed).mean()
+            bc[i, j] = evaluate("CartPole-v1", clone.policy, episodes=20, seed=60_000 + seed).mean()
             result = gail(fixed_horizon("CartPole-v1", 500), demos, total_steps=CARTPOLE_STEPS, seed=seed,
                           progress=False, **HYPERPARAMETERS["CartPole-v1"])
-            gl[i, j] = evaluate("CartPole-v1", result.policy, episodes=20, seed=10_000 + seed).mean()
+            gl[i, j] = evaluate("CartPole-v1", result.policy, episodes=20, seed=60_000 + seed).mean()
             print(f"CartPole seed {seed}, {n:2d} trajectories: BC {bc[i, j]:6.1f}, GAIL {gl[i, j]:6.1f} "
                   f"({time.perf_counter() - start:.0f} s)", flush=True)
     return {"counts": np.array(COUNTS), "seeds": np.array(seeds), "cartpole_bc": bc, "cartpole_gail": gl,

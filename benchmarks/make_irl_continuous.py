@@ -2,6 +2,10 @@
 
     .venv/bin/python benchmarks/make_irl_continuous.py                 # both; see the timings below
     .venv/bin/python benchmarks/make_irl_continuous.py pendulum        # or: mountaincar
+    .venv/bin/python benchmarks/make_irl_continuous.py seeds 1 2       # the projection experiment on more seeds
+
+``seeds`` reruns only the Pendulum projection experiment with other seeds (SAC's and the rollouts') and prints
+its line, writing nothing: how much the shipped seed-0 figure depends on the seed.
 
 * ``irl_course/data/irl_pendulum.npz``: apprenticeship learning (projection, Algorithm 5) and LP IRL (Algorithm 4)
   with SAC in the loop on Pendulum-v1, features [theta^2, theta_dot^2, u^2], the shipped SAC expert; per method
@@ -121,8 +125,21 @@ def mountaincar() -> None:
           "irl_seconds": round(res.seconds, 1), "seconds": round(time.perf_counter() - start, 1)})
 
 
+def pendulum_seeds(seeds: list[int]) -> None:
+    for seed in seeds:
+        res = cirl.pendulum_irl(method="projection", **{**PENDULUM, "seed": seed}, progress=False)
+        emit({"benchmark": "irl_continuous", "case": "pendulum projection + SAC", **PENDULUM, "seed": seed,
+              "w_unit": np.round(res.w / np.linalg.norm(res.w), 3).tolist(), "policy_index": res.index,
+              "iteration_true_returns": np.round(res.history["true_return"], 1).tolist(),
+              "true_return_recovered": round(float(res.true_returns.mean()), 1),
+              "true_return_recovered_std": round(float(res.true_returns.std()), 1),
+              "target_met": bool(res.true_returns.mean() >= -250), "seconds": round(res.seconds, 1)})
+
+
 if __name__ == "__main__":
     torch.set_num_threads(1)
-    names = sys.argv[1:] or ["pendulum", "mountaincar"]
-    for name in names:
-        {"pendulum": pendulum, "mountaincar": mountaincar}[name]()
+    if sys.argv[1:2] == ["seeds"]:
+        pendulum_seeds([int(s) for s in sys.argv[2:]] or [1, 2])
+    else:
+        for name in sys.argv[1:] or ["pendulum", "mountaincar"]:
+            {"pendulum": pendulum, "mountaincar": mountaincar}[name]()

@@ -161,3 +161,50 @@ def test_state_only_discriminator_sees_transitions():
     assert np.isfinite(result.history["d_loss"]).all()
     with pytest.raises(ValueError, match="d_input must be one of"):
         gail("CartPole-v1", first_episodes(load_expert("cartpole"), 1), total_steps=100, d_input="actions")
+
+
+def test_expert_reset_seeds_are_documented_and_evaluations_avoid_them():
+    from irl_course.irl.experts import EXPERT_RESET_SEEDS
+    from irl_course.irl.gail import EVAL_SEEDS_FROM
+
+    for name, env_id in (("cartpole", "CartPole-v1"), ("pendulum", "Pendulum-v1")):
+        expert, env = load_expert(name), gym.make(env_id)
+        starts = expert.observations[expert.obs_starts()]
+        recorded = np.stack([env.reset(seed=s)[0] for s in EXPERT_RESET_SEEDS])
+        np.testing.assert_allclose(starts, recorded, atol=1e-6)      # the shipped data's starts are these seeds
+        evaluated = np.stack([env.reset(seed=EVAL_SEEDS_FROM + s + i)[0] for s in range(3) for i in range(20)])
+        gaps = np.abs(evaluated[:, None, :] - starts[None, :, :]).max(axis=2)
+        assert gaps.min() > 1e-6                                      # no evaluation starts where the expert did
+
+
+class Counter(gym.Env):
+    """obs = [t]; every episode ends (terminated) after 3 steps, so obs 3 is the final observation."""
+
+    observation_space = gym.spaces.Box(0, 10, (1,), np.float32)
+    action_space = gym.spaces.Discrete(2)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return np.array([0.0], np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        return np.array([float(self.t)], np.float32), 0.0, self.t == 3, False, {}
+
+
+def test_policy_next_states_follow_the_env_across_episode_ends():
+    from irl_course.deep.distributions import make_critic, make_policy
+    from irl_course.deep.pg_common import Collector, make_vector_env
+    from irl_course.irl.gail import rollout_next_obs
+
+    envs = make_vector_env(Counter, 2, algorithm="gail")
+    collector = Collector(envs, 9, seed=0, device=torch.device("cpu"))
+    actor, critic = make_policy(envs.single_observation_space, envs.single_action_space, (8,)), make_critic(1, (8,))
+    buf = collector.collect(actor, critic)
+    s, s_next = collector.raw_rows[..., 0], rollout_next_obs(collector.raw_rows, collector.raw_obs)[..., 0]
+    valid = buf.valid
+    assert (~valid).any() and buf.terminated.any()                    # the rollout crosses episode ends
+    np.testing.assert_array_equal(s_next[valid], s[valid] + 1)        # s' is the state the step led to, incl. s_T = 3
+    np.testing.assert_array_equal(s_next[buf.terminated & valid], 3.0)
+    np.testing.assert_array_equal(collector.raw_rows, buf.obs)        # no normaliser: raw rows = buffer rows

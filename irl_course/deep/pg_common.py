@@ -122,6 +122,9 @@ class Collector:
         act_shape = () if self.discrete else act_space.shape
         self.buffer = RolloutBuffer(n_steps, self.n_envs, obs_space.shape[0], act_shape,
                                     act_dtype=np.int64 if self.discrete else np.float32)
+        # the observations as the env returned them, row by row (``buffer.obs`` holds them normalised with the
+        # statistics of the moment each was collected); GAIL's discriminator normalises them all alike
+        self.raw_rows = np.zeros((n_steps, self.n_envs, obs_space.shape[0]), dtype=np.float32)
         self.obs_normalizer = ObsNormalizer(obs_space.shape) if normalize_obs else None
         self.reward_scaler = RewardScaler(self.n_envs, gamma) if normalize_reward else None
         envs.action_space.seed(seed)
@@ -143,7 +146,8 @@ class Collector:
         """One rollout of ``n_steps`` vector steps; then compute ``last_values`` for bootstrapping."""
         buf = self.buffer
         buf.reset()
-        for _ in range(self.n_steps):
+        for t in range(self.n_steps):
+            self.raw_rows[t] = self.raw_obs
             obs = self._normalized(self.raw_obs, update=True)
             with torch.no_grad():
                 x = torch.as_tensor(obs, device=self.device)

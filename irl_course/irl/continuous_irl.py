@@ -126,7 +126,12 @@ def sac_solver(env_id: str, features: Callable, *, total_steps: int = 5_000, see
     def solver(w):
         calls[0] += 1
         env = wrapped_env(env_id, features, w, uses_actions=True)
-        return sac(env, total_steps=total_steps, seed=seed + calls[0] - 1, **kwargs).policy
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)   # networks this small train fastest on one thread (dqn() does this itself)
+        try:
+            return sac(env, total_steps=total_steps, seed=seed + calls[0] - 1, **kwargs).policy
+        finally:
+            torch.set_num_threads(threads)
     return solver
 
 
@@ -174,8 +179,8 @@ class ContinuousIRLResult:
     """``w`` the recovered weights; ``policy`` the policy trained on them; ``true_returns`` its true
     (undiscounted) returns on unseen episodes; ``index`` which solve of the loop produced it.
 
-    ``history``: ``"w"`` (n, k) the weights of every solve, in order (LP: w_1 .. w_J and the final solve;
-    apprenticeship: w_0 .. w_J), ``"solve_seconds"`` (n,); and one row per policy measured in the loop:
+    ``history``: ``"w"`` (n, k) the weights of every solve, in order (LP: the random w_0, the LP's w_1 .. w_{J-1},
+    then w_J for the final solve; apprenticeship: w_0 .. w_J), ``"solve_seconds"`` (n,); and one row per policy measured in the loop:
     ``"mu"`` (J, k) its feature expectations, ``"true_return"`` (J,) its mean true return; ``"margin"`` (J,)
     per iteration (LP: min_j w . (mu_E - mu_j) after the LP step, Eq. 3.28; apprenticeship: t_i, Eq. 3.30)."""
 
@@ -239,7 +244,6 @@ def pendulum_irl(*, method: str = "projection", iterations: int = 3, sac_steps: 
     projection variant's answer scores -153 on the true reward; ``method="lp"`` lands on w = -(1, 1, 1) and -1567."""
     from irl_course.irl.experts import load_expert
 
-    torch.set_num_threads(1)   # networks this small run fastest on one thread
     solver = sac_solver("Pendulum-v1", pendulum_features, total_steps=sac_steps, seed=seed)
     return continuous_irl("Pendulum-v1", pendulum_features, load_expert("pendulum"), solver=solver, method=method,
                           uses_actions=True, iterations=iterations, gamma=gamma, episodes=episodes,
@@ -252,7 +256,6 @@ def mountaincar_irl(*, method: str = "lp", n_features: int = 50, sigma: float = 
     """Thesis section 8.1.2: N Gaussian bumps over the position (Eq. 8.1), the energy-pumping expert,
     DQN with ``dqn_steps`` per solve in the loop. Measured with these defaults: the final policy reaches the flag
     in 16 of 20 unseen episodes, true return -139 (expert -120)."""
-    torch.set_num_threads(1)
     features = mountaincar_features(n_features, sigma=sigma)
     expert = collect("MountainCar-v0", energy_pumping_policy, episodes=expert_episodes, seed=seed + 20_000)
     dqn_run = dqn_solver("MountainCar-v0", features, total_steps=dqn_steps, seed=seed, **dqn_kwargs)
@@ -282,7 +285,6 @@ def demo_step(seed: int = 0) -> None:
     from irl_course.irl.lp_irl import sampled_lp_step
     from irl_course.utils import plotting
 
-    torch.set_num_threads(1)
     mu = lambda runs: state_action_feature_expectations(runs, pendulum_features, 0.99)   # noqa: E731
     mu_E = mu(load_expert("pendulum"))
     mu_brake = mu(collect("Pendulum-v1", pendulum_brake_policy, episodes=10, seed=seed))

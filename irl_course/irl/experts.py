@@ -5,7 +5,8 @@
 ``pendulum``   the shipped SAC actor on Pendulum-v1, 25 episodes of 200 steps
 =============  =========================================================================
 
-Regenerate both with ``python benchmarks/make_experts.py``.
+Regenerate both with ``python benchmarks/make_experts.py``. Episode i was reset with seed 10_000 + i
+(:data:`EXPERT_RESET_SEEDS`): evaluate imitators on other seeds, or they are judged on the expert's own starts.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from importlib import resources
 
 from irl_course.irl.demonstrations import Trajectories
 
+EXPERT_RESET_SEEDS = range(10_000, 10_025)   # benchmarks/make_experts.py records with collect(..., seed=10_000)
 EXPERTS = {"cartpole": ("CartPole-v1", "expert_cartpole.npz"), "pendulum": ("Pendulum-v1", "expert_pendulum.npz")}
 
 

@@ -29,14 +29,14 @@ continuous actions as they are sent to the env (clipped to the bounds); or ``"st
 transitions without actions, as in imitation from observation (Torabi et al. 2019, GAIfO), for an expert whose
 actions were never recorded (a human demonstrator tracked by a VIVE, chapter 09) or live in another action space.
 
-Measured (``python -m benchmarks gail``, 3 seeds, greedy evaluation; 2 shared CPU cores, ~20 CPU s per
-200k-step CartPole run): CartPole under FixedHorizon(500) reaches 0.9 x the expert's return in 2 of 3 seeds
-(with 10 or 25 demonstrations); the failing seed sits for the whole budget on a policy that drops the pole
-after ~50 steps while D rejects all its pairs (a saturated reward: -log(1 - D) ~ 0 for all of them). Gradient
-penalty, a weaker or stronger D, the log D or logit rewards, reward normalisation, longer rollouts and fewer
-PPO epochs did not remove that failure in single-seed trials. Pendulum-v1 (``HYPERPARAMETERS``, 10
-demonstrations) passes 0.8 of the way from random to expert within 300k steps in 2 of 3 seeds, but its final
-policy is not stable across start states.
+Measured (``python -m benchmarks gail``, 3 seeds, greedy evaluation from start states the demonstrations never
+used; 2 shared CPU cores, ~20 CPU s per 200k-step CartPole run): CartPole under FixedHorizon(500) reaches 0.9 x
+the expert's return in 2 of 3 seeds (with 10 or 25 demonstrations); the failing seed sits for the whole budget on
+a policy that drops the pole after ~50 steps while D rejects all its pairs (a saturated reward: -log(1 - D) ~ 0
+for all of them). Gradient penalty, a weaker or stronger D, the log D or logit rewards, reward normalisation,
+longer rollouts and fewer PPO epochs did not remove that failure in single-seed trials. Pendulum-v1
+(``HYPERPARAMETERS``, 10 demonstrations) passes 0.8 of the way from random to expert within 300k steps in 3 of 3
+seeds; with gamma 0.9 and no gradient penalty it passed in none.
 """
 
 from __future__ import annotations
@@ -73,6 +73,9 @@ from irl_course.utils.progress import progress as progress_bar
 
 REWARDS = ("gail", "log_d", "airl")
 D_INPUTS = ("state_action", "state_next_state")
+# Greedy evaluations reset with seeds from here on: far from the reset seeds the shipped expert demonstrations were
+# recorded with (irl_course.irl.experts.EXPERT_RESET_SEEDS), so a policy is never judged on the expert's own starts.
+EVAL_SEEDS_FROM = 50_000
 POLICY_OPTIMIZERS = ("ppo", "trpo")
 
 # Measured settings per env (see benchmarks/bench_gail.py): ``gail(env, expert, total_steps=...,
@@ -80,15 +83,17 @@ POLICY_OPTIMIZERS = ("ppo", "trpo")
 # for Pendulum (benchmarks/bench_pg.py, PENDULUM_PPO) with the learning rate held constant.
 HYPERPARAMETERS = {
     "CartPole-v1": dict(),
-    "Pendulum-v1": dict(n_envs=4, n_steps=1024, batch_size=256, n_epochs=10, gamma=0.9, gae_lambda=0.95, lr=1e-3,
-                        normalize_obs=True, normalize_reward=True),
+    # chapter 04's PPO settings for Pendulum, with gamma 0.95 instead of 0.9 and a gradient penalty of 1 on D:
+    # measured over 3 seeds on unseen starts, these two changes took GAIL from 0 to 3 seeds reaching the target
+    "Pendulum-v1": dict(n_envs=4, n_steps=1024, batch_size=256, n_epochs=10, gamma=0.95, gae_lambda=0.95, lr=1e-3,
+                        normalize_obs=True, normalize_reward=True, grad_penalty=1.0),
 }
 
 
 @dataclass
 class GAILResult:
-    """``policy(obs, deterministic=True) -> action``; ``discriminator(x)`` gives logits of D for x = [s, a]
-    (with ``obs_normalizer``, s normalised by it). ``train_seconds`` (wall clock) and ``cpu_seconds``
+    """``policy(obs, deterministic=True) -> action``; ``discriminator(x)`` gives logits of D for x = [s, a] or
+    [s, s'] (with ``obs_normalizer``, observations normalised by it; D stays on the CPU). ``train_seconds`` (wall clock) and ``cpu_seconds``
     (``time.process_time``) cover training only, evaluations excluded."""
 
     policy: Callable
@@ -117,6 +122,14 @@ def transition_input(obs, next_obs) -> torch.Tensor:
     """x = [s, s'] as float32: D(s, s') for ``d_input="state_next_state"``."""
     obs, next_obs = np.asarray(obs, dtype=np.float32), np.asarray(next_obs, dtype=np.float32)
     return torch.as_tensor(np.concatenate([obs.reshape(len(obs), -1), next_obs.reshape(len(next_obs), -1)], axis=1))
+
+
+def rollout_next_obs(rows: np.ndarray, last_obs: np.ndarray) -> np.ndarray:
+    """s' of every row of a rollout (``rows``: (n_steps, n_envs, obs_dim)): row t + 1's observation, and for the
+    last row the observation the collector stopped at. Under NEXT_STEP autoreset this is right at episode ends
+    too: the row after an ending step holds that episode's final observation (and is itself a reset row that
+    D never trains on)."""
+    return np.concatenate([rows[1:], np.asarray(last_obs, dtype=rows.dtype)[None]], axis=0)
 
 
 def expert_next_states(expert: Trajectories) -> np.ndarray:
@@ -170,11 +183,12 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
     ``policy_optimizer``: ``"ppo"`` (PPO-clip, ``n_epochs`` minibatch passes, Eq. 3.19) or ``"trpo"``
     (one natural-gradient step with KL bound ``max_kl`` per iteration, Eq. 3.17-3.18, as in Ho & Ermon;
     its critic is fitted by ``vf_epochs`` passes of Adam at ``vf_lr``). ``normalize_obs``: policy, critic
-    *and* discriminator see observations standardised by running statistics of the policy's rollouts
-    (the expert's observations pass through the same normaliser). ``normalize_reward``: the reward from D is
-    divided by a running std of its discounted return before PPO sees it (:class:`RewardScaler`).
-    ``eval_every > 0``: a greedy evaluation of ``eval_episodes`` episodes on ``eval_env`` (default: a copy of
-    ``env``) every that many env steps; its time is not counted in ``train_seconds``.
+    *and* discriminator see observations standardised by running statistics of the policy's rollouts; D sees
+    the expert's and the policy's raw observations through the same, current statistics. ``normalize_reward``:
+    the reward from D is divided by a running std of its discounted return before PPO sees it
+    (:class:`RewardScaler`). ``lr_anneal`` (PPO only): the learning rate falls linearly to 0.
+    ``eval_every > 0``: a greedy evaluation of ``eval_episodes`` episodes (reset seeds ``EVAL_SEEDS_FROM + seed
+    + i``, never the expert's) on ``eval_env`` (default: a copy of ``env``) every that many env steps; its time is not counted in ``train_seconds``.
 
     ``history`` per iteration: ``steps``, ``true_return`` (mean env return of the episodes finished in the
     iteration, NaN if none), ``d_loss``, ``d_acc_expert``, ``d_acc_policy`` (fraction classified right,
@@ -219,7 +233,8 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
     collector = Collector(envs, n_steps, seed=seed, device=device, normalize_obs=normalize_obs, gamma=gamma)
     reward_scaler = RewardScaler(n_envs, gamma) if normalize_reward else None
     policy = make_policy_fn(actor, collector.obs_normalizer, device)
-    evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, seed)
+    # evaluation resets use seeds EVAL_SEEDS_FROM + seed + i, never the shipped experts' 10_000 .. 10_024
+    evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, EVAL_SEEDS_FROM - 10_000 + seed)
 
     def d_logits(x: torch.Tensor) -> torch.Tensor:
         return discriminator(x).squeeze(-1)
@@ -236,17 +251,15 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
         buf = collector.collect(actor, critic)                                    # step 1: rollout
         valid = buf.valid.reshape(-1)
         env_actions = actor.to_env(buf.actions.reshape(-1, *buf.actions.shape[2:]))
-        norm = collector.obs_normalizer  # D sees the expert through the policy's (current) normaliser
+        # D sees expert and policy observations through the same (current) normaliser, from the raw rows
+        norm = collector.obs_normalizer or (lambda o: np.asarray(o, dtype=np.float32))
+        raw = collector.raw_rows
         next_obs = None
         if d_input == "state_next_state":
-            # s' of row t is row t + 1's obs, also when step t ended an episode (NEXT_STEP autoreset stores the
-            # final observation there); the last row's s' is the observation the collector stopped at
-            last = collector.raw_obs.astype(np.float32) if norm is None else norm(collector.raw_obs)
-            next_obs = np.concatenate([buf.obs[1:], last[None]], axis=0).reshape(-1, buf.obs.shape[-1])
-        x_all = d_features(buf.obs.reshape(-1, buf.obs.shape[-1]), env_actions, next_obs)
+            next_obs = norm(rollout_next_obs(raw, collector.raw_obs).reshape(-1, raw.shape[-1]))
+        x_all = d_features(norm(raw.reshape(-1, raw.shape[-1])), env_actions, next_obs)
         x_policy = x_all[torch.as_tensor(valid)]
-        x_expert_all = d_features(exp_obs if norm is None else norm(exp_obs), exp_act,
-                                  None if exp_next is None else (exp_next if norm is None else norm(exp_next)))
+        x_expert_all = d_features(norm(exp_obs), exp_act, None if exp_next is None else norm(exp_next))
 
         with torch.no_grad():  # accuracy of D before this update (threshold D = 1/2, i.e. logit 0)
             idx = torch.randint(len(x_expert_all), (len(x_policy),), generator=generator)
