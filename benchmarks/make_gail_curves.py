@@ -7,15 +7,21 @@
   and the discretised GAIL of thesis §8.3 (a discrete PPO on ``DiscreteActions(Pendulum-v1, BINS)``,
   the expert's torques rounded to the nearest level), 300k env steps each: greedy evaluation curves
   (``pendulum_steps``, ``pendulum_continuous``, ``pendulum_discrete``, 5 episodes per point).
+* Pendulum-v1, BC (40 epochs) and GAIL (300k env steps) from 1, 4, 10 and 25 expert trajectories, for each seed:
+  the greedy return over 20 fresh episodes (``pendulum_count_bc``, ``pendulum_count_gail``: (seeds, counts)).
 
-    .venv/bin/python -m benchmarks.make_gail_curves          # ~15 min on 2 shared cores
-    .venv/bin/python -m benchmarks.make_gail_curves --seeds 0  # CartPole with one seed only
+All evaluations start from reset seeds 60_000 + seed + i, never the experts' (10_000 + i).
+
+    .venv/bin/python -m benchmarks.make_gail_curves          # ~20 min on 2 shared cores
+    .venv/bin/python -m benchmarks.make_gail_curves --seeds 0  # one seed only
+    .venv/bin/python -m benchmarks.make_gail_curves --only pendulum-counts   # redo that part, keep the rest
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import gymnasium as gym
@@ -71,13 +77,39 @@ def pendulum(seed: int = 0) -> dict[str, np.ndarray]:
     return out
 
 
+def _pendulum_count(seed: int, n: int) -> tuple[float, float]:
+    torch.set_num_threads(1)
+    demos = first_episodes(load_expert("pendulum"), n)
+    clone = behaviour_cloning(demos, "Pendulum-v1", epochs=40, seed=seed, progress=False)
+    bc = evaluate("Pendulum-v1", clone.policy, episodes=20, seed=60_000 + seed).mean()
+    result = gail("Pendulum-v1", demos, total_steps=PENDULUM_STEPS, seed=seed, progress=False,
+                  **HYPERPARAMETERS["Pendulum-v1"])
+    return float(bc), float(evaluate("Pendulum-v1", result.policy, episodes=20, seed=60_000 + seed).mean())
+
+
+def pendulum_counts(seeds, jobs: int = 2) -> dict[str, np.ndarray]:
+    bc, gl = np.zeros((len(seeds), len(COUNTS))), np.zeros((len(seeds), len(COUNTS)))
+    with ProcessPoolExecutor(max_workers=jobs) as pool:   # one (seed, count) pair per task
+        futures = {pool.submit(_pendulum_count, seed, n): (i, j) for i, seed in enumerate(seeds)
+                   for j, n in enumerate(COUNTS)}
+        for future, (i, j) in futures.items():
+            bc[i, j], gl[i, j] = future.result()
+            print(f"Pendulum seed {seeds[i]}, {COUNTS[j]:2d} trajectories: BC {bc[i, j]:7.1f}, GAIL {gl[i, j]:7.1f}",
+                  flush=True)
+    return {"pendulum_count_bc": bc, "pendulum_count_gail": gl, "pendulum_count_seeds": np.array(seeds)}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
+    parser.add_argument("--only", choices=["pendulum-counts"], default=None)
     args = parser.parse_args()
     torch.set_num_threads(1)
-    data = {**cartpole(args.seeds), **pendulum()}
     path = DATA / "gail_curves.npz"
+    if args.only == "pendulum-counts":
+        data = {**dict(np.load(path)), **pendulum_counts(args.seeds)}
+    else:
+        data = {**cartpole(args.seeds), **pendulum(), **pendulum_counts(args.seeds)}
     np.savez_compressed(path, **data)
     print(f"wrote {path} ({path.stat().st_size} bytes)")
 
