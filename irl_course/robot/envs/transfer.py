@@ -29,7 +29,7 @@ import numpy as np
 import torch
 
 from irl_course.deep.actor_critic_nets import DeterministicActor, box_bounds
-from irl_course.deep.ddpg import EVAL_SEED, ACResult, ddpg
+from irl_course.deep.ddpg import EVAL_SEED, ACResult, ddpg, eval_env_copies, play_episodes
 
 # Success radius of the study (m). The envs' default is 0.02 m; at that radius this small DDPG (64x64, up to
 # 20k TCP steps, measured) gets within ~7 cm on average but rarely inside 2 cm, so a 0.02 m success rate
@@ -80,22 +80,18 @@ def curve_of(result: ACResult) -> dict:
             "final_distance": h.eval_info["distance"]}
 
 
-@torch.no_grad()
 def evaluate_success(actor, env, *, episodes: int = 10, seed: int = EVAL_SEED) -> tuple[float, float, float]:
     """(success rate, mean return, mean final distance in m) of the deterministic actor over ``episodes``
-    episodes with seeds ``seed, seed + 1, ...`` (the same goals for every policy evaluated, and the same
-    seeds as ``ddpg``'s own evaluations)."""
-    successes, returns, distances = [], [], []
-    for i in range(episodes):
-        obs, info = env.reset(seed=seed + i)
-        ret, done = 0.0, False
-        while not done:
-            a = actor(torch.as_tensor(obs, dtype=torch.float32)).numpy()
-            obs, r, terminated, truncated, info = env.step(a)
-            ret += float(r)
-            done = terminated or truncated
-        successes.append(bool(info["is_success"])), returns.append(ret), distances.append(info["distance"])
-    return float(np.mean(successes)), float(np.mean(returns)), float(np.mean(distances))
+    episodes with seeds ``seed, seed + 1, ...`` on copies of ``env``: ``ddpg``'s own evaluation
+    (:func:`~irl_course.deep.ddpg.play_episodes`), so the same goals as in every ``ddpg`` evaluation."""
+    copies = eval_env_copies(env, episodes)
+    try:
+        returns, infos = play_episodes(actor, copies, seed=seed)
+    finally:
+        for e in copies:
+            e.close()
+    return (float(np.mean([i["is_success"] for i in infos])), float(returns.mean()),
+            float(np.mean([i["distance"] for i in infos])))
 
 
 def pretrain_finetune(*, pretrain_steps: int = 6_000, finetune_steps: int = 4_000, seed: int = 0,
