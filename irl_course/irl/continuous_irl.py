@@ -17,7 +17,8 @@ the new policy out (Eq. 3.29). The pieces, top to bottom:
   :func:`mountaincar_irl` are the two experiments with their defaults.
 
 The reward of one transition is computed from the state the agent *leaves* (and the action), as Gymnasium's
-Pendulum does for its own reward.
+Pendulum does for its own reward; so the feature expectations here sum over s_0 .. s_{T-1}, and w . mu is the
+wrapped env's discounted return (:func:`expert_feature_expectations`).
 """
 
 from __future__ import annotations
@@ -165,12 +166,12 @@ def rollout_evaluator(env_id: str, features: Callable, gamma: float, *, episodes
 
 def expert_feature_expectations(trajectories: Trajectories, features: Callable, gamma: float, *,
                                 uses_actions: bool) -> np.ndarray:
-    """mu (Eq. 3.29) of ``trajectories`` for state features phi(s) or state-action features phi(s, a)."""
-    if uses_actions:
-        return state_action_feature_expectations(trajectories, features, gamma)
-    from irl_course.irl.features import feature_expectations
-
-    return feature_expectations(trajectories, features, gamma)
+    """mu = 1/m sum_i sum_{t=0}^{T_i - 1} gamma^t phi(s_t[, a_t]) of ``trajectories``, for state features phi(s) or
+    state-action features phi(s, a). The last state s_T, which no action leaves, does not count: the wrapped env
+    pays w . phi for the state it leaves, so w . mu is exactly the return the solver in the loop maximises."""
+    # G_0 = sum_t gamma^t R_{t+1} (Eq. 2.3-2.4) with R_{t+1} = w . phi(s_t[, a_t])  =>  G_0 = w . mu (Eq. 3.29)
+    step_features = features if uses_actions else (lambda observations, actions: features(observations))
+    return state_action_feature_expectations(trajectories, step_features, gamma)
 
 
 # -- the experiment -------------------------------------------------------------------------------

@@ -5,12 +5,15 @@ Two versions, as in the paper:
 * :func:`lp_irl_finite` - the model is known and so is the expert's (deterministic) policy pi_E. The
   expert is optimal for a state reward R (S,) exactly when, for every state s and every other action a,
 
-      (P_{pi_E}(s) - P_a(s)) (I - gamma P_{pi_E})^{-1} R >= 0                      (Ng & Russell Thm. 3)
+      (P_{pi_E}(s) - P_a(s)) (I - gamma K P_{pi_E})^{-1} R >= 0                    (Ng & Russell Thm. 3)
+
+  where K = diag(1 - terminal) zeroes the rows of terminal states: a terminal state's reward is collected
+  once, not for ever, the convention of ``occupancy``, ``linear_reward_mdp`` and ``policy_evaluation``.
 
   Among all such R (R = 0 is always one: reward ambiguity), the LP picks the one that makes the
   expert's choice win by the largest total margin, minus an L1 penalty that prefers simple rewards:
 
-      maximise  sum_s min_{a != pi_E(s)} (P_{pi_E}(s) - P_a(s)) (I - gamma P_{pi_E})^{-1} R  - lambda |R|_1
+      maximise  sum_s min_{a != pi_E(s)} (P_{pi_E}(s) - P_a(s)) (I - gamma K P_{pi_E})^{-1} R  - lambda |R|_1
       s.t.      the constraints above,  |R_s| <= r_max.
 
 * :func:`lp_irl_sampled` - only demonstrations and a simulator: Algorithm 4. The reward is
@@ -70,14 +73,17 @@ class LPIRLResult:
 
 def constraint_rows(mdp: FiniteMDP, expert_policy) -> np.ndarray:
     """D (S, A, S): D[s, a] . R = Q^{pi_E}(s, pi_E(s)) - Q^{pi_E}(s, a) up to the factor gamma; the
-    rows a = pi_E(s) are zero. D[s, a] = (P_{pi_E}(s) - P_a(s)) (I - gamma P_{pi_E})^{-1}."""
+    rows a = pi_E(s), and all rows of terminal states, are zero.
+    D[s, a] = (P_{pi_E}(s) - P_a(s)) (I - gamma K P_{pi_E})^{-1}, where (I - gamma K P_{pi_E})^{-1} R is the
+    expert's value with each terminal reward counted once."""
     S, A = mdp.n_states, mdp.n_actions
     if mdp.gamma >= 1.0:
         raise ValueError("lp_irl_finite needs gamma < 1 so that (I - gamma P_pi) is invertible")
     pi = _check_deterministic(expert_policy, S, A)
     P = mdp.P if not mdp.is_sparse else mdp.P_flat.toarray().reshape(S, A, S)
     P_pi = P[np.arange(S), pi]                                      # (S, S)
-    inv = np.linalg.inv(np.eye(S) - mdp.gamma * P_pi)               # (I - gamma P_pi)^{-1}
+    live = (~mdp.terminal).astype(float)[:, None]                   # K: a terminal state has no future
+    inv = np.linalg.inv(np.eye(S) - mdp.gamma * live * P_pi)        # (I - gamma K P_pi)^{-1}
     return (P_pi[:, None, :] - P) @ inv                             # (S, A, S), all states at once
 
 
