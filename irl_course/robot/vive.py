@@ -213,7 +213,8 @@ class ExpertTrajectory:
 def expert_trajectories(n: int = 10, *, seed: int = 0, start=EXPERT_START, goal=EXPERT_GOAL,
                         rate_hz: float = 30.0, start_sigma_m: float = 0.015, goal_sigma_m: float = 0.005,
                         duration_s=(1.6, 2.8), lift_m=(0.08, 0.20), sideways_m: float = 0.06,
-                        tremor_m: float = 0.002) -> list[ExpertTrajectory]:
+                        tremor_m: float = 0.002, approach_m: float = 0.0, descent_s=(0.5, 0.9),
+                        descent_overlap: float = 0.5) -> list[ExpertTrajectory]:
     """n human-like table-edge-to-hook demonstrations (thesis Fig. 6.2, 6.7), robot base frame.
 
     Each one: a start near ``start`` (the piece is picked where it lies, +- ``start_sigma_m`` in the
@@ -222,28 +223,50 @@ def expert_trajectories(n: int = 10, *, seed: int = 0, start=EXPERT_START, goal=
     early or late (tau warped by tau^gamma, gamma in [0.8, 1.25]); the path bows up by a height from
     ``lift_m`` (lifting the meat over the table edge) and sideways by up to ``sideways_m``, with a
     slow tremor of ``tremor_m``. The tracker turns smoothly by up to 20 deg on the way.
+
+    ``approach_m`` > 0 hangs the piece from above, as on a meat hook: the motion above then ends
+    ``approach_m`` over the hook, and a second, straight-down minimum-jerk movement of that height (its
+    duration drawn from ``descent_s``) lowers it onto the hook. The two movements overlap by the
+    fraction ``descent_overlap`` of the descent, so the hand does not stop above the hook (a sum of
+    overlapping minimum-jerk sub-movements, the usual model of a human reaching motion); the end of the
+    descent is straight down. The default 0 gives exactly the demonstrations of chapter 09.
     """
+    if approach_m < 0:
+        raise ValueError(f"approach_m should be a height >= 0 above the goal (metres), got {approach_m}")
+    if not 0.0 <= descent_overlap < 1.0:
+        raise ValueError(f"descent_overlap should be in [0, 1), got {descent_overlap}")
     rng = np.random.default_rng(seed)
     start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
     line = goal - start
     up = np.array([0.0, 0.0, 1.0])
     side = np.cross(line, up)
     side /= np.linalg.norm(side)
+    min_jerk = lambda u: 10 * u**3 - 15 * u**4 + 6 * u**5                    # minimum-jerk progress
     out = []
     for _ in range(n):
+        # the random draws, in the order chapter 09 has always made them
         p0 = start + rng.normal(0, start_sigma_m, 3) * np.array([1.0, 1.0, 0.2])
-        p1 = goal + rng.normal(0, goal_sigma_m, 3)
+        hook = goal + rng.normal(0, goal_sigma_m, 3)
         T = rng.uniform(*duration_s)
-        t = np.arange(0.0, T + 1e-9, 1.0 / rate_hz)
-        tau = (t / t[-1]) ** rng.uniform(0.8, 1.25)
-        s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5                          # minimum-jerk progress
-        bump = np.sin(np.pi * s)
-        path = p0 + np.outer(s, p1 - p0) + np.outer(bump * rng.uniform(*lift_m), up) \
-            + np.outer(bump * rng.uniform(-sideways_m, sideways_m), side)
+        gamma = rng.uniform(0.8, 1.25)
+        lift, bow = rng.uniform(*lift_m), rng.uniform(-sideways_m, sideways_m)
         freq = rng.uniform(0.5, 2.0, 3)
         phase = rng.uniform(0, 2 * np.pi, 3)
-        path += tremor_m * bump[:, None] * np.sin(2 * np.pi * freq * t[:, None] + phase)
         turn = np.radians(rng.uniform(-20, 20, 3))
+        if approach_m > 0:
+            Td = rng.uniform(*descent_s)
+            t = np.arange(0.0, T + (1.0 - descent_overlap) * Td + 1e-9, 1.0 / rate_hz)
+            t_descent = T - descent_overlap * Td                            # the descent starts here
+        else:
+            t = np.arange(0.0, T + 1e-9, 1.0 / rate_hz)
+            T = t[-1]                                                       # end on the last sample
+        s = min_jerk(np.clip(t / T, 0.0, 1.0) ** gamma)
+        bump = np.sin(np.pi * s)
+        p1 = hook + approach_m * up                                         # where the first movement ends
+        path = p0 + np.outer(s, p1 - p0) + np.outer(bump * lift, up) + np.outer(bump * bow, side)
+        path += tremor_m * bump[:, None] * np.sin(2 * np.pi * freq * t[:, None] + phase)
+        if approach_m > 0:                                                  # then down onto the hook
+            path -= np.outer(min_jerk(np.clip((t - t_descent) / (t[-1] - t_descent), 0.0, 1.0)), approach_m * up)
         R = se3.axis_angle_to_matrix(np.outer(s, turn))
         out.append(ExpertTrajectory(t, path, R))
     return out

@@ -1,0 +1,67 @@
+"""The meat-hook expert pipeline (:mod:`irl_course.robot.meat_hook_demos`): the calibration error it leaves in
+the demonstrations, and its wall time (JSON lines).
+
+* ``calibration_error``, one line per calibration session size (chapter 09's 12 poses and the pipeline's 16):
+  the true error of the final demonstrations, mean and max mm of the point-to-path distance from the simulated
+  human's true path, over seeds 0..N-1 (mean over seeds, worst seed, how many meet the 3 mm target), and the
+  calibration's own part (how far the estimated T_world_base moves the points, mm). Target (issue 16): mean
+  within 3 mm at chapter 09's default noise (1.5 mm, 0.2 deg per axis).
+* ``shipped``: the same figures for the shipped artefact (its seed) and the pipeline's wall time (best of 3,
+  stages 1-5 including writing and reading the CSV logs).
+
+    python -m benchmarks meat_hook_demos
+    python -m benchmarks.bench_meat_hook_demos --seeds 40      # more seeds
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from benchmarks._common import emit
+from irl_course.robot import meat_hook_demos as mhd
+
+
+def error_over_seeds(n_poses: int, n_seeds: int) -> dict:
+    settings = mhd.with_settings(n_poses=n_poses)
+    errors = [mhd.run_pipeline(seed, settings).error() for seed in range(n_seeds)]
+    mean = np.array([e["mean_mm"] for e in errors])
+    worst = np.array([e["max_mm"] for e in errors])
+    shift = np.array([e["calibration_shift_mean_mm"] for e in errors])
+    return {"bench": "meat_hook_demos", "case": "calibration_error", "n_poses": n_poses, "seeds": n_seeds,
+            "mean_mm": round(float(mean.mean()), 3), "mean_mm_std": round(float(mean.std()), 3),
+            "mean_mm_worst_seed": round(float(mean.max()), 3), "max_mm": round(float(worst.mean()), 3),
+            "max_mm_worst_seed": round(float(worst.max()), 3),
+            "calibration_shift_mean_mm": round(float(shift.mean()), 3),
+            "target_mean_mm": mhd.ERROR_TARGET_MM, "seeds_meeting_target": int(np.sum(mean <= mhd.ERROR_TARGET_MM)),
+            "default": n_poses == mhd.PipelineSettings().n_poses}
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(prog="python -m benchmarks.bench_meat_hook_demos")
+    p.add_argument("--seeds", type=int, default=20, help="seeds per session size (default 20)")
+    args = p.parse_args([] if argv is None else argv)
+    for n_poses in (12, mhd.PipelineSettings().n_poses):
+        emit(error_over_seeds(n_poses, args.seeds))
+    shipped = mhd.load_artefact()
+    best = float("inf")
+    for _ in range(3):
+        start = time.perf_counter()
+        mhd.run_pipeline(shipped.seed, shipped.settings)
+        best = min(best, time.perf_counter() - start)
+    e = shipped.error()
+    emit({"bench": "meat_hook_demos", "case": "shipped", "seed": shipped.seed, "n_poses": shipped.settings.n_poses,
+          "mean_mm": round(e["mean_mm"], 3), "max_mm": round(e["max_mm"], 3), "p95_mm": round(e["p95_mm"], 3),
+          "calibration_shift_mean_mm": round(e["calibration_shift_mean_mm"], 3),
+          "T_world_base_error_mm": round(e["T_world_base_error_mm"], 3),
+          "T_world_base_error_deg": round(e["T_world_base_error_deg"], 4),
+          "target_mean_mm": mhd.ERROR_TARGET_MM, "meets_target": e["mean_mm"] <= mhd.ERROR_TARGET_MM,
+          "pipeline_wall_s": round(best, 3), "artefact_bytes": mhd.ARTEFACT_PATH.stat().st_size})
+
+
+if __name__ == "__main__":
+    import sys
+
+    main(sys.argv[1:])
