@@ -71,19 +71,7 @@ import numpy as np
 
 from irl_course.robot import calibration, se3, vive
 
-try:  # the course's own arc-length resampling (chapter 11 trajectory metrics)
-    from irl_course.robot.trajectory_metrics import resample_by_arclength as _resample_by_arclength
-except ImportError:  # pragma: no cover - the same rule, kept here so that this module stands alone
-    def _resample_by_arclength(traj, step):
-        traj = np.asarray(traj, dtype=float)
-        s_traj = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(traj, axis=0), axis=1))])
-        if s_traj[-1] == 0:
-            return traj[:1].copy()
-        s = np.arange(0.0, s_traj[-1], step)
-        if len(s) > 1 and s_traj[-1] - s[-1] < 0.01 * step:
-            s = s[:-1]
-        s = np.append(s, s_traj[-1])
-        return np.stack([np.interp(s, s_traj, traj[:, d]) for d in range(traj.shape[1])], axis=1)
+from irl_course.robot.trajectory_metrics import resample_by_arclength as _resample_by_arclength
 
 DATA_DIR = Path(__file__).resolve().parents[1] / "data"
 ARTEFACT_PATH = DATA_DIR / "meat_hook_demos.npz"
