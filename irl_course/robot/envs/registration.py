@@ -1,4 +1,4 @@
-"""``register_envs()``: the chapter-10 environments under the ``irl_course/`` namespace (idempotent).
+"""``register_envs()``: the course's environments under the ``irl_course/`` namespace (idempotent).
 
 =====================================  =================================================================
 id                                     environment
@@ -8,9 +8,13 @@ id                                     environment
 ``irl_course/UR5Reach-v0``             PyBullet UR5 with table, hook rack and floor, Discrete(6)
 ``irl_course/UR5ReachContinuous-v0``   the same with Box moves
 ``irl_course/PymunkRack-v0``           the swinging hook rack in the plane (pymunk), Box(2) moves
+``irl_course/MeatHook-v0``             chapter 11: the meat-hook task (thesis §8.2) in the TCP simulation
+``irl_course/UR5MeatHook-v0``          the meat-hook task on the PyBullet UR5 carrying the meat
 =====================================  =================================================================
 
-Episodes end inside the envs (100 steps, truncated), so no ``max_episode_steps`` is registered.
+``ENV_IDS`` are chapter 10's, ``MEAT_HOOK_ENV_IDS`` chapter 11's (keyword arguments such as
+``viapoints=4`` pass through ``gym.make``). Episodes end inside the envs (100 steps for the reach tasks,
+75 for the meat hook, truncated), so no ``max_episode_steps`` is registered.
 """
 
 from __future__ import annotations
@@ -25,11 +29,17 @@ _ENVS = {
     "irl_course/PymunkRack-v0": ("irl_course.robot.envs.pymunk_rack:PymunkRackEnv", {}),
 }
 ENV_IDS = tuple(_ENVS)
+_MEAT_HOOK_ENVS = {
+    "irl_course/MeatHook-v0": ("irl_course.robot.envs.meat_hook:TCPMeatHookEnv", {}),
+    "irl_course/UR5MeatHook-v0": ("irl_course.robot.envs.meat_hook:UR5MeatHookEnv", {}),
+}
+MEAT_HOOK_ENV_IDS = tuple(_MEAT_HOOK_ENVS)
 
 
 def register_envs() -> tuple[str, ...]:
-    """Register every chapter-10 env with Gymnasium (calling it again changes nothing); returns the ids."""
-    for env_id, (entry_point, kwargs) in _ENVS.items():
+    """Register every course env with Gymnasium (calling it again changes nothing); returns chapter 10's
+    ids (``MEAT_HOOK_ENV_IDS`` holds chapter 11's)."""
+    for env_id, (entry_point, kwargs) in {**_ENVS, **_MEAT_HOOK_ENVS}.items():
         if env_id not in gym.registry:
             gym.register(id=env_id, entry_point=entry_point, kwargs=dict(kwargs))
     return ENV_IDS

@@ -13,8 +13,10 @@ Scene (built from primitives, no third-party meshes; the URDF is generated at ru
   tool-flange frame (PyBullet link index 6 = DH frame 6). So the numpy FK and PyBullet agree to round-off;
   the tests check 1e-6 m.
 * Each link is a cylinder along its DH segments (z by d_i, then x by a_i).
-* The table top is the plane z = 0 (the robot's base on it), the floor 0.75 m below, the rack a post at
-  (0.45, -0.45) m with tiers of hooks.
+* The table top is the plane z = 0 (the robot's base on it), the floor 0.75 m below, and the hook rack (the
+  "Christmas tree", :class:`ChristmasTree`): a post with tiers of hooks. Its pose is a scene parameter
+  (``PyBulletUR5(tree=...)``); the reach envs keep it at (0.45, -0.45) m, out of the way of their task, and
+  the meat-hook env (:mod:`~irl_course.robot.envs.meat_hook`) places it so that one hook's tip is the goal.
 
 A step: target = TCP + action (clipped into the workspace) -> damped-least-squares IK from the previous joint
 solution (error <= 1e-5 m where reachable; ``info["ik_error"]``) -> the joints are set to the solution (a
@@ -33,6 +35,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+from dataclasses import dataclass
 
 import numpy as np
 import pybullet as pb
@@ -65,8 +68,9 @@ def _inertial(mass, xyz="0 0 0", size=0.05):
             f'<inertia ixx="{i:.6g}" iyy="{i:.6g}" izz="{i:.6g}" ixy="0" ixz="0" iyz="0"/></inertial>')
 
 
-def ur5_urdf() -> str:
-    """The UR5 as a URDF string, generated from the DH table (see the module docstring)."""
+def ur5_urdf(tool: str = "") -> str:
+    """The UR5 as a URDF string, generated from the DH table (see the module docstring). ``tool`` is extra
+    URDF (links and the joints that fix them to ``tool0``, the flange) inserted before ``</robot>``."""
     grey, blue = "0.7 0.7 0.72 1", "0.25 0.45 0.75 1"
     parts = ['<?xml version="1.0"?>', '<robot name="ur5_dh">']
     parts.append('<link name="base_link">' + _inertial(LINK_MASSES[0], "0 0 0.01")
@@ -92,22 +96,109 @@ def ur5_urdf() -> str:
     parts.append('<link name="tool0">' + _inertial(0.001) + "</link>")
     parts.append(f'<joint name="flange" type="fixed"><parent link="link6"/><child link="tool0"/>'
                  f'<origin xyz="{A[5]:.17g} 0 {D[5]:.17g}" rpy="{_rpy_of_rx(ALPHA[5])}"/></joint>')
+    if tool:
+        parts.append(tool)
     parts.append("</robot>")
     return "\n".join(parts)
 
 
-class PyBulletUR5:
-    """The UR5 and its scene in one PyBullet client: the robot part of :class:`UR5ReachEnv`."""
+@dataclass(frozen=True)
+class ChristmasTree:
+    """The hook rack (the DMRI "Christmas tree", thesis §4.6 Fig. 4.4b and §6.1 Fig. 6.4): a vertical post
+    standing on the table top with tiers of horizontal hooks, shorter towards the top.
 
-    def __init__(self, workspace: Workspace, *, gui: bool = False, substeps: int = 0, ik_tol: float = 1e-5):
+    ``position`` is the post's axis (x, y) in the robot base frame (m); ``yaw`` (rad) turns every hook about
+    it. ``tiers`` lists (height of the hooks above the table, half length of a hook) per tier; each tier has
+    ``hooks_per_tier`` hooks spread evenly, tier i turned by i pi / 4 against the one below. Hook ``(tier,
+    k)`` is link ``tier * hooks_per_tier + k`` of the rack body, and its *tip* (:meth:`hook_tips`) is the
+    outer end of its centre line. The defaults are the reach envs' rack of chapter 10.
+    """
+
+    position: tuple = (float(RACK_POSITION[0]), float(RACK_POSITION[1]))
+    yaw: float = 0.0
+    post_height: float = 0.9
+    post_radius: float = 0.02
+    tiers: tuple = ((0.25, 0.12), (0.45, 0.09), (0.65, 0.06))
+    hooks_per_tier: int = 4
+    hook_half_width: float = 0.006
+
+    def hook_angle(self, tier: int, k: int) -> float:
+        """Direction (rad, about z) in which hook ``(tier, k)`` points away from the post."""
+        return k * 2 * np.pi / self.hooks_per_tier + tier * np.pi / 4 + self.yaw
+
+    def hook_tips(self) -> np.ndarray:
+        """The tip of every hook, (n_hooks, 3) in the base frame, in link order."""
+        tips = []
+        for tier, (z, half_len) in enumerate(self.tiers):
+            for k in range(self.hooks_per_tier):
+                ang = self.hook_angle(tier, k)
+                reach = self.post_radius + 2 * half_len
+                tips.append([self.position[0] + reach * np.cos(ang), self.position[1] + reach * np.sin(ang), z])
+        return np.array(tips)
+
+    @classmethod
+    def with_tip_at(cls, tip, *, tier: int = -1, k: int = 0, facing=(0.0, 0.0), **geometry) -> "ChristmasTree":
+        """The tree (``geometry``: the other fields) placed so that hook ``(tier, k)`` has its tip at ``tip``
+        and points towards the point ``facing`` (x, y), by default the robot's base axis."""
+        shape = cls(**geometry)
+        tier = tier % len(shape.tiers)
+        z, half_len = shape.tiers[tier]
+        tip = np.asarray(tip, dtype=float)
+        if abs(tip[2] - z) > 1e-12:
+            raise ValueError(f"hook tier {tier} is at z = {z} m but the tip should be at z = {tip[2]:.4f} m; "
+                             "give tiers whose height matches the tip")
+        towards = np.asarray(facing, dtype=float) - tip[:2]
+        ang = float(np.arctan2(towards[1], towards[0]))
+        reach = shape.post_radius + 2 * half_len
+        post = tip[:2] - reach * np.array([np.cos(ang), np.sin(ang)])
+        yaw = ang - (k * 2 * np.pi / shape.hooks_per_tier + tier * np.pi / 4)
+        return cls(position=(float(post[0]), float(post[1])), yaw=float(yaw), **geometry)
+
+    def build(self, cid: int) -> int:
+        """Create the rack in PyBullet client ``cid`` (static: mass 0); returns its body id."""
+        post_h = self.post_height
+        shapes, visuals, positions = [], [], []
+        brown = [0.45, 0.35, 0.25, 1]
+        post = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=self.post_radius, height=post_h, physicsClientId=cid)
+        post_v = pb.createVisualShape(pb.GEOM_CYLINDER, radius=self.post_radius, length=post_h, rgbaColor=brown,
+                                      physicsClientId=cid)
+        for tier, (z, half_len) in enumerate(self.tiers):
+            for k in range(self.hooks_per_tier):
+                ang = self.hook_angle(tier, k)
+                he = [half_len, self.hook_half_width, self.hook_half_width]
+                shapes.append(pb.createCollisionShape(pb.GEOM_BOX, halfExtents=he, physicsClientId=cid))
+                visuals.append(pb.createVisualShape(pb.GEOM_BOX, halfExtents=he, rgbaColor=[0.8, 0.8, 0.85, 1],
+                                                    physicsClientId=cid))
+                centre = half_len + self.post_radius
+                positions.append(([np.cos(ang) * centre, np.sin(ang) * centre, z - post_h / 2],
+                                  pb.getQuaternionFromEuler([0, 0, ang])))
+        n = len(shapes)
+        return pb.createMultiBody(
+            0, post, post_v, [self.position[0], self.position[1], post_h / 2],
+            linkMasses=[0] * n, linkCollisionShapeIndices=shapes, linkVisualShapeIndices=visuals,
+            linkPositions=[p for p, _ in positions], linkOrientations=[o for _, o in positions],
+            linkInertialFramePositions=[[0, 0, 0]] * n, linkInertialFrameOrientations=[[0, 0, 0, 1]] * n,
+            linkParentIndices=[0] * n, linkJointTypes=[pb.JOINT_FIXED] * n, linkJointAxis=[[0, 0, 1]] * n,
+            physicsClientId=cid)
+
+
+class PyBulletUR5:
+    """The UR5 and its scene in one PyBullet client: the robot part of :class:`UR5ReachEnv`.
+
+    ``tree`` places the hook rack (default: the reach envs' :class:`ChristmasTree`); ``tool`` is extra URDF
+    fixed to the flange (see :func:`ur5_urdf`), e.g. the meat of the meat-hook task."""
+
+    def __init__(self, workspace: Workspace, *, gui: bool = False, substeps: int = 0, ik_tol: float = 1e-5,
+                 tree: ChristmasTree | None = None, tool: str = ""):
         self.workspace, self.substeps, self.ik_tol = workspace, int(substeps), ik_tol
+        self.tree = ChristmasTree() if tree is None else tree
         self.cid = pb.connect(pb.GUI if gui else pb.DIRECT)
         cid = self.cid
         pb.setGravity(0, 0, -9.81, physicsClientId=cid)
         fd, path = tempfile.mkstemp(suffix=".urdf")
         try:
             with os.fdopen(fd, "w") as f:
-                f.write(ur5_urdf())
+                f.write(ur5_urdf(tool))
             flags = pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
             self.robot = pb.loadURDF(path, [0, 0, 0], useFixedBase=True, flags=flags, physicsClientId=cid)
         finally:
@@ -130,31 +221,7 @@ class PyBulletUR5:
         table = pb.createMultiBody(0, box, box_v, [0, 0, -TABLE_HALF[2] - 1e-3], physicsClientId=cid)
         plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=cid)
         floor = pb.createMultiBody(0, plane, -1, [0, 0, FLOOR_Z], physicsClientId=cid)
-        # the "Christmas tree": a post and tiers of hooks, shorter towards the top
-        post_h = 0.9
-        shapes, visuals, positions = [], [], []
-        brown = [0.45, 0.35, 0.25, 1]
-        post = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=0.02, height=post_h, physicsClientId=cid)
-        post_v = pb.createVisualShape(pb.GEOM_CYLINDER, radius=0.02, length=post_h, rgbaColor=brown,
-                                      physicsClientId=cid)
-        for tier, z in enumerate((0.25, 0.45, 0.65)):
-            half_len = 0.12 - 0.03 * tier
-            for k in range(4):
-                ang = k * np.pi / 2 + tier * np.pi / 4
-                he = [half_len, 0.006, 0.006]
-                shapes.append(pb.createCollisionShape(pb.GEOM_BOX, halfExtents=he, physicsClientId=cid))
-                visuals.append(pb.createVisualShape(pb.GEOM_BOX, halfExtents=he, rgbaColor=[0.8, 0.8, 0.85, 1],
-                                                    physicsClientId=cid))
-                positions.append(([np.cos(ang) * (half_len + 0.02), np.sin(ang) * (half_len + 0.02),
-                                   z - post_h / 2], pb.getQuaternionFromEuler([0, 0, ang])))
-        n = len(shapes)
-        rack = pb.createMultiBody(
-            0, post, post_v, [RACK_POSITION[0], RACK_POSITION[1], post_h / 2],
-            linkMasses=[0] * n, linkCollisionShapeIndices=shapes, linkVisualShapeIndices=visuals,
-            linkPositions=[p for p, _ in positions], linkOrientations=[o for _, o in positions],
-            linkInertialFramePositions=[[0, 0, 0]] * n, linkInertialFrameOrientations=[[0, 0, 0, 1]] * n,
-            linkParentIndices=[0] * n, linkJointTypes=[pb.JOINT_FIXED] * n, linkJointAxis=[[0, 0, 1]] * n,
-            physicsClientId=cid)
+        rack = self.tree.build(cid)  # the "Christmas tree": a post and tiers of hooks
         return {"table": table, "floor": floor, "rack": rack}
 
     # -- joints, poses, contacts ------------------------------------------------------------------------

@@ -1,0 +1,402 @@
+"""Chapter 11: the meat-hook environments (thesis §8.2) in the TCP simulation and on the PyBullet UR5."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from irl_course.robot import se3, vive
+from irl_course.robot.envs import meat_hook as mh
+from irl_course.robot.envs.registration import MEAT_HOOK_ENV_IDS, register_envs
+
+N_SETS = (2, 4, 100)
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    env = mh.UR5MeatHookEnv(viapoints=4, render_mode="rgb_array")
+    yield env
+    env.close()
+
+
+@pytest.fixture(scope="module")
+def paths():
+    return mh.expert_paths()
+
+
+def descend_onto_tip(env, start):
+    """Start at ``start`` and move straight towards the tip until the episode ends; returns the last info."""
+    obs, _ = env.reset(options={"start": start})
+    for _ in range(env.task.max_steps):
+        obs, _, term, trunc, info = env.step(np.clip(env.task.goal - env.tcp, -0.02, 0.02))
+        if term or trunc:
+            return term, info
+    raise AssertionError("the episode did not end")
+
+
+# -- registration, check_env, rendering -------------------------------------------------------------------
+def test_ids_registered():
+    register_envs()
+    assert MEAT_HOOK_ENV_IDS == ("irl_course/MeatHook-v0", "irl_course/UR5MeatHook-v0")
+    assert all(i in gym.registry for i in MEAT_HOOK_ENV_IDS)
+
+
+@pytest.mark.parametrize("n", N_SETS)
+@pytest.mark.parametrize("env_id", MEAT_HOOK_ENV_IDS)
+def test_check_env(env_id, n):
+    register_envs()
+    env = gym.make(env_id, viapoints=n)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # check_env's warnings count as failures
+        check_env(env.unwrapped, skip_render_check=True)
+    assert env.observation_space.shape == (n + 5,) and env.action_space.shape == (3,)
+    np.testing.assert_allclose(env.action_space.high, 0.02)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", MEAT_HOOK_ENV_IDS)
+def test_render_headless(env_id):
+    env = gym.make(env_id, render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.shape == (240, 320, 3) and frame.std() > 5  # not blank
+    env.close()
+
+
+# -- seeds and starts -------------------------------------------------------------------------------------
+@pytest.mark.parametrize("env_id", MEAT_HOOK_ENV_IDS)
+def test_same_seed_same_episode(env_id):
+    def run(seed):
+        env = gym.make(env_id, viapoints=4)
+        obs, _ = env.reset(seed=seed)
+        env.action_space.seed(seed)
+        out = [obs]
+        for _ in range(12):
+            obs, r, *_ = env.step(env.action_space.sample())
+            out.append(np.append(obs, r))
+        env.close()
+        return np.concatenate(out)
+
+    np.testing.assert_array_equal(run(3), run(3))
+    assert not np.array_equal(run(3)[:3], run(4)[:3])  # another seed, another start
+
+
+def test_starts_have_the_human_spread(paths):
+    env = mh.TCPMeatHookEnv()
+    starts = np.stack([env.reset(seed=s)[0][:3] for s in range(300)]).astype(float)
+    human = np.stack([p[0] for p in paths])
+    spread = env.task.spread
+    np.testing.assert_allclose(spread.mean, human.mean(axis=0), atol=1e-12)
+    np.testing.assert_allclose(starts.mean(axis=0), human.mean(axis=0), atol=3 * human.std(axis=0).max() / np.sqrt(30))
+    ratio = starts.std(axis=0) / human.std(axis=0, ddof=1)
+    assert np.all((ratio > 0.6) & (ratio < 1.3)), ratio  # the truncated normal keeps ~95 % of the spread
+    assert np.all(np.linalg.norm(starts - spread.mean, axis=1) < 0.1)  # near the table edge
+    assert env.task.workspace.contains(starts).all()
+    fixed = mh.TCPMeatHookEnv(random_start=False)
+    np.testing.assert_allclose(fixed.reset(seed=1)[0][:3], spread.mean, atol=1e-6)
+
+
+def test_batched_equals_single():
+    n, seed = 4, 7
+    batch = mh.BatchedTCPMeatHook(n, viapoints=100)
+    singles = [mh.TCPMeatHookEnv(viapoints=100) for _ in range(n)]
+    obs_b = batch.reset(seed=seed)
+    obs_s = np.stack([e.reset(seed=seed + i)[0] for i, e in enumerate(singles)])
+    np.testing.assert_allclose(obs_b, obs_s, atol=1e-6)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        a = rng.uniform(-0.03, 0.03, (n, 3))
+        obs_b, r_b, term_b, trunc_b, _ = batch.step(a)
+        out = [e.step(a[i]) for i, e in enumerate(singles)]
+        np.testing.assert_allclose(obs_b, np.stack([o[0] for o in out]), atol=1e-6)
+        np.testing.assert_allclose(r_b, [o[1] for o in out], rtol=1e-6)
+        np.testing.assert_array_equal(term_b, [o[2] for o in out])
+    with pytest.raises(ValueError, match="NaN"):
+        batch.step(np.full((n, 3), np.nan))
+    with pytest.raises(ValueError, match="shape"):
+        batch.step(np.zeros(3))
+
+
+# -- observation, features, reward -------------------------------------------------------------------------
+@pytest.mark.parametrize("n", N_SETS)
+def test_reward_is_w_dot_phi_and_running_minimum(n):
+    rng = np.random.default_rng(n)
+    for weights in (None, rng.uniform(-1, 1, n + 1)):
+        env = mh.TCPMeatHookEnv(viapoints=n, weights=weights)
+        w = mh.baseline_weights(n) if weights is None else weights
+        obs, _ = env.reset(seed=0)
+        positions, observations = [env.tcp.copy()], [obs]
+        for _ in range(40):
+            obs, r, term, trunc, _ = env.step(rng.uniform(-0.02, 0.02, 3))
+            positions.append(env.tcp.copy()), observations.append(obs)
+            phi = mh.meat_hook_features(obs, n)
+            assert phi.shape == (n + 1,)
+            assert r == pytest.approx(float(phi.astype(float) @ w), rel=1e-12, abs=1e-12)  # Eq. 8.3
+        O, P = np.stack(observations), np.stack(positions)
+        d = np.linalg.norm(P[:, None, :] - env.task.viapoints, axis=2)                      # (t, N)
+        np.testing.assert_allclose(O[:, 3:3 + n], np.minimum.accumulate(d, axis=0), atol=1e-6)  # running min
+        assert np.all(np.diff(O[:, 3:3 + n], axis=0) <= 0)
+        np.testing.assert_allclose(O[:, 3 + n], np.linalg.norm(P - env.task.goal, axis=1), atol=1e-6)  # d_g
+        np.testing.assert_allclose(O[:, -1], np.arange(41) / 75, atol=1e-7)                # t / T
+    # batched over leading dimensions, and the one-argument form for the IRL code
+    stack = np.stack([O, O])
+    phi = mh.meat_hook_features(stack, n)
+    assert phi.shape == (2, 41, n + 1)
+    np.testing.assert_array_equal(phi[1, :, 0], O[:, 3 + n])
+    fmap = mh.meat_hook_feature_map(n)
+    assert fmap.n_features == n + 1
+    np.testing.assert_array_equal(fmap(O), phi[0])
+
+
+def test_baseline_reward_sign():
+    env = mh.TCPMeatHookEnv(viapoints=2, random_start=False)
+    obs, _ = env.reset()
+    _, r_toward, *_ = env.step(np.clip(env.task.goal - env.tcp, -0.02, 0.02))
+    env.reset()
+    _, r_away, *_ = env.step(-np.clip(env.task.goal - env.tcp, -0.02, 0.02))
+    assert r_toward < 0 and r_away < r_toward  # r = -(d_g + sum d_v): closer is better
+    np.testing.assert_array_equal(env.task.weights, [-1, -1, -1])
+
+
+def test_observation_bounds_hold_at_the_workspace_edges():
+    env = mh.TCPMeatHookEnv(viapoints=100)
+    space = env.observation_space
+    env.reset(seed=0)
+    for direction in np.eye(3).tolist() + (-np.eye(3)).tolist():  # push against every wall for 75 steps
+        env.reset(seed=0)
+        for _ in range(75):
+            obs, *_ = env.step(0.02 * np.asarray(direction))
+            assert space.contains(obs)
+
+
+def test_viapoint_sets():
+    v2, v4 = mh.viapoint_set(2), mh.viapoint_set(4)
+    np.testing.assert_array_equal(v4[:2], v2)
+    np.testing.assert_allclose(v2[1], mh.GOAL + [0, 0, mh.APPROACH_HEIGHT])          # top of the hook
+    assert v2[0][2] > mh.NOMINAL_START[2]                                             # table edge, lifted
+    np.testing.assert_allclose(v4[2][:2], (v2[0][:2] + v2[1][:2]) / 2)                 # floating between,
+    assert v4[2][2] > (v2[0][2] + v2[1][2]) / 2 + 0.1                                  # well above the line
+    demos = mh.expert_paths()
+    v100 = mh.viapoint_set(100)
+    np.testing.assert_array_equal(v100, mh.viapoint_set(100))                        # seeded, fixed
+    for i, d in enumerate(demos):                                                     # 10 from each demo
+        block = v100[10 * i:10 * i + 10]
+        assert np.all(np.min(np.linalg.norm(block[:, None] - d[None], axis=2), axis=1) == 0)
+    far = np.min(np.linalg.norm(np.concatenate(demos) - v4[3], axis=1))
+    assert far > 0.3                                                                   # a distraction
+    custom = np.array([[-0.3, 0.4, 0.3]])
+    env = mh.TCPMeatHookEnv(viapoints=custom)
+    assert env.observation_space.shape == (6,)
+
+
+# -- episodes: truncation and the success test ------------------------------------------------------------
+def test_truncation_at_75_steps():
+    env = mh.TCPMeatHookEnv()
+    env.reset(seed=0)
+    for t in range(75):
+        _, _, term, trunc, info = env.step(np.zeros(3, dtype=np.float32))
+        assert not term and trunc == (t == 74)
+    assert not info["is_success"]
+
+
+def test_success_from_above_not_from_below():
+    env = mh.TCPMeatHookEnv()
+    tip = env.task.goal
+    term, info = descend_onto_tip(env, tip + [0.0, 0.0, 0.06])
+    assert term and info["is_success"] and info["distance"] <= 0.02 and env.tcp[2] >= tip[2] - 0.01
+    term, info = descend_onto_tip(env, tip - [0.0, 0.0, 0.06])    # up from below: at the tip, no success
+    assert not term and info["distance"] < 1e-9
+    term, info = descend_onto_tip(env, tip + [0.08, 0.0, 0.0])    # level from the side: no success
+    assert not term and info["distance"] < 1e-9
+    # the test itself, case by case: (previous point, point)
+    above, at = tip + [0, 0, 0.015], tip + [0, 0, 0.001]
+    assert env.task.is_success(above, at)
+    assert not env.task.is_success(at, above)                               # rising
+    assert not env.task.is_success(tip + [0, 0, 0.0025], tip + [0, 0, 0.001])  # 1.5 mm: not a descent
+    assert not env.task.is_success(tip + [0, 0, 0.01], tip - [0, 0, 0.012])   # ends under the hook
+    assert not env.task.is_success(tip + [0, 0, 0.06], tip + [0, 0, 0.04])    # not there yet
+    assert env.task.is_success(np.stack([above, at]), np.stack([at, above])).tolist() == [True, False]
+
+
+def test_success_from_above_on_the_ur5(ur5):
+    term, info = descend_onto_tip(ur5, ur5.task.goal + [0.0, 0.0, 0.06])
+    assert term and info["is_success"] and info["contacts"] == 0
+
+
+# -- the tree and the demonstrations -------------------------------------------------------------------------
+def test_tree_hook_tip_is_the_goal_and_the_demos_end_there(ur5, paths):
+    tree = ur5.tree
+    tips = tree.hook_tips()
+    goal_hook = ur5.robot.goal_hook
+    np.testing.assert_allclose(tips[goal_hook], vive.EXPERT_GOAL, atol=1e-12)
+    np.testing.assert_allclose(tips[goal_hook], ur5.task.goal, atol=1e-12)
+    assert tips[goal_hook][2] == tips[:, 2].max()                         # on the top tier
+    post = np.asarray(tree.position)
+    to_base = -tips[goal_hook][:2] / np.linalg.norm(tips[goal_hook][:2])
+    pointing = (tips[goal_hook][:2] - post) / np.linalg.norm(tips[goal_hook][:2] - post)
+    assert pointing @ to_base > 0.999                                     # the hook points at the robot
+    ends = np.stack([p[-1] for p in paths])
+    d = np.linalg.norm(ends - tips[goal_hook], axis=1)
+    assert d.max() <= mh.SUCCESS_RADIUS and ends[:, 2].min() >= tips[goal_hook][2] - mh.BELOW_TOLERANCE
+    assert np.linalg.norm(ends.mean(axis=0) - tips[goal_hook]) < 0.005
+    last_moves = np.stack([p[-1] - p[-2] for p in paths])
+    assert np.all(last_moves[:, 2] < 0)                                   # the demos come down onto it
+    # the reach envs keep chapter 10's rack
+    from irl_course.robot.envs.ur5_pybullet import RACK_POSITION, ChristmasTree
+    np.testing.assert_array_equal(ChristmasTree().position, RACK_POSITION)
+
+
+def test_replay_succeeds_in_both_envs(ur5, paths):
+    for env in (mh.TCPMeatHookEnv(viapoints=4), ur5):
+        result = mh.replay(env, paths)
+        assert result["success"].mean() >= 0.95, result
+        assert np.all(result["steps"] <= 75) and np.all(result["final_distance"] <= 0.02)
+    assert result["contacts"].sum() == 0  # the UR5 carries the meat along every demonstration untouched
+
+
+def test_demonstrations_to_trajectories(paths):
+    from irl_course.irl.features import feature_expectations
+
+    for n in N_SETS:
+        traj = mh.demonstrations_to_trajectories(paths, viapoints=n)
+        env = mh.TCPMeatHookEnv(viapoints=n)
+        assert traj.n_episodes == len(paths) and traj.terminated.all()  # every demo ends in success
+        assert traj.observations.shape[1:] == (n + 5,) and traj.actions.shape[1:] == (3,)
+        assert all(env.observation_space.contains(o) for o in traj.observations)
+        assert np.abs(traj.actions).max() <= 0.02 and traj.actions.dtype == np.float32
+        obs, acts = traj.episode(3)  # replaying its actions in the env gives its observations and rewards
+        o, _ = env.reset(options={"start": obs[0][:3].astype(float)})
+        np.testing.assert_allclose(o, obs[0], atol=1e-6)
+        for t, a in enumerate(acts):
+            o, r, *_ = env.step(a)
+            np.testing.assert_allclose(o, obs[t + 1], atol=1e-6)
+        mu = feature_expectations(traj, mh.meat_hook_feature_map(n), 0.99)
+        assert mu.shape == (n + 1,) and np.all(mu > 0)
+        np.testing.assert_allclose(traj.rewards, mh.meat_hook_features(traj.observations, n)
+                                   [np.concatenate([np.arange(s + 1, s + L + 1) for s, L in
+                                                    zip(traj.obs_starts(), traj.lengths)])] @ -np.ones(n + 1),
+                                   rtol=1e-6)
+
+
+def test_t_over_T_is_needed():
+    m = mh._time_matters()
+    # the same observation but for t/T: different returns-to-go, and with more weight on v_4 the routes swap
+    assert m[("baseline", 10, "straight")] < m[("baseline", 60, "straight")] - 20
+    assert m[("weights", 10, "straight")] > m[("weights", 10, "detour")]
+    assert m[("weights", 60, "straight")] < m[("weights", 60, "detour")]
+
+
+# -- contacts on the UR5 ----------------------------------------------------------------------------------
+def test_ur5_meat_into_tree_counted_and_recovered(ur5):
+    tip = ur5.task.goal
+    ur5.reset(options={"start": tip + [0.12, 0.0, 0.02]})
+    toward_post = np.append(np.asarray(ur5.tree.position) - tip[:2], 0.0)
+    toward_post = 0.02 * toward_post / np.abs(toward_post).max()
+    seen, q_before = [], None
+    for _ in range(20):
+        q_before = ur5.robot.joint_positions()
+        p_before = ur5.tcp.copy()
+        _, r, term, trunc, info = ur5.step(toward_post)
+        if info["contact"]:
+            seen.append(info["contact_pairs"])
+            np.testing.assert_allclose(ur5.robot.joint_positions(), q_before, atol=1e-12)  # undone, not respawned
+            np.testing.assert_allclose(ur5.tcp, p_before, atol=1e-9)
+    assert seen and info["contacts"] == len(seen) and not term
+    assert any(("meat", "tree") in pairs for pairs in seen)
+    assert ur5.robot.contact_pairs() == []
+    for _ in range(5):  # and it moves on
+        _, _, _, _, info = ur5.step(-toward_post)
+    assert not info["contact"] and info["contacts"] == len(seen)
+    obs, info = ur5.reset(seed=0)
+    assert info["contacts"] == 0
+
+
+def test_ur5_meat_into_table_and_penalty():
+    env = mh.UR5MeatHookEnv(contact_penalty=2.0)
+    env.reset(seed=0)
+    hit = None
+    for _ in range(10):
+        obs, r, term, trunc, info = env.step(np.array([0.0, 0.0, -0.02]))
+        if info["contact"]:
+            hit = (r, info)
+            break
+    assert hit is not None and ("meat", "table") in hit[1]["contact_pairs"]
+    phi = mh.meat_hook_features(obs, 2).astype(float)
+    assert hit[0] == pytest.approx(phi @ env.task.weights - 2.0)
+    env.close()
+
+
+# -- bad input ----------------------------------------------------------------------------------------------
+def test_bad_actions(ur5):
+    for env in (mh.TCPMeatHookEnv(), ur5):
+        env.reset(seed=0)
+        for bad in ([np.nan, 0, 0], [0, np.inf, 0], [0, 0, -np.inf]):
+            with pytest.raises(ValueError, match="NaN or infinite"):
+                env.step(np.array(bad, dtype=np.float32))
+        with pytest.raises(ValueError, match="shape"):
+            env.step(np.zeros(2))
+        before = env.tcp.copy()
+        env.step(np.array([-5.0, 0.0, 0.0]))  # out of the box: clipped to -0.02 m
+        np.testing.assert_allclose(env.tcp - before, [-0.02, 0, 0], atol=1e-4)
+
+
+def test_bad_parameters():
+    for bad in (3, 0, 99, True):
+        with pytest.raises(ValueError, match="2, 4 or 100"):
+            mh.TCPMeatHookEnv(viapoints=bad)
+    with pytest.raises(ValueError, match=r"\(N, 3\)"):
+        mh.TCPMeatHookEnv(viapoints=np.zeros((4, 2)))
+    with pytest.raises(ValueError, match="weights must be 5"):
+        mh.TCPMeatHookEnv(viapoints=4, weights=[-1, -1, -1])
+    with pytest.raises(ValueError, match="weights"):
+        mh.TCPMeatHookEnv(weights=[np.nan, -1, -1])
+    with pytest.raises(ValueError, match="10 demonstrations"):
+        mh.viapoint_set(100, demonstrations=mh.expert_paths()[:5])
+    with pytest.raises(ValueError, match="unreachable"):
+        mh.TCPMeatHookEnv().reset(options={"start": [2.0, 0.0, 0.3]})
+    with pytest.raises(ValueError, match="n_viapoints|entries"):
+        mh.meat_hook_features(np.zeros(9), 2)
+
+
+def test_bad_demonstrations(paths):
+    p = paths[0]
+    with pytest.raises(ValueError, match="millimetres"):
+        mh.demonstrations_to_trajectories([p * 1000.0])
+    world = se3.transform_points(vive.DEFAULT_T_WORLD_BASE, p)
+    with pytest.raises(ValueError, match="base frame"):
+        mh.demonstrations_to_trajectories([world])                     # left in the VIVE world frame
+    with pytest.raises(ValueError, match="resampled"):
+        mh.demonstrations_to_trajectories([p[::3]])                    # 0.06 m steps
+    with pytest.raises(ValueError, match="units|resampled"):
+        mh.demonstrations_to_trajectories([p * 10.0])                  # decimetres: within 10 m, steps too long
+    with pytest.raises(ValueError, match=r"\(T, 3\)"):
+        mh.demonstrations_to_trajectories([p[:, :2]])
+    with pytest.raises(ValueError, match="NaN"):
+        mh.demonstrations_to_trajectories([np.where(np.arange(len(p))[:, None] == 5, np.nan, p)])
+    with pytest.raises(ValueError, match="no demonstrations"):
+        mh.demonstrations_to_trajectories([])
+
+
+# -- the UR5's tool-down kinematics ---------------------------------------------------------------------------
+def test_tool_frames_match_link_frames_and_ik_holds_the_meat_down(ur5, paths):
+    from irl_course.robot.envs.ur5_kinematics import link_frames
+
+    for q in np.random.default_rng(0).uniform(-np.pi, np.pi, (20, 6)):
+        z, o, p, r = mh.tool_frames(q)
+        F = link_frames(q)
+        np.testing.assert_allclose(z, F[:6, :3, 2], atol=1e-12)
+        np.testing.assert_allclose(o, F[:6, :3, 3], atol=1e-12)
+        np.testing.assert_allclose(p, F[6, :3, 3], atol=1e-12)
+        np.testing.assert_allclose(r, F[6, :3, 2], atol=1e-12)
+    policy = mh.ExpertReplay(paths[0])
+    obs, _ = ur5.reset(options={"start": paths[0][0]})
+    for _ in range(20):
+        obs, _, _, _, info = ur5.step(policy(obs))
+        assert info["ik_error"] <= 1e-4
+        tool_axis = ur5.robot.flange_orientation()[:, 2]           # from PyBullet
+        assert tool_axis[2] < -0.9999                              # the meat hangs straight down
+        np.testing.assert_allclose(ur5.robot.hanging_point(ur5.robot.joint_positions()), ur5.tcp, atol=1e-9)
