@@ -8,14 +8,14 @@ TORCH_SPEC ?= torch==2.13.0
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.irl_course-installed
 
-.PHONY: setup demo test test-fast exercises check-exercise bench clean
+.PHONY: setup demo test test-portable pass-rates exercises check-exercise bench clean
 
 setup: $(STAMP)
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check "$(TORCH_SPEC)"
-	$(PY) -m pip install --quiet --disable-pip-version-check -e .
+	$(PY) -m pip install --quiet --disable-pip-version-check -e ".[test]"
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -24,6 +24,19 @@ demo: $(STAMP)
 # The whole suite: unit tests, every chapter notebook in quick mode through nbval, exercise meta-tests.
 test: $(STAMP)
 	IRL_COURSE_QUICK=1 IRL_COURSE_OUTPUTS=$${TMPDIR:-/tmp}/irl_course_test_outputs $(PY) -m pytest tests notebooks --nbval-lax --nbval-current-env -p no:cacheprovider
+
+# The learning tests (pytest -m learning) again on other floating-point paths, as another learner's CPU would
+# take them: no vector kernels, AVX2 kernels (where the CPU has AVX2), and one thread.
+LEARNING_TESTS := IRL_COURSE_QUICK=1 IRL_COURSE_OUTPUTS=$${TMPDIR:-/tmp}/irl_course_test_outputs $(PY) -m pytest tests -m learning -q -p no:cacheprovider
+test-portable: $(STAMP)
+	ATEN_CPU_CAPABILITY=default $(LEARNING_TESTS)
+	if grep -qw avx2 /proc/cpuinfo 2>/dev/null; then ATEN_CPU_CAPABILITY=avx2 $(LEARNING_TESTS); \
+	else echo "this CPU has no AVX2: the avx2 variant is skipped"; fi
+	OMP_NUM_THREADS=1 $(LEARNING_TESTS)
+
+# How often each learning test passes over seed offsets and the variants above (slow: see the script's doc).
+pass-rates: $(STAMP)
+	$(PY) -m benchmarks.learning_pass_rates $(ARGS)
 
 # Regenerate the learner notebooks in exercises/ from the solution notebooks.
 exercises: $(STAMP)

@@ -19,6 +19,7 @@ from irl_course.deep.noise import GaussianNoise, OrnsteinUhlenbeckNoise
 from irl_course.deep.sac import sac
 from irl_course.deep.td3 import td3
 from irl_course.utils.envs import evaluate
+from portable import k_of_n, seeds
 
 
 @pytest.fixture(autouse=True)
@@ -199,15 +200,23 @@ def test_sac_v1_runs():
     assert np.all(r.history.alpha == pytest.approx(0.2))
 
 
+@pytest.mark.learning
 def test_quick_sac_beats_a_random_policy_on_pendulum():
-    r = sac("Pendulum-v1", total_steps=2_500, seed=0, hidden=(64, 64), lr=3e-3, batch_size=64, eval_every=0,
-            progress=False)
-    learned = evaluate("Pendulum-v1", r.policy, episodes=5, seed=100)
+    """2,500 steps of SAC on Pendulum, three seeds: at least 2 of 3 end clearly above random play.
+
+    Random play scores about -1,250; SAC at this budget is still early in learning (-1,077 on one AVX2 machine
+    for a seed that reached -800 on another), so the margin asked for is 120, and only 2 of 3 runs.
+    Measured pass rate: see the closing table in ``benchmarks/learning_pass_rates.py``'s last run (PASS_RATE)."""
     rng = np.random.default_rng(0)
     random_policy = lambda obs: rng.uniform(-2.0, 2.0, size=1).astype(np.float32)  # noqa: E731
-    baseline = evaluate("Pendulum-v1", random_policy, episodes=5, seed=100)
-    assert learned.mean() > baseline.mean() + 300, (learned.mean(), baseline.mean())
-    assert r.history.alpha[-1] < 1.0    # the learned temperature moved down from its start at 1
+    baseline = evaluate("Pendulum-v1", random_policy, episodes=5, seed=100).mean()
+
+    def gain(s):
+        r = sac("Pendulum-v1", total_steps=2_500, seed=s, hidden=(64, 64), lr=3e-3, batch_size=64, eval_every=0,
+                progress=False)
+        assert r.history.alpha[-1] < 1.0    # the learned temperature moved down from its start at 1, in every run
+        return evaluate("Pendulum-v1", r.policy, episodes=5, seed=100).mean() - baseline
+    k_of_n((gain(s) for s in seeds(0, 1, 2)), lambda g: g > 120, 2, f"SAC return gain over random ({baseline:.0f})")
 
 
 def test_ddpg_evaluates_at_start_and_records_final_info_keys():

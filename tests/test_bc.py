@@ -10,6 +10,7 @@ from irl_course.irl.bc import (
 from irl_course.irl.demonstrations import Trajectories
 from irl_course.irl.experts import load_expert
 from irl_course.utils.envs import evaluate
+from portable import k_of_n, seeds
 
 
 def test_shipped_experts_load_and_are_experts():
@@ -23,22 +24,30 @@ def test_shipped_experts_load_and_are_experts():
         load_expert("mountaincar")
 
 
+@pytest.mark.learning
 def test_bc_cartpole_from_10_trajectories_reaches_90_percent_of_expert():
+    """Cloning 10 expert trajectories reaches 90% of the expert's return in at least 2 of 3 seeds."""
     expert = load_expert("cartpole")
     expert_return = expert.rewards.sum() / expert.n_episodes
-    result = behaviour_cloning(first_episodes(expert, 10), "CartPole-v1", epochs=30, seed=0, progress=False)
-    returns = evaluate("CartPole-v1", result.policy, episodes=10, seed=123)
-    assert returns.mean() >= 0.9 * expert_return
-    assert result.history["loss"][-1] < result.history["loss"][0]
+
+    def fraction(s):
+        result = behaviour_cloning(first_episodes(expert, 10), "CartPole-v1", epochs=30, seed=s, progress=False)
+        assert result.history["loss"][-1] < result.history["loss"][0]
+        return evaluate("CartPole-v1", result.policy, episodes=10, seed=123).mean() / expert_return
+    k_of_n((fraction(s) for s in seeds(0, 1, 2)), lambda f: f >= 0.9, 2, "BC return / expert return")
 
 
+@pytest.mark.learning
 def test_bc_pendulum_gaussian_nll_beats_random():
+    """Gaussian BC on 10 Pendulum demonstrations beats -600 (random about -1200, expert about -140) in 2 of 3 seeds."""
     expert = load_expert("pendulum")
-    result = behaviour_cloning(first_episodes(expert, 10), "Pendulum-v1", epochs=40, seed=0, progress=False)
-    a = result.policy(expert.observations[0])
-    assert a.shape == (1,) and a.dtype == np.float32
-    returns = evaluate("Pendulum-v1", result.policy, episodes=5, seed=123)
-    assert returns.mean() > -600  # random ~ -1200, expert ~ -140
+
+    def mean_return(s):
+        result = behaviour_cloning(first_episodes(expert, 10), "Pendulum-v1", epochs=40, seed=s, progress=False)
+        a = result.policy(expert.observations[0])
+        assert a.shape == (1,) and a.dtype == np.float32
+        return evaluate("Pendulum-v1", result.policy, episodes=5, seed=123).mean()
+    k_of_n((mean_return(s) for s in seeds(0, 1, 2)), lambda m: m > -600, 2, "BC mean return on Pendulum")
 
 
 def test_bc_loss_matches_hand_computation():

@@ -10,6 +10,7 @@ import torch
 from irl_course.deep.dqn import check_dqn_env, dqn, greedy_returns
 from irl_course.deep.q_networks import NoisyLinear, QNetwork, double_dqn_next_values, td_targets
 from irl_course.utils.envs import evaluate
+from portable import k_of_n, seeds
 
 
 # -- networks ---------------------------------------------------------------------------------
@@ -167,20 +168,24 @@ def test_batched_greedy_evaluation_matches_episode_by_episode_evaluation():
 
 
 # -- learning ---------------------------------------------------------------------------------
+@pytest.mark.learning
 def test_quick_dqn_learns_cartpole(capsys):
-    """A real threshold: random play scores about 22; after 12k steps the greedy policy must average >= 150.
+    """A real threshold: random play scores about 22; after 12k steps the greedy policy must average >= 100
+    in at least 2 of 3 seeds.
 
     This runs ``demo_step`` (12k steps of ``QUICK_CARTPOLE``, 10 greedy episodes), so it also checks the
-    demo's output. Seed 0 reaches 500 on the machine this was written on; seeds 1 and 2 reach 119 and
-    161, so the seed is pinned (CartPole at this budget is that seed-sensitive) and the margin is wide."""
+    demo's output. At this budget DQN's *final* policy is seed- and CPU-sensitive (seeds 0, 1, 2 ended at
+    500, 119 and 161 on the authors' machine), hence several seeds and a threshold well below solved."""
     import os
     from pathlib import Path
 
     from irl_course.deep.dqn import demo_step
 
-    demo_step(0)
-    out = capsys.readouterr().out
-    assert "DQN (double, Polyak target) on CartPole-v1: 12000 env steps" in out
-    mean = float(out.split("greedy return over 10 episodes: ")[1].split()[0])
-    assert mean >= 150, out
+    def greedy_mean(s):
+        mean = float(demo_step(s).mean())
+        out = capsys.readouterr().out
+        assert "DQN (double, Polyak target) on CartPole-v1: 12000 env steps" in out
+        assert f"greedy return over 10 episodes: {mean:.1f}" in out, out
+        return mean
+    k_of_n((greedy_mean(s) for s in seeds(0, 1, 2)), lambda m: m >= 100, 2, "DQN greedy mean return")
     assert any(Path(os.environ["IRL_COURSE_OUTPUTS"]).rglob("ch03_dqn_cartpole*"))

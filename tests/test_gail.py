@@ -23,6 +23,7 @@ from irl_course.irl.wrappers import (
     fixed_horizon,
 )
 from irl_course.utils.envs import evaluate
+from portable import k_of_n, seeds
 
 
 def test_fixed_horizon_passes_check_env_and_freezes_after_termination():
@@ -67,16 +68,23 @@ def test_discriminator_loss_and_input():
     assert x.shape == (2, 6) and x[:, 4:].tolist() == [[1.0, 0.0], [0.0, 1.0]]
 
 
+@pytest.mark.learning
 def test_gail_improves_true_return_on_fixed_horizon_cartpole():
-    result = gail(fixed_horizon("CartPole-v1", 500), first_episodes(load_expert("cartpole"), 10),
-                  total_steps=25_000, seed=0, progress=False)
-    h = result.history
-    true = h["true_return"][~np.isnan(h["true_return"])]
-    assert true[0] < 30  # the initial, random-ish policy falls within ~20 steps
-    final = evaluate("CartPole-v1", result.policy, episodes=10, seed=123).mean()
-    assert final >= max(40.0, 2 * true[0])  # measured: 16 -> 49.5 with seed 0 (a short run: far from the expert)
-    assert h["d_acc_policy"].max() > 0.7  # the discriminator did learn something
-    assert set(h) >= {"steps", "d_loss", "d_acc_expert", "gail_reward", "policy_loss"}
+    """25k steps of GAIL from 10 expert trajectories, three seeds: the policy's true return at least doubles
+    from its random-ish start and reaches 40 in at least 2 of 3 runs (a short run: far from the expert's 500;
+    one seed went 16 -> 49.5 on the authors' machine)."""
+    expert = first_episodes(load_expert("cartpole"), 10)
+
+    def run(s):
+        result = gail(fixed_horizon("CartPole-v1", 500), expert, total_steps=25_000, seed=s, progress=False)
+        h = result.history
+        true = h["true_return"][~np.isnan(h["true_return"])]
+        assert true[0] < 30  # the initial, random-ish policy falls within ~20 steps
+        assert set(h) >= {"steps", "d_loss", "d_acc_expert", "gail_reward", "policy_loss"}
+        final = evaluate("CartPole-v1", result.policy, episodes=10, seed=123 + s).mean()
+        return final, true[0], h["d_acc_policy"].max()
+    k_of_n((run(s) for s in seeds(0, 1, 2)), lambda r: r[0] >= max(40.0, 2 * r[1]) and r[2] > 0.7, 2,
+           "GAIL (final true return, initial, best discriminator accuracy on policy data)")
 
 
 def test_gail_runs_on_continuous_actions_and_rejects_bad_input():

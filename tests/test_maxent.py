@@ -4,6 +4,7 @@ import pytest
 from irl_course.irl.demonstrations import Trajectories
 from irl_course.irl.gridworlds import windy_gridworld
 from irl_course.irl.maxent import expected_visitation, maxent_irl, soft_bellman_backup, soft_value_iteration
+from portable import seed
 
 N, T = 8, 20
 
@@ -28,9 +29,12 @@ def test_exact_visitation_is_matched():
     assert np.corrcoef(res.reward, true)[0, 1] >= 0.8
 
 
-def test_sampled_demonstrations_recover_two_peaks():
+@pytest.mark.learning
+@pytest.mark.parametrize("base_seed", [0, 1, 2])
+def test_sampled_demonstrations_recover_two_peaks(base_seed):
+    """200 sampled demonstrations suffice to recover the two-peak reward (correlation >= 0.8), for any sample."""
     mdp, true, policy = soft_expert()
-    rng = np.random.default_rng(0)
+    rng = np.random.default_rng(seed(base_seed))
     P = mdp.P
     obs, acts = [], []
     for _ in range(200):
@@ -44,7 +48,7 @@ def test_sampled_demonstrations_recover_two_peaks():
         obs.append(o)
         acts.append(a_)
     res = maxent_irl(mdp, np.eye(N * N), Trajectories.from_episodes(obs, acts), l2=0.1)
-    assert np.corrcoef(res.reward, true)[0, 1] >= 0.8
+    assert np.corrcoef(res.reward, true)[0, 1] >= 0.8, np.corrcoef(res.reward, true)[0, 1]
 
 
 def test_soft_backup_by_hand():

@@ -14,6 +14,7 @@ from irl_course.tabular import (FiniteMDP, bellman_backup, epsilon_greedy, epsil
                                 linear_decay, mc_prediction, monte_carlo_control, policy_evaluation, q_learning,
                                 sarsa, value_iteration)
 from irl_course.tabular.monte_carlo import accumulate, visit_mask
+from portable import k_of_n, seeds
 
 CONTROL = [sarsa, expected_sarsa, q_learning]
 
@@ -22,37 +23,51 @@ def cliff_run(fn, seed):
     return fn("CliffWalking-v1", episodes=500, alpha=0.5, gamma=1.0, epsilon=0.1, seed=seed)
 
 
+@pytest.mark.learning
 def test_cliffwalking_q_learning_is_optimal_and_sarsa_earns_more_online():
-    seeds = range(8)
-    sarsa_wins = 0
-    for seed in seeds:
-        q_res, s_res = cliff_run(q_learning, seed), cliff_run(sarsa, seed)
+    """500 episodes, eight seeds: Q-learning's greedy path is the optimal 13-step one in at least 7, and Sarsa
+    earns more than Q-learning online (last 100 episodes, epsilon = 0.1) in at least 7 (S&B Example 6.6)."""
+    optimal, sarsa_wins = [], []
+    for s in seeds(*range(8)):
+        q_res, s_res = cliff_run(q_learning, s), cliff_run(sarsa, s)
         ep = rollout("CliffWalking-v1", q_res.greedy_policy(), max_steps=100)
-        assert ep.terminated and ep.length == 13 and ep.total_reward == -13, f"seed {seed}: not the optimal path"
-        sarsa_wins += s_res.episode_returns[-100:].mean() > q_res.episode_returns[-100:].mean()
-    assert sarsa_wins >= 0.9 * len(seeds)
+        optimal.append(ep.terminated and ep.length == 13 and ep.total_reward == -13)
+        sarsa_wins.append(s_res.episode_returns[-100:].mean() - q_res.episode_returns[-100:].mean())
+    k_of_n(optimal, bool, 7, "Q-learning's greedy path is optimal")
+    k_of_n(sarsa_wins, lambda d: d > 0, 7, "Sarsa's online return minus Q-learning's")
 
 
+@pytest.mark.learning
 def test_sarsa_greedy_path_keeps_away_from_the_cliff():
-    ep = rollout("CliffWalking-v1", cliff_run(sarsa, 0).greedy_policy(), max_steps=100)
-    assert ep.terminated and ep.length > 13 and ep.total_reward > -100
+    """Sarsa's greedy path reaches the goal by a longer, safer route than the 13-step edge, in 2 of 3 seeds."""
+    def safe(s):
+        ep = rollout("CliffWalking-v1", cliff_run(sarsa, s).greedy_policy(), max_steps=100)
+        return ep.terminated and ep.length > 13 and ep.total_reward > -100
+    k_of_n((safe(s) for s in seeds(0, 1, 2)), bool, 2, "Sarsa's greedy path is safe")
 
 
+@pytest.mark.learning
 def test_frozenlake_q_learning_with_decaying_epsilon_is_near_optimal():
+    """5,000 episodes with epsilon decaying to 0.01: the greedy policy is worth >= 95% of V* in 2 of 3 seeds."""
     mdp = FiniteMDP.from_gymnasium("FrozenLake-v1", gamma=0.99)
     V_star, _ = value_iteration(mdp)
-    for seed in range(3):
+
+    def value_ratio(s):
         res = q_learning("FrozenLake-v1", episodes=5000, alpha=0.1, gamma=0.99,
-                         epsilon=linear_decay(1.0, 0.01, 4000), seed=seed)
-        value = policy_evaluation(mdp, res.greedy_policy())[0]
-        assert value >= 0.95 * V_star[0], f"seed {seed}: {value:.4f} vs optimal {V_star[0]:.4f}"
+                         epsilon=linear_decay(1.0, 0.01, 4000), seed=s)
+        return policy_evaluation(mdp, res.greedy_policy())[0] / V_star[0]
+    k_of_n((value_ratio(s) for s in seeds(0, 1, 2)), lambda v: v >= 0.95, 2, "greedy value / optimal value")
 
 
+@pytest.mark.learning
 def test_monte_carlo_control_learns_cliffwalking_safely():
-    res = monte_carlo_control("CliffWalking-v1", episodes=300, gamma=1.0, epsilon=0.1, seed=0, max_episode_steps=500)
-    assert res.episode_returns[-50:].mean() > res.episode_returns[:50].mean()
-    ep = rollout("CliffWalking-v1", res.greedy_policy(), max_steps=200)
-    assert ep.terminated, "MC control's greedy policy should reach the goal"
+    """MC control (300 episodes): returns improve and the greedy policy reaches the goal, in 2 of 3 seeds."""
+    def learns(s):
+        res = monte_carlo_control("CliffWalking-v1", episodes=300, gamma=1.0, epsilon=0.1, seed=s,
+                                  max_episode_steps=500)
+        ep = rollout("CliffWalking-v1", res.greedy_policy(), max_steps=200)
+        return res.episode_returns[-50:].mean() > res.episode_returns[:50].mean() and ep.terminated
+    k_of_n((learns(s) for s in seeds(0, 1, 2)), bool, 2, "MC control improves and reaches the goal")
 
 
 def test_mc_prediction_matches_the_model():

@@ -359,8 +359,8 @@ def greedy_returns(q: nn.Module, envs: list[gym.Env], *, seed: int, device="cpu"
     return returns
 
 
-def demo_step(seed: int = 0) -> None:
-    """A short DQN run on CartPole-v1: print the greedy return and save the learning curve."""
+def demo_step(seed: int = 0) -> np.ndarray:
+    """A short DQN run on CartPole-v1: print the greedy return, save the learning curve, return the 10 returns."""
     from irl_course.utils.envs import evaluate
     from irl_course.utils import plotting
 
@@ -383,3 +383,4 @@ def demo_step(seed: int = 0) -> None:
     ax.legend()
     plotting.save_figure(fig, "ch03_dqn_cartpole")
     plt.close(fig)
+    return greedy
