@@ -31,10 +31,10 @@ it is the TCP itself; on the UR5 it is the tool centre point of the meat "tool",
   is worth, and which action is best, depends on how many steps are left. Measured with
   :func:`_time_matters` (``python -m irl_course.robot.envs.meat_hook``; N = 4, start at the human mean,
   the same (P, d_v, d_g) at t = 10 and at t = 60): with the baseline reward, going straight to the hook
-  has a return-to-go of -71.4 with 65 steps left and -40.0 with 15 left, one observation with two values a
+  has a return-to-go of -73.1 with 65 steps left and -40.3 with 15 left, one observation with two values a
   critic without t / T must average; with w = (-1, -1, -1, -1, -4) (v_4 weighted more, as an IRL step
-  may propose) the two routes swap ranks - straight beats a detour over v_4 by 40.3 with 65 steps left
-  (it ends the episode at the hook) and loses by 1.7 with 15 left (the hook is out of reach, a lower d_4
+  may propose) the two routes swap ranks - straight beats a detour over v_4 by 36.8 with 65 steps left
+  (it ends the episode at the hook) and loses by 1.9 with 15 left (the hook is out of reach, a lower d_4
   for the remaining steps is worth more). So a policy of (P, d_v, d_g) alone cannot be optimal at every t;
   with t / T it can (Pardo et al. 2018, "Time limits in reinforcement learning", argue the same for
   time limits in general).
@@ -64,11 +64,19 @@ reward an IRL step proposes.
 
 These look at one transition (P_{t-1} is in s_{t-1}), so the termination stays Markov in (s, a, s').
 **Truncated** after T = 75 steps (the thesis clipped its trajectories to 75 timesteps, §8.2; the
-demonstrations need 57-62 steps of 0.02 m).
+demonstrations need 57-63 steps of 0.02 m).
 
 **Start**: near the table edge, drawn with the env's RNG from the spread of the human starts: a normal
 distribution with the mean and covariance of the demonstrations' first points (:class:`StartSpread`),
-truncated at 2.5 standard deviations. ``reset(options={"start": p})`` sets it.
+truncated at 2.5 standard deviations (measured on the shipped demonstrations: mean (0.027, 0.795, 0.086) m,
+standard deviations (14, 16, 2) mm along x, y, z). ``reset(options={"start": p})`` sets it.
+
+**On the UR5** (:class:`MeatHookUR5`): the meat (:class:`Meat`, a 14 x 10 x 6 cm box of 0.5 kg) is a link
+fixed to the flange, carried tool-down; the tree (:func:`meat_hook_tree`) stands on the table with its post
+at (-0.863, 0.014) m so that the robot-facing hook of its top tier has its tip exactly at the goal, which
+is where the demonstrations end (tested). Contacts of the arm or the meat with the tree, the table or the
+arm itself are counted (``info["contacts"]``, steps with a contact this episode), undone without a
+respawn, and cost ``contact_penalty`` (default 0, so the reward stays ``w . phi``).
 
 **Viapoints** (§8.2), ``viapoints=``:
 
@@ -212,13 +220,16 @@ class StartSpread:
             raise ValueError(f"need at least 2 start points (k, 3) to measure a spread, got shape {p.shape}")
         return cls(p.mean(axis=0), np.cov(p.T) + 1e-10 * np.eye(3))
 
+    def __post_init__(self):
+        object.__setattr__(self, "chol", np.linalg.cholesky(self.cov))   # cov = L L^T
+
     @property
     def std(self) -> np.ndarray:
         return np.sqrt(np.diag(self.cov))
 
     def sample(self, rng: np.random.Generator, workspace: Workspace) -> np.ndarray:
         """One start: mean + L z with z ~ N(0, I) redrawn until |z| <= 2.5 and the point is in the workspace."""
-        L = np.linalg.cholesky(self.cov)
+        L = self.chol
         for _ in range(100):
             z = rng.standard_normal(3)
             if z @ z <= START_TRUNCATION**2:
@@ -340,7 +351,8 @@ def _decode(action) -> tuple[float, float, float]:
     (the rules of :func:`~irl_course.robot.envs.core.decode_action`, in plain floats for speed)."""
     if isinstance(action, np.ndarray):
         if action.shape != (3,) or action.dtype.kind not in "iuf":
-            raise ValueError(f"an action must be 3 numbers (metres), shape (3,), got {action.dtype} shape {action.shape}")
+            raise ValueError(f"an action must be 3 numbers (metres), shape (3,), got {action.dtype} "
+                             f"shape {action.shape}")
         ax, ay, az = action.tolist()
     else:
         try:
@@ -639,7 +651,9 @@ class MeatHookUR5(PyBulletUR5):
     * the tree is :func:`meat_hook_tree` (one hook's tip at the goal); the meat is a link fixed to the
       flange (URDF link 7), so PyBullet moves it with the arm and reports its contacts as the arm's;
     * the TCP is the meat's hanging point; every target is solved by :func:`tool_down_ik` (the meat hangs
-      below the flange all the way), from the previous joint solution;
+      below the flange all the way), from the previous joint solution. Along the demonstrations the IK
+      error stays below 0.1 mm (tested); towards the workspace's upper rim (high and far out) the arm
+      cannot keep the meat hanging down there and stops short, by the ``info["ik_error"]`` it reports;
     * the goal hook is meant to go through the meat, which rigid bodies cannot do, so the meat's contacts
       with *that hook* are switched off; its contacts with the post, the other hooks and the table, and
       every contact of the arm (itself included), count. On a contact the step is undone: the joints go
@@ -837,19 +851,21 @@ class ExpertReplay:
         return np.clip(target - np.asarray(obs[:3], dtype=float), -STEP_SIZE, STEP_SIZE).astype(np.float32)
 
 
-def replay(env: MeatHookEnv, paths) -> dict:
-    """Replay every path with :class:`ExpertReplay` from its own start. Returns arrays over the paths:
-    ``success`` (bool), ``steps``, ``final_distance`` (m, to the hook tip), ``contacts`` (steps with one)."""
-    ws = env.task.workspace
+def replay(env, paths) -> dict:
+    """Replay every path with :class:`ExpertReplay` from its own start in a meat-hook env (``gym.make``'s
+    wrappers allowed). Returns arrays over the paths: ``success`` (bool), ``steps``, ``final_distance`` (m,
+    to the hook tip), ``contacts`` (steps with one)."""
+    base = env.unwrapped
+    ws = base.task.workspace
     out = {"success": [], "steps": [], "final_distance": [], "contacts": []}
     for p in check_paths(paths, workspace=ws):
-        policy = ExpertReplay(p, env.task.max_steps)
+        policy = ExpertReplay(p, base.task.max_steps)
         obs, info = env.reset(options={"start": ws.project(p[0])})
         done = trunc = False
         while not (done or trunc):
             obs, _, done, trunc, info = env.step(policy(obs))
         out["success"].append(bool(info["is_success"]))
-        out["steps"].append(env.steps)
+        out["steps"].append(base.steps)
         out["final_distance"].append(info["distance"])
         out["contacts"].append(info["contacts"])
     return {k: np.array(v) for k, v in out.items()}
