@@ -8,7 +8,7 @@ TORCH_SPEC ?= torch==2.13.0
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.irl_course-installed
 
-.PHONY: setup demo test test-portable pass-rates exercises check-exercise bench clean
+.PHONY: setup demo test test-portable pass-rates exercises check-exercise check-exercise-strict jupyter bench clean
 
 setup: $(STAMP)
 
@@ -45,6 +45,14 @@ exercises: $(STAMP)
 # Check one exercise notebook: make check-exercise NB=exercises/01_mdps_and_gymnasium.ipynb
 check-exercise: $(STAMP)
 	$(PY) -m pytest --nbval-lax --nbval-current-env -p no:cacheprovider $(NB)
+
+# Strict check: every cell's output must also match the one saved in the notebook.
+check-exercise-strict: $(STAMP)
+	$(PY) -m pytest --nbval -p no:cacheprovider $(NB)
+
+# Open the course in Jupyter Lab from the venv (no activation needed).
+jupyter: $(STAMP)
+	$(VENV)/bin/jupyter lab
 
 bench: $(STAMP)
 	$(PY) -m benchmarks
