@@ -152,7 +152,7 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
 
     return run_off_policy(
         "DDPG", env, seed=seed, total_steps=total_steps, learning_starts=learning_starts, buffer=buffer,
-        act=act, update=update, on_reset=explore.reset, actor=actor, critic=critic, min_buffer=batch_size,
+        act=act, update=update, on_reset=explore.reset, actor=actor, critic=critic, batch_size=batch_size,
         eval_every=eval_every, eval_episodes=eval_episodes, eval_info=eval_info, eval_at_start=eval_at_start,
         log_every=log_every, device=device, progress=progress,
         config=dict(**architecture, actor_lr=actor_lr, critic_lr=critic_lr, gamma=gamma, tau=tau, batch_size=batch_size,
@@ -271,18 +271,23 @@ def play_episodes(actor: nn.Module, envs: list[gym.Env], *, seed: int, determini
 def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, learning_starts: int,
                    buffer: ReplayBuffer, act, update, on_reset, actor: nn.Module, critic: nn.Module,
                    eval_every: int, eval_episodes: int, log_every: int, device, progress,
-                   config: dict, extra: dict, logged=None, eval_info: Sequence[str] = (),
-                   eval_at_start: bool = False, min_buffer: int = 1) -> ACResult:
+                   config: dict, extra: dict, batch_size: int, logged=None, eval_info: Sequence[str] = (),
+                   eval_at_start: bool = False) -> ACResult:
     """The interaction loop shared by DDPG, TD3 and SAC (Algorithm 3, lines 3-7, then ``update``).
 
     ``act(obs) -> action`` explores, ``update() -> (critic_loss, actor_loss)`` does one gradient step,
     ``on_reset()`` runs at every episode start, ``logged()`` returns extra ``(alpha, entropy)``,
     ``eval_info`` names final-``info`` keys to average over each evaluation's episodes; ``eval_at_start``
-    also evaluates before the first step. Updates start after ``learning_starts`` steps and once the buffer
-    holds ``min_buffer`` transitions. Evaluation copies of the env are closed at the end, also on errors.
+    also evaluates before the first step. ``update`` runs by one rule for all three algorithms,
+    :func:`update_due`: after the ``learning_starts`` random steps and once the buffer holds ``batch_size``
+    transitions. Evaluation copies of the env are closed at the end, also on errors.
     """
     if total_steps < 1 or learning_starts < 0:
         raise ValueError(f"need total_steps >= 1 and learning_starts >= 0, got {total_steps}, {learning_starts}")
+    if batch_size < 1 or buffer.capacity < batch_size:
+        raise ValueError(f"need 1 <= batch_size <= buffer_size, got batch_size={batch_size} and "
+                         f"buffer_size={buffer.capacity}: a smaller buffer never holds one batch, so nothing "
+                         "would be learned")
     if eval_at_start and eval_every <= 0:
         raise ValueError("eval_at_start=True needs evaluations: set eval_every > 0")
     env.action_space.seed(seed)
@@ -324,7 +329,7 @@ def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, lear
                 on_reset()
             else:
                 obs = next_obs
-            if t > learning_starts and len(buffer) >= min_buffer:
+            if update_due(t, len(buffer), learning_starts=learning_starts, batch_size=batch_size):
                 critic_loss, actor_loss = update()
                 if t % log_every == 0:
                     logs["step"].append(t), logs["critic"].append(critic_loss.item())
@@ -347,6 +352,17 @@ def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, lear
     return ACResult(name, actor, critic, ActorPolicy(actor, deterministic=True, device=device),
                     ActorPolicy(actor, deterministic=False, device=device), history, train_time, cpu_time, total_steps,
                     config, extra)
+
+
+def update_due(t: int, stored: int, *, learning_starts: int, batch_size: int) -> bool:
+    """Whether env step ``t`` (1-based) is followed by a gradient step, for DDPG, TD3 and SAC alike.
+
+    Not during the ``learning_starts`` uniform-random steps (Algorithm 3's buffer warm-up), and not before
+    the buffer holds ``stored >= batch_size`` transitions: a minibatch drawn with replacement from fewer
+    would repeat transitions and overfit the first few. So the first update follows step
+    ``max(learning_starts + 1, batch_size)``.
+    """
+    return t > learning_starts and stored >= batch_size
 
 
 def first_step_reaching(history: ACHistory, threshold: float) -> int | None:

@@ -64,7 +64,8 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
 
     ``alpha``: ``"auto"`` (learned; the default of v2), or a fixed number (the default of v1 is 0.2;
     ``alpha=0`` removes the entropy term). ``n_critics`` Q-networks (2: the clipped double-Q min).
-    One gradient step per env step after ``learning_starts`` uniform-random steps. ``eval_info`` and
+    One gradient step per env step after ``learning_starts`` uniform-random steps, once the buffer holds
+    ``batch_size`` transitions (the rule of :func:`~irl_course.deep.ddpg.update_due`). ``eval_info`` and
     ``eval_at_start`` as in :func:`~irl_course.deep.ddpg.ddpg`.
     """
     if variant not in ("v1", "v2"):
@@ -162,7 +163,8 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
 
     return run_off_policy(
         f"SAC-{variant}", env, seed=seed, total_steps=total_steps, learning_starts=learning_starts, buffer=buffer,
-        act=act, update=update, on_reset=lambda: None, actor=actor, critic=critic, eval_every=eval_every,
+        act=act, update=update, on_reset=lambda: None, actor=actor, critic=critic, batch_size=batch_size,
+        eval_every=eval_every,
         eval_episodes=eval_episodes, eval_info=eval_info, eval_at_start=eval_at_start, log_every=log_every,
         device=device, progress=progress, logged=logged,
         config=dict(variant=variant, hidden=tuple(hidden), activation=activation, lr=lr, gamma=gamma, tau=tau,

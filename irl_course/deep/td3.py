@@ -36,7 +36,8 @@ def td3(env, *, total_steps: int = 15_000, seed: int = 0, hidden: Sequence[int] 
         eval_at_start: bool = False, log_every: int = 100,
         device="auto", progress: bool | None = None) -> ACResult:
     """Train TD3 on ``env``; noises are in units of the action box's half-width, and ``eval_info`` /
-    ``eval_at_start`` work, as in :func:`ddpg`."""
+    ``eval_at_start`` and the start of the updates (:func:`~irl_course.deep.ddpg.update_due`) work, as in
+    :func:`ddpg`."""
     if policy_delay < 1:
         raise ValueError(f"policy_delay must be at least 1, got {policy_delay}")
     env = make_env(env)
@@ -88,7 +89,8 @@ def td3(env, *, total_steps: int = 15_000, seed: int = 0, hidden: Sequence[int] 
 
     return run_off_policy(
         "TD3", env, seed=seed, total_steps=total_steps, learning_starts=learning_starts, buffer=buffer, act=act,
-        update=update, on_reset=explore.reset, actor=actor, critic=critic, eval_every=eval_every,
+        update=update, on_reset=explore.reset, actor=actor, critic=critic, batch_size=batch_size,
+        eval_every=eval_every,
         eval_episodes=eval_episodes, eval_info=eval_info, eval_at_start=eval_at_start, log_every=log_every,
         device=device, progress=progress,
         config=dict(hidden=tuple(hidden), activation=activation, lr=lr, gamma=gamma, tau=tau, batch_size=batch_size,
