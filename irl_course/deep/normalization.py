@@ -10,8 +10,11 @@ the scales without knowing them in advance:
   (not of the reward itself; this is what SB3's ``VecNormalize`` and CleanRL's ``NormalizeReward`` do),
   so that value targets stay of order one whatever gamma is.
 
-Both are updated from training rollouts only. The learned ``policy`` keeps the normaliser and uses its
-frozen statistics, so evaluation does not move them.
+Both are updated from training rollouts only, and only with real transitions: a Gymnasium vector env in
+NEXT_STEP autoreset mode spends the step after an episode's end on resetting that copy (the action is
+ignored, the reward is 0, the observation it acted on is the last one of the old episode), so those rows
+are passed as ``valid=False`` and left out of the statistics. The learned ``policy`` keeps the
+normaliser and uses its frozen statistics, so evaluation does not move them.
 """
 
 from __future__ import annotations
@@ -29,6 +32,8 @@ class RunningMeanStd:
 
     def update(self, batch: np.ndarray) -> None:
         batch = np.asarray(batch, dtype=np.float64).reshape(-1, *self.mean.shape)
+        if batch.shape[0] == 0:   # e.g. every copy of a vector env was resetting: nothing to learn from
+            return
         b_mean, b_var, b_count = batch.mean(axis=0), batch.var(axis=0), batch.shape[0]
         delta = b_mean - self.mean
         total = self.count + b_count
@@ -45,8 +50,11 @@ class ObsNormalizer:
         self.stats = RunningMeanStd(shape)
         self.clip, self.eps = float(clip), float(eps)
 
-    def update(self, obs: np.ndarray) -> None:
-        self.stats.update(obs)
+    def update(self, obs: np.ndarray, valid: np.ndarray | None = None) -> None:
+        """Add a batch of observations (n, *shape) to the running statistics; rows with ``valid`` False
+        (vector-env autoreset rows) are left out."""
+        obs = np.asarray(obs)
+        self.stats.update(obs if valid is None else obs[np.asarray(valid, dtype=bool)])
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         z = (np.asarray(obs, dtype=np.float64) - self.stats.mean) / np.sqrt(self.stats.var + self.eps)
@@ -64,8 +72,13 @@ class RewardScaler:
         self.returns = np.zeros(n_envs)
         self.gamma, self.clip, self.eps = float(gamma), float(clip), float(eps)
 
-    def __call__(self, rewards: np.ndarray, dones: np.ndarray) -> np.ndarray:
-        self.returns = self.returns * self.gamma + rewards
-        self.stats.update(self.returns)
-        self.returns[dones] = 0.0
-        return np.clip(rewards / np.sqrt(self.stats.var + self.eps), -self.clip, self.clip)
+    def __call__(self, rewards: np.ndarray, dones: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
+        """Scaled rewards of one vector step (n_envs,). Rows with ``valid`` False (autoreset rows) neither
+        extend the running return nor enter its statistics, and their scaled reward is 0."""
+        rewards = np.asarray(rewards, dtype=np.float64)
+        valid = np.ones(rewards.shape, dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
+        self.returns = np.where(valid, self.returns * self.gamma + rewards, self.returns)   # G <- gamma G + r
+        self.stats.update(self.returns[valid])
+        self.returns[np.asarray(dones, dtype=bool) & valid] = 0.0
+        scaled = np.clip(rewards / np.sqrt(self.stats.var + self.eps), -self.clip, self.clip)
+        return np.where(valid, scaled, 0.0)

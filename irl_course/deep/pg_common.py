@@ -135,11 +135,12 @@ class Collector:
         self.ep_steps, self.ep_returns = [], []
         self.total_steps = 0
 
-    def _normalized(self, raw: np.ndarray, update: bool) -> np.ndarray:
+    def _normalized(self, raw: np.ndarray, valid: np.ndarray | None) -> np.ndarray:
+        """``raw`` normalised; first the statistics learn from its ``valid`` rows (None: no update)."""
         if self.obs_normalizer is None:
             return raw.astype(np.float32)
-        if update:
-            self.obs_normalizer.update(raw)
+        if valid is not None:
+            self.obs_normalizer.update(raw, valid)
         return self.obs_normalizer(raw)
 
     def collect(self, actor: nn.Module, critic: nn.Module) -> RolloutBuffer:
@@ -148,7 +149,8 @@ class Collector:
         buf.reset()
         for t in range(self.n_steps):
             self.raw_rows[t] = self.raw_obs
-            obs = self._normalized(self.raw_obs, update=True)
+            valid = ~self.autoreset  # NEXT_STEP: a step right after an episode end only resets the copy
+            obs = self._normalized(self.raw_obs, valid)  # so its row (the old episode's s_T) is not learned from
             with torch.no_grad():
                 x = torch.as_tensor(obs, device=self.device)
                 dist = actor(x)
@@ -161,13 +163,13 @@ class Collector:
             raw_next = np.asarray(raw_next)
             check_finite("observations", raw_next.astype(np.float64), self.total_steps)
             check_finite("rewards", np.asarray(reward, dtype=np.float64), self.total_steps)
-            valid = ~self.autoreset  # NEXT_STEP: a step right after an episode end only resets the copy
             reward = np.where(valid, reward, 0.0)
             self._track_episodes(reward, terminated | truncated, valid)
-            learn_reward = reward if self.reward_scaler is None else self.reward_scaler(reward, terminated | truncated)
+            learn_reward = (reward if self.reward_scaler is None
+                            else self.reward_scaler(reward, terminated | truncated, valid))
             buf.add(obs, action, log_prob, value, learn_reward, terminated, truncated, valid)
             self.raw_obs, self.autoreset = raw_next, terminated | truncated
-        obs = self._normalized(self.raw_obs, update=False)
+        obs = self._normalized(self.raw_obs, None)
         with torch.no_grad():
             self.last_values = critic(torch.as_tensor(obs, device=self.device)).squeeze(-1).cpu().numpy()
         return buf

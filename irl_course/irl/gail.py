@@ -284,7 +284,7 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
         r = np.where(buf.valid, r, 0.0)
         if reward_scaler is not None:  # row by row, in the order the steps happened
             done = buf.terminated | buf.truncated
-            learn_r = np.stack([reward_scaler(r[t], done[t]) for t in range(n_steps)])
+            learn_r = np.stack([reward_scaler(r[t], done[t], buf.valid[t]) for t in range(n_steps)])
         else:
             learn_r = r
         buf.rewards[:] = learn_r
