@@ -42,6 +42,7 @@ sessions with a clear message, runs a solver and reports residuals.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,6 +52,23 @@ from irl_course.robot import se3
 
 class CalibrationError(ValueError):
     """Calibration data that cannot determine X: the message says what is wrong with it."""
+
+
+class CalibrationWarning(UserWarning):
+    """Calibration data that can be solved but look suspect (noisier than declared, or partly mismatched)."""
+
+
+# The tracker's per-axis orientation jitter assumed when the caller declares none: the VIVE figure of
+# :class:`irl_course.robot.vive.ViveTracker` (chapter 09's default noise).
+DEFAULT_ROTATION_NOISE_DEG = 0.2
+# For valid data the median |angle(A_ij) - angle(B_ij)| is about sigma, the per-axis orientation jitter, and
+# stayed below 4.6 sigma in 36,000 simulated sessions (3,000 each of 3, 4, 6 and 12 poses at sigma 0.2, 1 and
+# 2 deg; the largest multiples at 3 poses). A tracker list that is reversed, shifted by one, shuffled or of
+# other poses gives a median of 13-25 deg instead: 5 deg refuses 78-99 % of such 4-pose lists and all
+# 12-pose ones. Above WARN_NOISE_FACTOR sigma: a CalibrationWarning; above REFUSE_NOISE_FACTOR sigma and
+# ``max_angle_mismatch_deg``: a CalibrationError.
+WARN_NOISE_FACTOR = 6.0
+REFUSE_NOISE_FACTOR = 10.0
 
 
 # -- validation ---------------------------------------------------------------------------------
@@ -103,16 +121,27 @@ def motion_pairs(T_base_tool, T_world_tracker, pairs: str = "all") -> tuple[np.n
 
 
 def check_motions(A, B, *, min_rotation_deg: float = 2.0, min_axis_spread: float = 0.05,
-                  max_angle_mismatch_deg: float = 2.0) -> None:
-    """Raise CalibrationError when the motions cannot determine X.
+                  rotation_noise_deg: float = DEFAULT_ROTATION_NOISE_DEG, max_angle_mismatch_deg: float = 5.0) -> None:
+    """Raise CalibrationError when the motions cannot determine X; warn when they look suspect.
 
     * no motion rotates by more than ``min_rotation_deg``: identical poses or pure translations;
     * all rotation axes (nearly) parallel: a rotation about that axis could be added to X unseen. The
       spread is the second singular value over the first of the stacked unit axes (0: one axis);
-    * A_ij and B_ij are the same motion in two frames, so they rotate by the same angle; a median
-      mismatch over ``max_angle_mismatch_deg`` means the two lists are not of the same poses
-      (different order, or one list is shifted).
+    * A_ij and B_ij are the same motion in two frames, so they rotate by the same angle, up to the
+      tracker's noise. The median mismatch over the pairs is compared with ``rotation_noise_deg``
+      (sigma, the tracker's per-axis orientation jitter, as declared by its maker or measured): over
+      ``WARN_NOISE_FACTOR`` (6) sigma is more than that noise explains (:class:`CalibrationWarning`);
+      over ``max(max_angle_mismatch_deg, REFUSE_NOISE_FACTOR sigma)`` (5 deg at the VIVE's 0.2 deg) the
+      two lists are not of the same poses (different order, or one list is shifted): refused.
+
+    The limit cannot be scaled by the spread of the mismatches themselves: a swapped list "shows" 20 deg
+    of noise, so it would pass. Only a noise level declared independently of the data separates the two.
     """
+    sigma = rotation_noise_deg
+    number = isinstance(sigma, (int, float, np.integer, np.floating)) and not isinstance(sigma, bool)
+    if not (number and np.isfinite(sigma) and sigma >= 0):
+        raise CalibrationError(f"rotation_noise_deg should be a non-negative number of degrees (the tracker's "
+                               f"per-axis orientation jitter), got {rotation_noise_deg!r}")
     angle_A = np.degrees(se3.rotation_angle(se3.rotation(A)))
     angle_B = np.degrees(se3.rotation_angle(se3.rotation(B)))
     moving = angle_A > min_rotation_deg
@@ -130,12 +159,20 @@ def check_motions(A, B, *, min_rotation_deg: float = 2.0, min_axis_spread: float
             f"all robot motions rotate about (nearly) one axis (axis spread {spread:.3g} < {min_axis_spread:g}): "
             "X's rotation about that axis and its translation along it are not determined; "
             "rotate the tool about at least two different axes")
-    mismatch = np.median(np.abs(angle_A - angle_B))
-    if mismatch > max_angle_mismatch_deg:
+    mismatch = np.median(np.abs(angle_A - angle_B))             # same motion => same angle (up to noise)
+    refuse_at = max(max_angle_mismatch_deg, REFUSE_NOISE_FACTOR * rotation_noise_deg)
+    warn_at = WARN_NOISE_FACTOR * rotation_noise_deg
+    if mismatch > refuse_at:
         raise CalibrationError(
             f"the robot and tracker motions do not match: their rotation angles differ by {mismatch:.3g} deg "
-            f"(median over pairs, limit {max_angle_mismatch_deg:g} deg); are pose i of T_base_tool and of "
-            "T_world_tracker recorded at the same moment, in the same order?")
+            f"(median over pairs, limit {refuse_at:.3g} deg for a tracker noise of {rotation_noise_deg:g} deg); "
+            "are pose i of T_base_tool and of T_world_tracker recorded at the same moment, in the same order?")
+    if mismatch > warn_at:
+        warnings.warn(
+            f"the robot and tracker rotation angles differ by {mismatch:.3g} deg (median over pairs), more than "
+            f"{WARN_NOISE_FACTOR:g} x the declared tracker noise of {rotation_noise_deg:g} deg explains: either the "
+            "tracker is noisier than that (partly visible? pass its rotation_noise_deg) or some poses of the two "
+            "lists do not correspond; check the residuals", CalibrationWarning, stacklevel=2)
 
 
 # -- solvers --------------------------------------------------------------------------------------
@@ -193,20 +230,22 @@ def park_martin_rotation(A, B) -> np.ndarray:
     return se3.project_to_so3(M.T)
 
 
-def tsai_lenz(T_base_tool, T_world_tracker, *, pairs: str = "all") -> np.ndarray:
+def tsai_lenz(T_base_tool, T_world_tracker, *, pairs: str = "all",
+              rotation_noise_deg: float = DEFAULT_ROTATION_NOISE_DEG) -> np.ndarray:
     """X = T_tool_tracker by Tsai & Lenz (Eq. 6.2-6.8). Validates the data; see :func:`calibrate`."""
-    return _solve(T_base_tool, T_world_tracker, tsai_lenz_rotation, pairs)
+    return _solve(T_base_tool, T_world_tracker, tsai_lenz_rotation, pairs, rotation_noise_deg)
 
 
-def park_martin(T_base_tool, T_world_tracker, *, pairs: str = "all") -> np.ndarray:
+def park_martin(T_base_tool, T_world_tracker, *, pairs: str = "all",
+                rotation_noise_deg: float = DEFAULT_ROTATION_NOISE_DEG) -> np.ndarray:
     """X = T_tool_tracker by Park & Martin, the same pairs and translation step as :func:`tsai_lenz`."""
-    return _solve(T_base_tool, T_world_tracker, park_martin_rotation, pairs)
+    return _solve(T_base_tool, T_world_tracker, park_martin_rotation, pairs, rotation_noise_deg)
 
 
-def _solve(T_base_tool, T_world_tracker, rotation_solver, pairs) -> np.ndarray:
+def _solve(T_base_tool, T_world_tracker, rotation_solver, pairs, rotation_noise_deg) -> np.ndarray:
     T_base_tool, T_world_tracker = check_session(T_base_tool, T_world_tracker)
     A, B, _ = motion_pairs(T_base_tool, T_world_tracker, pairs)
-    check_motions(A, B)
+    check_motions(A, B, rotation_noise_deg=rotation_noise_deg)
     R_X = rotation_solver(A, B)
     return se3.make_transform(R_X, solve_translation(A, B, R_X))
 
@@ -302,18 +341,22 @@ class Calibration:
         return se3.inverse(self.T_world_base)
 
 
-def calibrate(T_base_tool, T_world_tracker, *, method: str = "tsai_lenz", pairs: str = "all") -> Calibration:
+def calibrate(T_base_tool, T_world_tracker, *, method: str = "tsai_lenz", pairs: str = "all",
+              rotation_noise_deg: float = DEFAULT_ROTATION_NOISE_DEG) -> Calibration:
     """Hand-eye calibration from n >= 3 simultaneous robot and tracker poses (thesis §6.2).
 
     ``T_base_tool``  (n, 4, 4): the tool poses the robot reports;
     ``T_world_tracker`` (n, 4, 4): the tracker poses the VIVE system reports, *as reported* (world <- tracker;
     do not invert them). ``method``: ``"tsai_lenz"`` (Eq. 6.6-6.8) or ``"park_martin"``.
-    Raises :class:`CalibrationError` on degenerate or inconsistent data.
+    ``rotation_noise_deg``: the tracker's per-axis orientation jitter, which sets how far the robot's and
+    the tracker's rotation angles may differ (:func:`check_motions`).
+    Raises :class:`CalibrationError` on degenerate or grossly inconsistent data, and warns
+    (:class:`CalibrationWarning`) when the data are noisier than ``rotation_noise_deg`` explains.
     """
     if method not in SOLVERS:
         raise CalibrationError(f"method should be one of {sorted(SOLVERS)}, got {method!r}")
     T_base_tool, T_world_tracker = check_session(T_base_tool, T_world_tracker)
-    X = SOLVERS[method](T_base_tool, T_world_tracker, pairs=pairs)
+    X = SOLVERS[method](T_base_tool, T_world_tracker, pairs=pairs, rotation_noise_deg=rotation_noise_deg)
     T_world_base = world_to_base(T_base_tool, T_world_tracker, X)
     return Calibration(X, T_world_base, residuals(T_base_tool, T_world_tracker, X, T_world_base, pairs=pairs),
                        method, T_base_tool.shape[0])
