@@ -6,6 +6,10 @@ the demonstrations, and its wall time (JSON lines).
   human's true path, over seeds 0..N-1 (mean over seeds, worst seed, how many meet the 3 mm target), and the
   calibration's own part (how far the estimated T_world_base moves the points, mm). Target (issue 16): mean
   within 3 mm at chapter 09's default noise (1.5 mm, 0.2 deg per axis).
+* ``alignment``: how far the averaged ("expected") demonstration passes from each N = 2 viapoint (table edge,
+  top of the hook), averaged by time index as the thesis did (clipped/padded to 75 samples, its Fig. 8.14
+  problem), after arc-length alignment and after DTW alignment; for the human's raw, time-sampled paths and for
+  the shipped 0.02 m-resampled demonstrations.
 * ``shipped``: the same figures for the shipped artefact (its seed) and the pipeline's wall time (best of 3,
   stages 1-5 including writing and reading the CSV logs).
 
@@ -39,6 +43,24 @@ def error_over_seeds(n_poses: int, n_seeds: int) -> dict:
             "default": n_poses == mhd.PipelineSettings().n_poses}
 
 
+def alignment(shipped) -> list[dict]:
+    from irl_course.robot import trajectory_metrics as tm
+    from irl_course.robot.envs.meat_hook import viapoint_set
+
+    raw = [d.positions for d in mhd.ground_truth_demonstrations(shipped.settings,
+                                                                 seed=mhd.stage_seeds(shipped.seed)["human"])]
+    rows = []
+    for name, demos in (("raw time-sampled", raw), ("shipped 0.02 m steps", shipped.paths)):
+        row = {"bench": "meat_hook_demos", "case": "alignment", "demos": name,
+               "lengths": [len(d) for d in demos]}
+        for align in (None, "arclength", "dtw"):
+            avg = tm.average_trajectory(demos, align=align, n_points=tm.THESIS_HORIZON)
+            row[f"mm_to_v1_v2_{align or 'time_index'}"] = [round(1000 * tm.min_distance_to_point(avg, v), 1)
+                                                           for v in viapoint_set(2)]
+        rows.append(row)
+    return rows
+
+
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(prog="python -m benchmarks.bench_meat_hook_demos")
     p.add_argument("--seeds", type=int, default=20, help="seeds per session size (default 20)")
@@ -46,6 +68,8 @@ def main(argv: list[str] | None = None) -> None:
     for n_poses in (12, mhd.PipelineSettings().n_poses):
         emit(error_over_seeds(n_poses, args.seeds))
     shipped = mhd.load_artefact()
+    for row in alignment(shipped):
+        emit(row)
     best = float("inf")
     for _ in range(3):
         start = time.perf_counter()
