@@ -9,6 +9,20 @@ from irl_course.checks import ExerciseCheckFailed, ch11
 
 
 # -- correct answers (written the way a learner would: loops) -----------------------------------------
+def good_running_min(path, viapoints):
+    out = np.empty((len(path), len(viapoints)))
+    for n, v in enumerate(viapoints):
+        best = np.inf
+        for t, p in enumerate(path):
+            best = min(best, np.linalg.norm(p - v))
+            out[t, n] = best
+    return out
+
+
+def distances(path, viapoints):
+    return np.linalg.norm(path[:, None, :] - viapoints[None, :, :], axis=-1)
+
+
 def dtw_table(a, b, *, dist=lambda p, q: np.linalg.norm(p - q), combine=lambda c, best: c + best,
               diagonal=True, boundary=np.inf):
     n, m = len(a), len(b)
@@ -48,25 +62,74 @@ def stub(*args, **kwargs):
 
 
 def test_correct_answers_pass(capsys):
+    ch11.running_min_distances(good_running_min)
+    ch11.running_min_distances(lambda path, v: np.minimum.accumulate(distances(path, v), axis=0))
     ch11.dtw_distance(good_dtw)
     ch11.resample_by_progress(good_resample)
-    assert capsys.readouterr().out.count("\u2714") == 2
+    assert capsys.readouterr().out.count("\u2714") == 4
 
 
 def test_library_answers_pass(capsys):
     from irl_course.robot import trajectory_metrics as tm
+    from irl_course.robot.envs.meat_hook import MeatHookTask
+
+    def task_running_min(path, viapoints):       # the env's own distance code, viapoints as an explicit set
+        return np.minimum.accumulate(MeatHookTask(viapoints).viapoint_distances(path), axis=0)
+
+    ch11.running_min_distances(task_running_min)
     ch11.dtw_distance(tm.dtw_distance)
     ch11.resample_by_progress(tm.resample_by_progress)
-    assert capsys.readouterr().out.count("\u2714") == 2
+    assert capsys.readouterr().out.count("\u2714") == 3
 
 
-@pytest.mark.parametrize("check", [ch11.dtw_distance, ch11.resample_by_progress])
+def test_running_min_check_compares_with_the_env_observations():
+    """The env-replay cases hold the observations' own running minima: the path and the viapoints the
+    check hands over give them back, and they are non-increasing and differ from the plain distance."""
+    path, viapoints, goal, seen = ch11._replay_observations(4, 0)
+    assert seen.shape == (len(path), 4)
+    np.testing.assert_allclose(seen, np.minimum.accumulate(distances(path, viapoints), axis=0), atol=1e-6)
+    assert np.all(np.diff(seen, axis=0) <= 1e-7)
+    assert not np.allclose(seen, distances(path, viapoints), atol=1e-3)
+    np.testing.assert_allclose(goal, viapoints[1] - [0.0, 0.0, 0.05])         # v_2 is 5 cm above the hook tip
+
+
+@pytest.mark.parametrize("check", [ch11.running_min_distances, ch11.dtw_distance, ch11.resample_by_progress])
 def test_stub_says_not_implemented(check):
     with pytest.raises(ExerciseCheckFailed, match="not implemented yet"):
         check(stub)
 
 
 # -- planted bugs -----------------------------------------------------------------------------
+def to_the_goal(path, viapoints):
+    from irl_course.robot.envs.meat_hook import GOAL
+    d_g = np.linalg.norm(path - GOAL, axis=1)
+    return np.repeat(np.minimum.accumulate(d_g)[:, None], len(viapoints), axis=1)
+
+
+@pytest.mark.parametrize("bug, message", [
+    (distances, "distance at step t only"),                                              # no running minimum
+    (lambda p, v: np.tile(distances(p, v).min(axis=0), (len(p), 1)), "future steps included"),   # min over all t
+    (lambda p, v: np.minimum.accumulate(distances(p, v)[::-1], axis=0)[::-1], "s >= t"),          # min over the future
+    (lambda p, v: np.minimum.accumulate(distances(p, v) ** 2, axis=0), "squared distances"),
+    (lambda p, v: np.minimum.accumulate(((p[:, None] - v[None]) ** 2).sum(-1), axis=0), "squared distances"),
+    (lambda p, v: np.minimum.accumulate(distances(p, v), axis=0).T, "transposed"),                # (N, T)
+    (to_the_goal, "distance to the goal G"),                                             # d_g in every column
+    (lambda p, v: np.repeat(np.linalg.norm(p - p[-1], axis=1)[:, None], len(v), axis=1),
+     "distance to the goal G"),                                                          # the path's end as the goal
+    (lambda p, v: np.minimum.accumulate(np.linalg.norm(p - p[-1], axis=1)), "distance to the goal"),   # shape (T,)
+    (lambda p, v: distances(p, v).min(axis=0), "one row only"),                          # the final minimum only
+    (lambda p, v: np.minimum.accumulate(np.abs(p[:, None] - v[None]), axis=0), "difference vectors"),  # (T, N, 3)
+    (lambda p, v: np.minimum.accumulate(distances(p, v), axis=0).astype(int), "floating-point"),
+    (lambda p, v: np.minimum.accumulate(distances(p, v), axis=0).tolist(), "numpy array"),
+    (lambda p, v: np.repeat(np.minimum.accumulate(distances(p, v[:1]), axis=0), len(v), axis=1),
+     "columns are the same"),                                                            # first viapoint only
+    (lambda p, v: np.maximum.accumulate(distances(p, v), axis=0), "never goes up"),
+])
+def test_running_min_bugs_are_caught(bug, message):
+    with pytest.raises(ExerciseCheckFailed, match=message):
+        ch11.running_min_distances(bug)
+
+
 @pytest.mark.parametrize("bug, message", [
     (lambda a, b: dtw_table(a, b, dist=lambda p, q: np.sum((p - q) ** 2))[-1, -1], "squared distances"),
     (lambda a, b: dtw_table(a, b, dist=lambda p, q: np.sum(np.abs(p - q)))[-1, -1], "Manhattan"),
