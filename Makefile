@@ -27,12 +27,13 @@ test: $(STAMP)
 
 # The learning tests (pytest -m learning) again on other floating-point paths, as another learner's CPU would
 # take them: no vector kernels, AVX2 kernels (where the CPU has AVX2), and one thread.
-LEARNING_TESTS := IRL_COURSE_QUICK=1 IRL_COURSE_OUTPUTS=$${TMPDIR:-/tmp}/irl_course_test_outputs $(PY) -m pytest tests -m learning -q -p no:cacheprovider
+# (numpy-only learning tests are left out: torch's kernels and threads cannot change them.)
+LEARNING_TESTS := IRL_COURSE_QUICK=1 IRL_COURSE_OUTPUTS=$${TMPDIR:-/tmp}/irl_course_test_outputs $(PY) -m pytest tests -m "learning and not numpy_only" -q -p no:cacheprovider
 test-portable: $(STAMP)
 	ATEN_CPU_CAPABILITY=default $(LEARNING_TESTS)
 	if grep -qw avx2 /proc/cpuinfo 2>/dev/null; then ATEN_CPU_CAPABILITY=avx2 $(LEARNING_TESTS); \
 	else echo "this CPU has no AVX2: the avx2 variant is skipped"; fi
-	OMP_NUM_THREADS=1 $(LEARNING_TESTS)
+	OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 $(LEARNING_TESTS)
 
 # How often each learning test passes over seed offsets and the variants above (slow: see the script's doc).
 pass-rates: $(STAMP)

@@ -57,7 +57,7 @@ def parse_offsets(text: str) -> list[int]:
 
 
 def run_once(variant: str, offset: int, record: Path, keyword: str | None, paths: list[str]) -> dict[str, bool]:
-    """One pytest run of the learning tests; returns {test id: passed}."""
+    """One pytest run of the learning tests; returns {test id: passed} (skipped tests are left out)."""
     env = {**os.environ, **VARIANTS[variant], "IRL_COURSE_QUICK": "1", "IRL_COURSE_PROGRESS": "0",
            "IRL_COURSE_TEST_SEED_OFFSET": str(offset), "IRL_COURSE_TEST_RECORD": str(record)}
     with tempfile.TemporaryDirectory() as tmp:
@@ -67,6 +67,8 @@ def run_once(variant: str, offset: int, record: Path, keyword: str | None, paths
         subprocess.run(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         results = {}
         for case in ET.parse(xml).getroot().iter("testcase"):
+            if any(child.tag == "skipped" for child in case):
+                continue
             test = f"{case.get('classname')}::{case.get('name')}"
             results[test] = not any(child.tag in ("failure", "error") for child in case)
         return results
@@ -85,7 +87,13 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
 
     variants = [v for v in args.variants if v != "avx2" or cpu_has("avx2")]
-    record = args.record or Path(tempfile.mkstemp(suffix=".jsonl")[1])
+    if args.record:
+        record = args.record
+        record.write_text("")     # this run's records only
+    else:
+        fd, name = tempfile.mkstemp(suffix=".jsonl")
+        os.close(fd)
+        record = Path(name)
     passes = collections.defaultdict(collections.Counter)
     offsets = parse_offsets(args.offsets)
     if args.spread:
@@ -96,7 +104,8 @@ def main(argv=None) -> None:
         t0 = time.perf_counter()
         results = run_once(variant, offset, record, args.keyword, args.paths)
         for test, ok in results.items():
-            passes[test][variant] += ok
+            passes[test][(variant, "passed")] += ok
+            passes[test][(variant, "runs")] += 1
             passes[test]["runs"] += 1
             passes[test]["passed"] += ok
         failed = [t for t, ok in results.items() if not ok]
@@ -104,9 +113,10 @@ def main(argv=None) -> None:
                           "seconds": round(time.perf_counter() - t0, 1)}), flush=True)
     for test, c in sorted(passes.items()):
         print(json.dumps({"test": test, "passed": c["passed"], "runs": c["runs"],
-                          "passed_by_variant": {v: c[v] for v in variants if v in c}}))
-    # The single runs inside each k-of-n assertion. k_of_n stops training once k runs have passed, so this
-    # rate leans a little high (a run is only ever added after a failure or before the k-th pass).
+                          "by_variant": {v: f"{c[(v, 'passed')]}/{c[(v, 'runs')]}" for v in variants
+                                         if c[(v, "runs")]}}))
+    # The single runs inside each k-of-n assertion (whether a run is trained depends only on the runs before
+    # it, so pooled passes / runs estimates one run's pass rate; a run that raised is not in the records).
     single = collections.defaultdict(lambda: {"passed": 0, "runs": 0, "values": []})
     for line in record.read_text().splitlines():
         row = json.loads(line)
@@ -117,6 +127,8 @@ def main(argv=None) -> None:
     for (test, what, k), agg in sorted(single.items()):
         print(json.dumps({"test": test, "check": what, "k": k, "single_runs": agg["runs"],
                           "single_run_pass_rate": round(agg["passed"] / agg["runs"], 3), "values": agg["values"]}))
+    if not args.record:
+        record.unlink()
 
 
 if __name__ == "__main__":

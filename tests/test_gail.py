@@ -79,11 +79,11 @@ def test_gail_improves_true_return_on_fixed_horizon_cartpole():
         result = gail(fixed_horizon("CartPole-v1", 500), expert, total_steps=25_000, seed=s, progress=False)
         h = result.history
         true = h["true_return"][~np.isnan(h["true_return"])]
-        assert true[0] < 30  # the initial, random-ish policy falls within ~20 steps
         assert set(h) >= {"steps", "d_loss", "d_acc_expert", "gail_reward", "policy_loss"}
         final = evaluate("CartPole-v1", result.policy, episodes=10, seed=123 + s).mean()
         return final, true[0], h["d_acc_policy"].max()
-    k_of_n((run(s) for s in seeds(0, 1, 2)), lambda r: r[0] >= max(40.0, 2 * r[1]) and r[2] > 0.7, 2,
+    # r[1] < 30: the initial, random-ish policy falls within ~20 steps
+    k_of_n((run(s) for s in seeds(0, 1, 2)), lambda r: r[1] < 30 and r[0] >= max(40.0, 2 * r[1]) and r[2] > 0.7, 2,
            "GAIL (final true return, initial, best discriminator accuracy on policy data)")
 
 

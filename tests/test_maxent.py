@@ -30,6 +30,7 @@ def test_exact_visitation_is_matched():
 
 
 @pytest.mark.learning
+@pytest.mark.numpy_only
 @pytest.mark.parametrize("base_seed", [0, 1, 2])
 def test_sampled_demonstrations_recover_two_peaks(base_seed):
     """200 sampled demonstrations suffice to recover the two-peak reward (correlation >= 0.8), for any sample."""

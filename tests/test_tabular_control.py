@@ -24,6 +24,7 @@ def cliff_run(fn, seed):
 
 
 @pytest.mark.learning
+@pytest.mark.numpy_only
 def test_cliffwalking_q_learning_is_optimal_and_sarsa_earns_more_online():
     """500 episodes, eight seeds: Q-learning's greedy path is the optimal 13-step one in at least 7, and Sarsa
     earns more than Q-learning online (last 100 episodes, epsilon = 0.1) in at least 7 (S&B Example 6.6)."""
@@ -38,6 +39,7 @@ def test_cliffwalking_q_learning_is_optimal_and_sarsa_earns_more_online():
 
 
 @pytest.mark.learning
+@pytest.mark.numpy_only
 def test_sarsa_greedy_path_keeps_away_from_the_cliff():
     """Sarsa's greedy path reaches the goal by a longer, safer route than the 13-step edge, in 2 of 3 seeds."""
     def safe(s):
@@ -47,6 +49,7 @@ def test_sarsa_greedy_path_keeps_away_from_the_cliff():
 
 
 @pytest.mark.learning
+@pytest.mark.numpy_only
 def test_frozenlake_q_learning_with_decaying_epsilon_is_near_optimal():
     """5,000 episodes with epsilon decaying to 0.01: the greedy policy is worth >= 95% of V* in 2 of 3 seeds."""
     mdp = FiniteMDP.from_gymnasium("FrozenLake-v1", gamma=0.99)
@@ -60,6 +63,7 @@ def test_frozenlake_q_learning_with_decaying_epsilon_is_near_optimal():
 
 
 @pytest.mark.learning
+@pytest.mark.numpy_only
 def test_monte_carlo_control_learns_cliffwalking_safely():
     """MC control (300 episodes): returns improve and the greedy policy reaches the goal, in 2 of 3 seeds."""
     def learns(s):

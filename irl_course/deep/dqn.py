@@ -364,9 +364,9 @@ def demo_step(seed: int = 0) -> np.ndarray:
     from irl_course.utils.envs import evaluate
     from irl_course.utils import plotting
 
-    torch.set_num_threads(1)
     steps = 12_000
-    result = dqn("CartPole-v1", total_steps=steps, seed=seed, progress=False, device="cpu", **QUICK_CARTPOLE)
+    result = dqn("CartPole-v1", total_steps=steps, seed=seed, progress=False, device="cpu", torch_threads=1,
+                 **QUICK_CARTPOLE)
     greedy = evaluate("CartPole-v1", result.policy, episodes=10, seed=1000)
     print(f"DQN (double, Polyak target) on CartPole-v1: {steps} env steps in {result.train_seconds:.1f} s "
           f"({result.steps_per_second:.0f} steps/s)")

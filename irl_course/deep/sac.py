@@ -179,10 +179,14 @@ def demo_step(seed: int = 0) -> None:
 
     from irl_course.utils import plotting
 
-    torch.set_num_threads(1)
     steps = 2_500   # small networks and batches so that the demo stays within ~10 CPU-seconds
-    result = sac("Pendulum-v1", total_steps=steps, seed=seed, hidden=(64, 64), lr=3e-3, batch_size=64,
-                 eval_every=500, eval_episodes=5, progress=False)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)    # tiny networks: one thread is fastest (restored, so callers keep theirs)
+    try:
+        result = sac("Pendulum-v1", total_steps=steps, seed=seed, hidden=(64, 64), lr=3e-3, batch_size=64,
+                     eval_every=500, eval_episodes=5, progress=False)
+    finally:
+        torch.set_num_threads(threads)
     h = result.history
     print(f"SAC (v2) on Pendulum-v1: {steps} env steps in {result.train_seconds:.1f} s "
           f"({result.steps_per_second:.0f} steps/s, 64x64, batch 64, 1 gradient step per env step)")
