@@ -9,8 +9,10 @@ the CSV logs to ``irl_course/data/meat_hook_logs/`` (``demo_00.csv`` ... in the 
 ``calibration_robot.csv`` and ``calibration_tracker.csv``), then calibrates, maps and resamples from the
 logs as read back (stages 3-5). ``--from-logs`` runs only stages 3-5, on the logs as they are: what one
 would do with real recordings (the ground-truth paths are then stage 1 rerun from the artefact's seed).
-Every file is written to a temporary name and renamed into place. Prints one JSON line: the true error of
-the demonstrations (mean / max mm from the true path), the calibration's own error, the sizes and the time.
+Every file is written to a temporary name and renamed into place; the full run moves the new logs in
+only after the demonstrations made from them pass validation, so a failing seed leaves the old logs.
+Prints one JSON line: the true error of the demonstrations (mean / max mm from the true path), the
+calibration's own error, the sizes and the time.
 """
 
 from __future__ import annotations

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from portable import k_of_n, seeds
 
 from irl_course.robot import meat_hook_demos as mhd
-from irl_course.robot import se3, vive
+from irl_course.robot import calibration, se3, vive
+from irl_course.robot import trajectory_metrics as tm
 
 G = vive.EXPERT_GOAL
 
@@ -81,7 +84,7 @@ def test_shipped_calibration_error_meets_target(shipped):
 @pytest.mark.numpy_only
 def test_calibration_error_target_holds_over_seeds():
     """Mean point-to-path error within 3 mm at chapter 09's default noise, 16 poses: 4 of 5 seeds (measured:
-    40 of 40 seeds, worst 2.68 mm; 12 poses missed on 2 of 40)."""
+    40 of 40 seeds, worst 2.69 mm; 12 poses missed on 2 of 40)."""
     errors = (mhd.run_pipeline(s).error()["mean_mm"] for s in seeds(1, 2, 3, 4, 5))
     k_of_n(errors, lambda e: e <= mhd.ERROR_TARGET_MM, 4, "mean error of the demonstrations (mm)")
 
@@ -92,6 +95,82 @@ def test_error_measures_distance_to_the_true_path():
     np.testing.assert_allclose(mhd.point_to_path_distance(pts, path), [0.3, 0.2, np.hypot(0.1, 0.4), 0.0])
     e = mhd.demonstration_error([pts[:2]], [path])
     assert e["mean_mm"] == pytest.approx(250.0) and e["max_mm"] == pytest.approx(300.0)
+
+
+def test_point_to_path_distance_is_the_trajectory_metrics_one():
+    """One polyline distance in the package: the pipeline's error uses trajectory_metrics'."""
+    rng = np.random.default_rng(3)
+    path, pts = np.cumsum(rng.normal(0, 0.02, (40, 3)), axis=0), rng.normal(0, 0.1, (25, 3))
+    np.testing.assert_array_equal(mhd.point_to_path_distance(pts, path), tm.distances_to_path(path, pts))
+    assert mhd.point_to_path_distance(pts[:1], path)[0] == pytest.approx(tm.min_distance_to_point(path, pts[0]))
+
+
+def test_resampled_path_with_a_tiny_remainder_passes_validation():
+    """A remainder under 1 % of a step used to be merged into the last step (0.0201 m > 0.02 m), and
+    validate_demonstrations refused the demonstration."""
+    direction = (vive.EXPERT_START - G) / np.linalg.norm(vive.EXPERT_START - G)
+    length = 0.02 * np.round(np.linalg.norm(vive.EXPERT_START - G) / 0.02) + 1e-4
+    line = G + np.linspace(length, 0.0, 50)[:, None] * direction
+    path = mhd.resample(line, mhd.STEP_M)
+    mhd.validate_demonstrations([path])
+    assert np.linalg.norm(np.diff(path, axis=0), axis=1).max() <= mhd.STEP_M * (1 + 1e-12)
+
+
+def _logs(tmp_path, settings, seed=0):
+    seeds = mhd.stage_seeds(seed)
+    demos = mhd.ground_truth_demonstrations(settings, seed=seeds["human"])
+    mhd.write_logs(tmp_path, mhd.record_demonstrations(demos, settings, seed=seeds["tracker"]),
+                   mhd.calibration_session(settings, seed=seeds["session"]))
+    return tmp_path
+
+
+def test_calibration_is_checked_against_the_declared_tracker_noise(tmp_path):
+    """A 2-deg tracker's calibration is within what its declared noise explains; checked against the
+    default 0.2 deg the same logs look suspect (CalibrationWarning)."""
+    noisy = mhd.with_settings(n_demos=1, rotation_sigma_deg=2.0)
+    log_dir = _logs(tmp_path, noisy)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", calibration.CalibrationWarning)
+        mhd.demonstrations_from_logs(log_dir, noisy)
+    with pytest.warns(calibration.CalibrationWarning, match="declared tracker noise of 0.2 deg"):
+        mhd.demonstrations_from_logs(log_dir, mhd.with_settings(n_demos=1))
+
+
+def _snapshot(folder):
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+def test_failed_validation_leaves_the_shipped_logs_untouched(tmp_path, monkeypatch):
+    settings = mhd.with_settings(n_demos=2, n_poses=8)
+    log_dir = _logs(tmp_path / "logs", settings, seed=1)
+    (log_dir / "demo_05.csv").write_text("an old log the new run would remove\n")
+    before = _snapshot(log_dir)
+
+    def refuse(paths, **kwargs):
+        raise ValueError("refused for the test")
+
+    monkeypatch.setattr(mhd, "validate_demonstrations", refuse)
+    with pytest.raises(ValueError, match="refused for the test"):
+        mhd.run_pipeline(2, settings, log_dir=log_dir)
+    assert _snapshot(log_dir) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["logs"]          # no temporary folder left behind
+
+
+def test_run_pipeline_swaps_in_the_new_logs_after_validation(tmp_path):
+    settings = mhd.with_settings(n_demos=2, n_poses=8)
+    log_dir = _logs(tmp_path / "logs", settings, seed=1)
+    (log_dir / "demo_05.csv").write_text("stale\n")
+    (log_dir / "notes.txt").write_text("not a log: kept\n")
+    result = mhd.run_pipeline(2, settings, log_dir=log_dir)
+    assert sorted(p.name for p in log_dir.iterdir()) == sorted(
+        [mhd.ROBOT_LOG, mhd.TRACKER_LOG, "demo_00.csv", "demo_01.csv", "notes.txt"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["logs"]
+    paths, _ = mhd.demonstrations_from_logs(log_dir, settings)
+    for p, q in zip(paths, result.paths):
+        np.testing.assert_array_equal(p, q)
+    fresh = mhd.run_pipeline(2, settings, log_dir=tmp_path / "new" / "logs")  # a folder not there yet
+    for p, q in zip(fresh.paths, result.paths):
+        np.testing.assert_array_equal(p, q)
 
 
 def test_exact_tracker_and_true_calibration_recover_the_truth(tmp_path):

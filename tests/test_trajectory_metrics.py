@@ -119,8 +119,8 @@ def test_resample_by_arclength_hand_worked():
     L = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])                  # length 2, a right angle at (1, 0)
     np.testing.assert_allclose(tm.resample_by_arclength(L, 0.4),
                                [[0, 0], [0.4, 0], [0.8, 0], [1, 0.2], [1, 0.6], [1, 1]], atol=1e-12)
-    # 0, 0.7, 1.4 along the path, then the end: the last step is the remainder, 0.6
-    np.testing.assert_allclose(tm.resample_by_arclength(L, 0.7), [[0, 0], [0.7, 0], [1, 0.4], [1, 1]], atol=1e-12)
+    # 0.7 does not divide 2: ceil(2 / 0.7) = 3 equal steps of 2/3, the end kept
+    np.testing.assert_allclose(tm.resample_by_arclength(L, 0.7), [[0, 0], [2 / 3, 0], [1, 1 / 3], [1, 1]], atol=1e-12)
     # step 1 divides the length exactly: no duplicate end point
     np.testing.assert_allclose(tm.resample_by_arclength(L, 1.0), L, atol=1e-12)
     np.testing.assert_allclose(tm.resample_by_arclength([[2.0, 3.0], [2.0, 3.0]], 0.1), [[2.0, 3.0]])
@@ -135,7 +135,38 @@ def test_resample_by_arclength_fits_the_action_bound(seed):
     steps = np.linalg.norm(np.diff(out, axis=0), axis=1)
     assert np.all(steps <= 0.02 + 1e-12) and np.all(steps > 0)
     np.testing.assert_allclose(out[[0, -1]], raw[[0, -1]])
-    assert len(out) == int(np.ceil(tm.path_length(raw) / 0.02 - 0.01)) + 1
+    assert len(out) == int(np.ceil(tm.path_length(raw) / 0.02)) + 1
+
+
+@pytest.mark.parametrize("length", [0.1001, 0.10019, 0.1, 0.0999, 0.3, 1.2, 1.2001, 0.021, 0.0201, 0.02, 0.005])
+def test_resample_by_arclength_steps_are_equal_and_never_longer_than_step(length):
+    """Review finding: a remainder under 1 % of a step used to be merged into the last step, so a straight
+    0.1001 m line ended with a 0.0201 m step, which the demonstration validators refuse."""
+    line = np.array([[0.0, 0.0, 0.0], [length, 0.0, 0.0]])
+    out = tm.resample_by_arclength(line, 0.02)
+    steps = np.linalg.norm(np.diff(out, axis=0), axis=1)
+    assert steps.max() <= 0.02 * (1 + 1e-12)                              # up to rounding, never 1 % over
+    np.testing.assert_allclose(steps, length / len(steps), rtol=1e-12)    # all equal
+    assert len(steps) == max(1, round(np.ceil(length / 0.02 - 1e-9)))    # as few as fit the bound
+    np.testing.assert_allclose(out[[0, -1]], line, atol=1e-15)
+
+
+def test_distances_to_path_is_min_distance_to_point_for_many_points():
+    path = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
+    pts = np.array([[0.5, 0.3, 0.0], [1.2, 0.5, 0.0], [-0.1, 0.0, 0.4], [1.0, 1.0, 0.0]])
+    np.testing.assert_allclose(tm.distances_to_path(path, pts), [0.3, 0.2, np.hypot(0.1, 0.4), 0.0], atol=1e-15)
+    np.testing.assert_allclose(tm.distances_to_path(path, pts, between_points=False),
+                               [np.hypot(0.5, 0.3), np.hypot(0.2, 0.5), np.hypot(0.1, 0.4), 0.0], atol=1e-15)
+    rng = np.random.default_rng(0)
+    walk, many = np.cumsum(rng.normal(size=(20, 3)), axis=0), rng.normal(size=(30, 3))
+    walk[5:8] = walk[5]                                                  # zero-length segments
+    for between in (True, False):
+        one_by_one = [tm.min_distance_to_point(walk, q, between_points=between) for q in many]
+        np.testing.assert_allclose(tm.distances_to_path(walk, many, between_points=between), one_by_one, atol=1e-12)
+    assert tm.distances_to_path([[1.0, 1.0]], [[1.0, 2.0], [4.0, 5.0]]).tolist() == [1.0, 5.0]
+    assert tm.distances_to_path(path, np.zeros((0, 3))).shape == (0,)
+    with pytest.raises(ValueError, match=r"points must have shape \(n, 3\)"):
+        tm.distances_to_path(path, pts[:, :2])
 
 
 def test_resample_by_progress_ignores_speed_and_pauses():

@@ -22,8 +22,9 @@ human really took. Each stage is one small function:
 4. :func:`map_to_base` - the demonstration logs read back and mapped into the base frame by Eq. 6.1 with
    that estimate;
 5. :func:`trim_dwells` and :func:`resample` - the moments the hand holds still at either end (where the
-   tracker's jitter would otherwise count as motion) merged into one point, then the path resampled to the
-   env's 0.02 m steps by arc length (thesis Table 8.2: actions in [-0.02, 0.02]^3 m).
+   tracker's jitter would otherwise count as motion) merged into one point, then the path resampled by arc
+   length to equal steps of at most 0.02 m, the env's action bound (thesis Table 8.2: actions in
+   [-0.02, 0.02]^3 m).
 
 :func:`run_pipeline` chains them; :func:`demonstrations_from_logs` is stages 3-5 alone, what one would run
 on real logs. The result ships as ``irl_course/data/meat_hook_demos.npz`` (read by
@@ -43,26 +44,28 @@ demonstrations from the true paths was, by session size:
 =====  ===============  ==========  =====================  ============================
 poses  mean (mm)        worst seed  seeds over 3 mm        largest point error (mean)
 =====  ===============  ==========  =====================  ============================
-8      2.65 +- 0.71     4.75        9 of 40                6.9
-12     2.07 +- 0.45     3.95        2 of 40                6.1
-16     1.99 +- 0.33     2.68        0 of 40                5.8
-20     1.91 +- 0.28     2.67        0 of 40                5.6
-24     1.80 +- 0.19     2.31        0 of 40                5.5
+8      2.65 +- 0.71     4.74        10 of 40               6.9
+12     2.08 +- 0.45     3.95        2 of 40                6.1
+16     2.00 +- 0.33     2.69        0 of 40                5.8
+20     1.91 +- 0.28     2.69        0 of 40                5.6
+24     1.80 +- 0.19     2.32        0 of 40                5.6
 =====  ===============  ==========  =====================  ============================
 
 so the pipeline uses 16 poses (``PipelineSettings.n_poses``), the smallest session that met the target on
 every seed. The floor is the tracker's own jitter: mapped with the *true* T_world_base the same logs are
 1.51 +- 0.05 mm from the true paths (20 seeds). At 16 poses the calibration alone (estimated against true
 T_world_base, on the same points) moves the points by 1.6 mm on average, partly along the path, where the
-point-to-path distance does not count it. Without stage 5a the last two steps went down in only 159 of 200
-demonstrations (20 seeds); with it, in all 200. ``python -m benchmarks meat_hook_demos`` repeats the
-measurement (12 and 16 poses).
+point-to-path distance does not count it. Without stage 5a the last two steps went down in 199 of 200
+demonstrations (20 seeds; in only 159 with an earlier resampling whose last step was the short remainder,
+which could lie wholly in the jitter); with it, in all 200. ``python -m benchmarks meat_hook_demos``
+repeats the measurement (12 and 16 poses).
 """
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import tempfile
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -70,8 +73,7 @@ from pathlib import Path
 import numpy as np
 
 from irl_course.robot import calibration, se3, vive
-
-from irl_course.robot.trajectory_metrics import resample_by_arclength as _resample_by_arclength
+from irl_course.robot import trajectory_metrics as tm
 
 DATA_DIR = Path(__file__).resolve().parents[1] / "data"
 ARTEFACT_PATH = DATA_DIR / "meat_hook_demos.npz"
@@ -189,9 +191,13 @@ def write_logs(log_dir, demo_logs, session: vive.CalibrationSession) -> list[Pat
 
 
 # -- stage 3: the calibration ------------------------------------------------------------------------
-def calibrate_from_logs(log_dir, *, method: str = "tsai_lenz") -> calibration.Calibration:
+def calibrate_from_logs(log_dir, *, method: str = "tsai_lenz",
+                        rotation_noise_deg: float = calibration.DEFAULT_ROTATION_NOISE_DEG) -> calibration.Calibration:
     """Stage 3: read the calibration logs back and solve AX = XB (Tsai-Lenz by default, thesis Eq. 6.2-6.8);
-    the result carries the estimated T_world_base (Eq. 6.5, rotations by their chordal mean)."""
+    the result carries the estimated T_world_base (Eq. 6.5, rotations by their chordal mean).
+
+    ``rotation_noise_deg`` is the tracker's declared orientation jitter per axis: the consistency check of
+    :func:`irl_course.robot.calibration.calibrate` warns and refuses at multiples of it."""
     log_dir = Path(log_dir)
     robot = vive.read_tracker_csv(log_dir / ROBOT_LOG)
     tracker = vive.read_tracker_csv(log_dir / TRACKER_LOG)
@@ -199,7 +205,7 @@ def calibrate_from_logs(log_dir, *, method: str = "tsai_lenz") -> calibration.Ca
         raise calibration.CalibrationError(
             f"{log_dir / ROBOT_LOG} has {len(robot.timestamps)} poses but {log_dir / TRACKER_LOG} has "
             f"{len(tracker.timestamps)}; row i of each must be the same pose")
-    return calibration.calibrate(robot.poses, tracker.poses, method=method)
+    return calibration.calibrate(robot.poses, tracker.poses, method=method, rotation_noise_deg=rotation_noise_deg)
 
 
 # -- stage 4: into the robot base frame (Eq. 6.1) -------------------------------------------------------
@@ -240,18 +246,19 @@ def trim_dwells(path, radius_m: float = 0.01) -> np.ndarray:
 
 
 def resample(path, step_m: float = STEP_M) -> np.ndarray:
-    """Stage 5b: ``path`` (m, 3) resampled to points ``step_m`` apart along its length (the last step the
-    remainder), so consecutive points differ by at most one action of the env
-    (:func:`irl_course.robot.trajectory_metrics.resample_by_arclength`)."""
-    return np.asarray(_resample_by_arclength(np.asarray(path, dtype=float), step_m), dtype=np.float64)
+    """Stage 5b: ``path`` (m, 3) resampled to equal steps along its length, the fewest that are no longer
+    than ``step_m`` (so just under ``step_m`` unless it divides the length), so consecutive points differ
+    by at most one action of the env (:func:`irl_course.robot.trajectory_metrics.resample_by_arclength`)."""
+    return np.asarray(tm.resample_by_arclength(np.asarray(path, dtype=float), step_m), dtype=np.float64)
 
 
 def demonstrations_from_logs(log_dir, settings: PipelineSettings | None = None) -> tuple[list[np.ndarray], calibration.Calibration]:
     """Stages 3-5 on the logs in ``log_dir``: (the demonstrations, each (T_i, 3) in the base frame, metres,
-    ``step_m`` apart; the calibration they were mapped with). What one would run on real VIVE logs."""
+    in equal steps of at most ``step_m``; the calibration they were mapped with). What one would run on
+    real VIVE logs."""
     s = settings or PipelineSettings()
     log_dir = Path(log_dir)
-    cal = calibrate_from_logs(log_dir, method=s.method)
+    cal = calibrate_from_logs(log_dir, method=s.method, rotation_noise_deg=s.rotation_sigma_deg)
     files = sorted(log_dir.glob("demo_*.csv"))
     if not files:
         raise FileNotFoundError(f"{log_dir}: no demonstration logs (demo_00.csv, ...)")
@@ -264,15 +271,9 @@ def demonstrations_from_logs(log_dir, settings: PipelineSettings | None = None) 
 
 # -- the true error ---------------------------------------------------------------------------------------
 def point_to_path_distance(points, path) -> np.ndarray:
-    """Distance (m) of each point (n, 3) to the polyline ``path`` (m, 3): to its nearest segment."""
-    points, path = np.asarray(points, dtype=float), np.asarray(path, dtype=float)
-    a, d = path[:-1], np.diff(path, axis=0)
-    if len(d) == 0:
-        return np.linalg.norm(points - path[0], axis=1)
-    dd = np.einsum("ij,ij->i", d, d)
-    u = np.einsum("nij,ij->ni", points[:, None, :] - a[None], d) / np.where(dd > 0, dd, 1.0)
-    foot = a[None] + np.clip(u, 0.0, 1.0)[..., None] * d[None]
-    return np.linalg.norm(points[:, None, :] - foot, axis=2).min(axis=1)
+    """Distance (m) of each point (n, 3) to the polyline ``path`` (m, 3), to its nearest segment: shape (n,)
+    (:func:`irl_course.robot.trajectory_metrics.distances_to_path`, arguments in the order of this module)."""
+    return tm.distances_to_path(path, points)
 
 
 def demonstration_error(paths, ground_truth) -> dict:
@@ -291,8 +292,9 @@ def demonstration_error(paths, ground_truth) -> dict:
 class MeatHookDemos:
     """The pipeline's result, as stored in the artefact.
 
-    ``paths``: the demonstrations, each (T_i, 3), base frame, metres, ``settings.step_m`` apart;
-    ``ground_truth``: the simulated human's true paths, each (m_i, 3), base frame, at ``settings.rate_hz``;
+    ``paths``: the demonstrations, each (T_i, 3), base frame, metres, in equal steps of at most
+    ``settings.step_m``; ``ground_truth``: the simulated human's true paths, each (m_i, 3), base frame,
+    at ``settings.rate_hz``;
     ``T_world_base``: the calibration's estimate; ``T_world_base_true``, ``X``, ``X_true``: the estimated
     and true tracker mounting T_tool_tracker of the calibration session, for the record."""
 
@@ -320,23 +322,45 @@ class MeatHookDemos:
 
 
 def run_pipeline(seed: int = 0, settings: PipelineSettings | None = None, *, log_dir=None) -> MeatHookDemos:
-    """Stages 1-5 from one seed: simulate, write the CSV logs (to ``log_dir``, or a temporary folder),
-    then calibrate, map and resample from the logs as read back."""
+    """Stages 1-5 from one seed: simulate, write the CSV logs, then calibrate, map and resample from the
+    logs as read back, and check the result (:func:`validate_demonstrations`).
+
+    The logs are written to a temporary folder (beside ``log_dir`` when one is given) and moved into
+    ``log_dir``, one rename per file, only once the demonstrations made from them pass the check: a run
+    that fails, or is interrupted before then, leaves the logs already in ``log_dir`` as they were."""
     s = settings or PipelineSettings()
     seeds = stage_seeds(seed)
     demos = ground_truth_demonstrations(s, seed=seeds["human"])                       # 1
     logs = record_demonstrations(demos, s, seed=seeds["tracker"])                      # 2
     session = calibration_session(s, seed=seeds["session"])
-    if log_dir is None:
-        with tempfile.TemporaryDirectory(prefix="meat_hook_logs_") as tmp:
-            write_logs(tmp, logs, session)
-            paths, cal = demonstrations_from_logs(tmp, s)                              # 3-5
-    else:
-        write_logs(log_dir, logs, session)
-        paths, cal = demonstrations_from_logs(log_dir, s)                              # 3-5
-    validate_demonstrations(paths, step_m=s.step_m)
+    parent = None
+    if log_dir is not None:
+        log_dir = Path(log_dir)
+        parent = log_dir.parent                    # beside log_dir: moving the files in is then a rename
+        parent.mkdir(parents=True, exist_ok=True)
+    tmp = tempfile.mkdtemp(prefix=".meat_hook_logs.", suffix=".tmp", dir=parent)
+    try:
+        written = write_logs(tmp, logs, session)
+        paths, cal = demonstrations_from_logs(tmp, s)                                  # 3-5
+        validate_demonstrations(paths, step_m=s.step_m)
+        if log_dir is not None:
+            _install_logs(written, log_dir)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     return MeatHookDemos(paths, [d.positions.copy() for d in demos], cal.T_world_base, session.T_world_base_true,
                          cal.X, session.X_true, int(seed), s)
+
+
+def _install_logs(files: list[Path], log_dir: Path) -> None:
+    """Move the log ``files`` into ``log_dir`` one rename at a time (each replaces its old version whole),
+    then remove demonstration logs there that the new set does not have. Other files are left alone."""
+    log_dir.mkdir(parents=True, exist_ok=True)
+    names = {f.name for f in files}
+    for f in files:
+        os.replace(f, log_dir / f.name)
+    for stale in log_dir.glob("demo_*.csv"):
+        if stale.name not in names:
+            stale.unlink()
 
 
 # -- checks: base frame, metres ---------------------------------------------------------------------------
@@ -484,7 +508,7 @@ def load_artefact(path=ARTEFACT_PATH) -> MeatHookDemos:
 
 def load_demonstrations(path=ARTEFACT_PATH) -> list[np.ndarray]:
     """The shipped meat-hook demonstrations: a list of ``n_demos`` float64 arrays (T_i, 3), robot base
-    frame, metres, 0.02 m apart along the path, from near the table edge to the hook tip (from above)."""
+    frame, metres, in equal steps of at most 0.02 m, from near the table edge to the hook tip (from above)."""
     return load_artefact(path).paths
 
 

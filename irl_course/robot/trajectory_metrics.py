@@ -15,7 +15,7 @@ different places and move at different speeds, so at time step t one is already 
 another is half-way there, and their average over time steps passes below v2 although every single
 demonstration goes through it. :func:`average_trajectory` averages by time index (as the thesis did), by
 progress along the path (arc length) or after DTW alignment; :func:`min_distance_to_point` measures how
-close the average comes to a viapoint.
+close the average comes to a viapoint (:func:`distances_to_path` for many points at once).
 
 Every trajectory is a point sequence of shape (T, D): T samples of a D-dimensional position (D = 3 for
 the TCP, metres). All distances between points are Euclidean. Inputs are checked: a wrong shape, a NaN,
@@ -31,6 +31,7 @@ name               shape         meaning
 ``demos``          n x (T_k, D)  n demonstrations, each of its own length T_k
 ``path``           (L, 2)        DTW warping path: index pairs (i into a, j into b)
 ``goal``, ``p``    (D,)          one point
+``points``         (n, D)        several points, one a row
 =================  ============  ===================================================
 """
 
@@ -291,18 +292,38 @@ def min_distance_to_point(traj, p, *, between_points: bool = True) -> float:
     With ``between_points=True`` (default) the distance to the polyline: the nearest point of any segment
     [p_t, p_{t+1}], so a coarse path that passes through ``p`` between two samples gets 0. With
     ``between_points=False`` only the samples count, min_t |p_t - p| — the running-minimum viapoint
-    feature d_v of thesis Table 8.2 at the end of an episode.
+    feature d_v of thesis Table 8.2 at the end of an episode. :func:`distances_to_path` does the same for
+    many points at once.
     """
     traj = as_trajectory(traj, "traj")
     p = _as_point(p, "p", traj.shape[1])
+    return float(distances_to_path(traj, p[None], between_points=between_points)[0])
+
+
+def distances_to_path(traj, points, *, between_points: bool = True) -> np.ndarray:
+    """How close ``traj`` (T, D) comes to each of ``points`` (n, D): shape (n,), metres.
+
+    Entry k is :func:`min_distance_to_point` of ``points[k]``: with ``between_points=True`` (default) the
+    distance to the nearest point of any segment [p_t, p_{t+1}] of the polyline, with ``False`` to the
+    nearest sample. Used to measure how far a recorded path strays from a true one (point-to-path, so a
+    point shifted *along* the path costs nothing). Memory grows as n x T x D.
+    """
+    traj = as_trajectory(traj, "traj")
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != traj.shape[1]:
+        raise ValueError(f"points must have shape (n, {traj.shape[1]}) to match the trajectory, got shape {pts.shape}")
+    if not np.all(np.isfinite(pts)):
+        raise ValueError("points contain NaN or infinite values")
     if not between_points or len(traj) == 1:
-        return float(np.linalg.norm(traj - p, axis=1).min())
-    start, seg = traj[:-1], np.diff(traj, axis=0)
+        return np.linalg.norm(pts[:, None, :] - traj[None], axis=2).min(axis=1, initial=np.inf)
+    start, seg = traj[:-1], np.diff(traj, axis=0)                     # (S, D), S = T - 1 segments
     seg_sq = np.sum(seg**2, axis=1)
-    # where along each segment the foot of the perpendicular from p falls, clipped to the segment
-    u = np.divide(np.sum((p - start) * seg, axis=1), seg_sq, out=np.zeros(len(seg)), where=seg_sq > 0)
-    closest = start + np.clip(u, 0.0, 1.0)[:, None] * seg
-    return float(np.linalg.norm(closest - p, axis=1).min())
+    rel = pts[:, None, :] - start[None]                                # (n, S, D)
+    # where along each segment the foot of the perpendicular from each point falls, clipped to the
+    # segment; a zero-length segment (a pause) is its start point
+    u = np.divide(np.einsum("nsd,sd->ns", rel, seg), seg_sq, out=np.zeros(rel.shape[:2]), where=seg_sq > 0)
+    closest = start[None] + np.clip(u, 0.0, 1.0)[..., None] * seg[None]
+    return np.linalg.norm(closest - pts[:, None, :], axis=2).min(axis=1, initial=np.inf)
 
 
 # -- resampling and averaging -------------------------------------------------------------------------
@@ -321,14 +342,17 @@ def _at_arclength(traj: np.ndarray, s_traj: np.ndarray, s: np.ndarray) -> np.nda
 
 
 def resample_by_arclength(traj, step: float) -> np.ndarray:
-    """``traj`` (T, D) resampled to points a distance ``step`` apart along its path: shape (K, D).
+    """``traj`` (T, D) resampled to equal steps of at most ``step`` along its path: shape (K + 1, D).
 
-    The points sit at arc length 0, step, 2 step, ... along the polyline, plus the last point of ``traj``,
-    so the end is kept and the last step is the remainder (shorter than ``step``, or dropped if under 1 %
-    of it). Timing is lost: pauses vanish and a fast and a slow pass along the same path give the same
-    points. The straight-line distance between consecutive points is at most ``step`` (equal to it where
-    the path is straight), so the differences fit an action bound of ``step`` per axis — 0.02 m for the
-    meat-hook env (thesis Table 8.2). A path of length 0 gives its single point, shape (1, D).
+    K = ceil(length / step), the fewest steps that fit the bound, and the points sit at arc length
+    k length / K, k = 0 .. K, along the polyline: the first and last points of ``traj`` are kept and every
+    step is the same, length / K <= ``step`` (equal to it when ``step`` divides the length, a little
+    shorter otherwise: 0.1001 m in steps of 0.02 m gives 6 steps of 0.01668 m). No step is longer than
+    ``step`` (up to floating-point rounding) and none is a near-zero leftover. The straight-line distance
+    between consecutive points is at most the step along the path (equal where the path is straight), so
+    the differences fit an action bound of ``step`` per axis — 0.02 m for the meat-hook env (thesis
+    Table 8.2). Timing is lost: pauses vanish and a fast and a slow pass along the same path give the
+    same points. A path of length 0 gives its single point, shape (1, D).
     """
     traj = as_trajectory(traj, "traj")
     step = float(step)
@@ -338,10 +362,10 @@ def resample_by_arclength(traj, step: float) -> np.ndarray:
     total = s_traj[-1]
     if total == 0:
         return traj[:1].copy()
-    s = np.arange(0.0, total, step)
-    if len(s) > 1 and total - s[-1] < 0.01 * step:
-        s = s[:-1]                      # a last step of almost nothing: end at the last point instead
-    return _at_arclength(traj, s_traj, np.append(s, total))
+    n_steps = max(1, int(np.ceil(total / step)))
+    if n_steps > 1 and total / (n_steps - 1) <= step:   # total / step rounded up past a whole number
+        n_steps -= 1
+    return _at_arclength(traj, s_traj, np.linspace(0.0, total, n_steps + 1))
 
 
 def resample_by_progress(traj, n_points: int) -> np.ndarray:
