@@ -8,8 +8,14 @@ and the chapter-10 reach env's rate measured in the same run, for scale):
 * ``irl_course/UR5MeatHook-v0`` (PyBullet UR5 with the meat): <= 1.5 ms per env step;
 * the scripted expert replay succeeds on >= 95 % of the demonstrations in both envs.
 
-Single-env rates are best-of-3 over a fixed set of random actions (episodes reset inside the timed loop);
-the UR5 is also timed along the demonstrations (the replay), the motion it is built for.
+Single-env rates are best-of-3 over a fixed set of random actions (episodes reset inside the timed loop),
+timed on the env objects themselves (``TCPMeatHookEnv(...)``, no ``gym.make`` wrappers), as
+``bench_envs`` times ``TCPReachEnv``: the target is for that form. One more row times
+``gym.make("irl_course/MeatHook-v0", viapoints=100)`` (OrderEnforcing + PassiveEnvChecker), for scale.
+The three rounds interleave the reference reach env with the meat-hook envs, and each row carries its
+rate relative to the reference (``vs_reference``), which the load moves less than the rates. Batched rates
+are timed the same way against ``BatchedTCPReach`` (continuous actions) of the same size. The UR5 is also
+timed along the demonstrations (the replay), the motion it is built for.
 
     python -m benchmarks meat_hook
 """
@@ -19,6 +25,7 @@ from __future__ import annotations
 import os
 import time
 
+import gymnasium as gym
 import numpy as np
 
 from benchmarks._common import emit, time_per_call
@@ -33,27 +40,42 @@ def load() -> float:
 
 
 def main() -> None:
-    from irl_course.robot.envs.tcp_sim import TCPReachEnv
+    from irl_course.robot.envs.tcp_sim import BatchedTCPReach, TCPReachEnv
     from irl_course.robot.envs.ur5_pybullet import UR5ReachEnv
 
-    reach_rate = steps_per_second(TCPReachEnv(continuous=True), 20_000)
+    singles = {"reference": TCPReachEnv(continuous=True), "gym.make": gym.make("irl_course/MeatHook-v0", viapoints=100),
+               **{n: mh.TCPMeatHookEnv(viapoints=n) for n in N_SETS}}
+    rate = dict.fromkeys(singles, 0.0)
+    for _ in range(3):      # interleaved rounds, so that the reference sees the same load as the envs
+        for key, env in singles.items():
+            rate[key] = max(rate[key], steps_per_second(env, 20_000, repeats=1))
+    ref = rate["reference"]
     emit({"bench": "meat_hook_env", "env": "TCPReachContinuous-v0 (reference)", "mode": "single",
-          "steps_per_s": round(reach_rate), "load_avg": load()})
+          "timed": "TCPReachEnv(continuous=True)", "steps_per_s": round(ref), "load_avg": load()})
     for n in N_SETS:
-        rate = steps_per_second(mh.TCPMeatHookEnv(viapoints=n), 20_000)
         emit({"bench": "meat_hook_env", "env": "MeatHook-v0", "viapoints": n, "mode": "single",
-              "steps_per_s": round(rate), "target": 20_000, "meets_target": rate >= 20_000, "load_avg": load()})
+              "timed": f"TCPMeatHookEnv(viapoints={n})", "steps_per_s": round(rate[n]),
+              "vs_reference": round(rate[n] / ref, 2), "target": 20_000, "meets_target": rate[n] >= 20_000,
+              "load_avg": load()})
+    emit({"bench": "meat_hook_env", "env": "MeatHook-v0", "viapoints": 100, "mode": "single",
+          "timed": "gym.make (OrderEnforcing, PassiveEnvChecker)", "steps_per_s": round(rate["gym.make"]),
+          "vs_reference": round(rate["gym.make"] / ref, 2), "load_avg": load()})
 
     rng = np.random.default_rng(0)
-    for n in N_SETS:
-        for envs in (256, 4096):
+    for envs in (256, 4096):
+        actions = rng.uniform(-0.02, 0.02, (envs, 3))
+        reference = BatchedTCPReach(envs, continuous=True)
+        reference.reset(seed=0)
+        ref = envs / time_per_call(lambda: reference.step(actions), min_time=0.3, repeats=3)
+        emit({"bench": "meat_hook_env", "env": "TCPReachContinuous-v0 (reference)", "mode": f"BatchedTCPReach({envs})",
+              "steps_per_s": round(ref), "load_avg": load()})
+        for n in N_SETS:
             batch = mh.BatchedTCPMeatHook(envs, viapoints=n)
             batch.reset(seed=0)
-            actions = rng.uniform(-0.02, 0.02, (envs, 3))
-            sec = time_per_call(lambda: batch.step(actions), min_time=0.3, repeats=3)
+            rate = envs / time_per_call(lambda: batch.step(actions), min_time=0.3, repeats=3)
             emit({"bench": "meat_hook_env", "env": "MeatHook-v0", "viapoints": n, "mode": f"BatchedTCPMeatHook({envs})",
-                  "steps_per_s": round(envs / sec), "target": 200_000, "meets_target": envs / sec >= 200_000,
-                  "load_avg": load()})
+                  "steps_per_s": round(rate), "vs_reference": round(rate / ref, 2), "target": 200_000,
+                  "meets_target": rate >= 200_000, "load_avg": load()})
 
     reach = UR5ReachEnv(continuous=True)
     reach_ms = 1e3 / steps_per_second(reach, 1000)

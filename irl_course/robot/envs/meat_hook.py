@@ -319,13 +319,18 @@ class MeatHookTask:
             d2 += dk
         return np.sqrt(d2, out=d2)
 
-    def observe(self, p, dmin, t) -> np.ndarray:
-        """The observation (..., N + 5) float32 of positions p (..., 3), running minima (..., N), steps t."""
+    def goal_distance(self, p) -> np.ndarray:
+        """d_g = ||p - G|| for positions p (..., 3), shape (...,)."""
+        return np.linalg.norm(np.asarray(p, dtype=float) - self.goal, axis=-1)
+
+    def observe(self, p, dmin, t, d_goal=None) -> np.ndarray:
+        """The observation (..., N + 5) float32 of positions p (..., 3), running minima (..., N), steps t
+        (``d_goal``: :meth:`goal_distance` of p, if the caller has it already)."""
         p = np.asarray(p, dtype=float)
         obs = np.empty(p.shape[:-1] + (self.n + 5,), dtype=np.float32)
         obs[..., :3] = p
         obs[..., 3:3 + self.n] = dmin
-        obs[..., 3 + self.n] = np.linalg.norm(p - self.goal, axis=-1)
+        obs[..., 3 + self.n] = self.goal_distance(p) if d_goal is None else d_goal
         obs[..., 4 + self.n] = np.asarray(t) / self.max_steps
         return obs
 
@@ -334,18 +339,17 @@ class MeatHookTask:
         the dot product runs over that slice with the weights reordered to match."""
         return np.asarray(obs)[..., 3:4 + self.n] @ self.obs_weights
 
-    def is_success(self, prev, p) -> np.ndarray:
-        """The from-above success test of the module docstring, for one step prev -> p (vectorised)."""
+    def is_success(self, prev, p, d_goal=None) -> np.ndarray:
+        """The from-above success test of the module docstring, for one step prev -> p (vectorised;
+        ``d_goal``: :meth:`goal_distance` of p, if the caller has it already)."""
         prev, p = np.asarray(prev, dtype=float), np.asarray(p, dtype=float)
         gz = self.goal[2]
-        return ((np.linalg.norm(p - self.goal, axis=-1) <= SUCCESS_RADIUS) & (prev[..., 2] > gz)
+        d_goal = self.goal_distance(p) if d_goal is None else d_goal
+        return ((d_goal <= SUCCESS_RADIUS) & (prev[..., 2] > gz)
                 & (prev[..., 2] - p[..., 2] >= DESCENT_MIN) & (p[..., 2] >= gz - BELOW_TOLERANCE))
 
 
 # -- the environment -------------------------------------------------------------------------------------
-_ONES3 = np.ones(3)
-
-
 def _decode(action) -> tuple[float, float, float]:
     """An action as three floats clipped to [-0.02, 0.02] m; ``ValueError`` for a wrong shape, NaN or inf
     (the rules of :func:`~irl_course.robot.envs.core.decode_action`, in plain floats for speed)."""
@@ -359,10 +363,39 @@ def _decode(action) -> tuple[float, float, float]:
             ax, ay, az = (float(c) for c in action)
         except (TypeError, ValueError):
             raise ValueError(f"an action must be 3 numbers (metres), shape (3,), got {action!r}") from None
+    s = STEP_SIZE
+    if -s <= ax <= s and -s <= ay <= s and -s <= az <= s:   # the common case (NaN compares False)
+        return ax, ay, az
     if not (math.isfinite(ax) and math.isfinite(ay) and math.isfinite(az)):
         raise ValueError(f"the action contains NaN or infinite values: {[ax, ay, az]}")
-    s = STEP_SIZE
     return (min(max(ax, -s), s), min(max(ay, -s), s), min(max(az, -s), s))
+
+
+def _project_point(workspace: Workspace, x: float, y: float, z: float) -> np.ndarray:
+    """``workspace.project`` for one point, in plain floats: the same operations in the same order, so
+    the same bits (checked against it on random points near every face), about 10x faster than the
+    vectorised version on one point. The single env's steps whose target leaves the workspace use it."""
+    sx, sy, sz = SHOULDER.tolist()
+    reach, r_min = workspace.reach, workspace.r_min
+
+    def onto_sphere(x, y, z):           # scale onto the sphere about the shoulder if outside it
+        vx, vy, vz = x - sx, y - sy, z - sz
+        dist = math.sqrt(vx * vx + vy * vy + vz * vz)      # np.linalg.norm: sqrt of the sum, in this order
+        if dist > reach:
+            k = reach / max(dist, 1e-12)
+            return sx + vx * k, sy + vy * k, sz + vz * k
+        return x, y, z
+
+    x, y, z = onto_sphere(x, y, z)
+    z = min(max(z, workspace.z_min), workspace.z_max)         # above the table, below the ceiling
+    rho = float(np.hypot(x, y))                               # libm's hypot, as the vectorised version
+    if rho < r_min:                                           # pushed out of the column around the base
+        if rho < 1e-12:
+            x, y = r_min, 0.0
+        else:
+            scale = r_min / max(rho, 1e-12)
+            x, y = x * scale, y * scale
+    return np.array(onto_sphere(x, y, z))                     # lifting or pushing out can leave the sphere
 
 
 class MeatHookEnv(gym.Env):
@@ -391,7 +424,7 @@ class MeatHookEnv(gym.Env):
         self.contacts = 0
         self._goal = task.goal
         self._gx, self._gy, self._gz = (float(c) for c in task.goal)
-        self._V = task.viapoints
+        self._VT = np.ascontiguousarray(task.viapoints.T)       # (3, N): contiguous rows for the step
         self._w_obs = task.obs_weights
 
     @property
@@ -415,14 +448,16 @@ class MeatHookEnv(gym.Env):
         ax, ay, az = _decode(action)
         x0, y0, prev_z = self.tcp.tolist()
         wanted = (x0 + ax, y0 + ay, prev_z + az)
-        inside = self.task.workspace.contains_point(wanted)
-        target = np.array(wanted) if inside else self.task.workspace.project(wanted)
+        workspace = self.task.workspace
+        inside = workspace.contains_point(wanted)
+        target = np.array(wanted) if inside else _project_point(workspace, *wanted)
         self.tcp, info = self.robot.move(target)
         self.steps += 1
         p = self.tcp
-        d = self._V - p                                             # running minima (Table 8.2)
+        d = self._VT - p[:, None]                 # running minima (Table 8.2): (3, N), one row per coordinate
         d *= d
-        dv = d @ _ONES3
+        dv = d[0] + d[1]
+        dv += d[2]
         np.minimum(self.dmin, np.sqrt(dv, out=dv), out=self.dmin)
         px, py, pz = p.tolist()
         dg = math.sqrt((px - self._gx) ** 2 + (py - self._gy) ** 2 + (pz - self._gz) ** 2)
@@ -430,8 +465,9 @@ class MeatHookEnv(gym.Env):
         obs = np.empty(n + 5, dtype=np.float32)
         obs[:3] = p
         obs[3:3 + n] = self.dmin
-        obs[3 + n:] = (dg, self.steps / self.task.max_steps)
-        reward = float(self._w_obs @ obs[3:4 + n])                  # Eq. 8.3: w . [d_g, d_v]
+        obs[3 + n] = dg
+        obs[4 + n] = self.steps / self.task.max_steps
+        reward = float(self._w_obs.dot(obs[3:4 + n]))               # Eq. 8.3: w . [d_g, d_v]
         if info.get("contact", False):
             self.contacts += 1
             reward -= self.contact_penalty
@@ -526,9 +562,10 @@ class BatchedTCPMeatHook:
         self.tcp = self.task.workspace.project(wanted)
         self.steps += 1
         np.minimum(self.dmin, self._distances(self.tcp), out=self.dmin)
-        obs = self.task.observe(self.tcp, self.dmin, self.steps)
+        d_goal = self.task.goal_distance(self.tcp)                  # once, for the observation and the success test
+        obs = self.task.observe(self.tcp, self.dmin, self.steps, d_goal)
         reward = self.task.reward(obs)
-        terminated = self.task.is_success(prev, self.tcp)
+        terminated = self.task.is_success(prev, self.tcp, d_goal)
         truncated = ~terminated & (self.steps >= self.task.max_steps)
         info = {"distance": obs[:, 3 + self.n_viapoints].astype(float), "is_success": terminated,
                 "clipped": np.any(self.tcp != wanted, axis=1)}
