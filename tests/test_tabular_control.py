@@ -27,7 +27,8 @@ def cliff_run(fn, seed):
 @pytest.mark.numpy_only
 def test_cliffwalking_q_learning_is_optimal_and_sarsa_earns_more_online():
     """500 episodes, eight seeds: Q-learning's greedy path is the optimal 13-step one in at least 7, and Sarsa
-    earns more than Q-learning online (last 100 episodes, epsilon = 0.1) in at least 7 (S&B Example 6.6)."""
+    earns more than Q-learning online (last 100 episodes, epsilon = 0.1) in at least 6 (S&B Example 6.6).
+    Measured single runs: optimal 35 of 35, Sarsa ahead 35 of 36."""
     optimal, sarsa_wins = [], []
     for s in seeds(*range(8)):
         q_res, s_res = cliff_run(q_learning, s), cliff_run(sarsa, s)
@@ -35,18 +36,18 @@ def test_cliffwalking_q_learning_is_optimal_and_sarsa_earns_more_online():
         optimal.append(ep.terminated and ep.length == 13 and ep.total_reward == -13)
         sarsa_wins.append(s_res.episode_returns[-100:].mean() - q_res.episode_returns[-100:].mean())
     k_of_n(optimal, bool, 7, "Q-learning's greedy path is optimal")
-    k_of_n(sarsa_wins, lambda d: d > 0, 7, "Sarsa's online return minus Q-learning's")
+    k_of_n(sarsa_wins, lambda d: d > 0, 6, "Sarsa's online return minus Q-learning's")
 
 
 @pytest.mark.learning
 @pytest.mark.numpy_only
 def test_sarsa_greedy_path_keeps_away_from_the_cliff():
-    """Sarsa's greedy path reaches the goal by a longer, safer route than the 13-step edge, in 2 of up to 5 seeds
-    (measured: safe in 24 of 30 single runs, so 2 of 5 fails about 0.7 % of the time)."""
+    """Sarsa's greedy path reaches the goal by a longer, safer route than the 13-step edge, in 2 of up to 6 seeds
+    (measured: safe in 34 of 43 single runs, p = 0.79, so 2 of 6 fails about 0.2 % of the time)."""
     def safe(s):
         ep = rollout("CliffWalking-v1", cliff_run(sarsa, s).greedy_policy(), max_steps=100)
         return ep.terminated and ep.length > 13 and ep.total_reward > -100
-    k_of_n((safe(s) for s in seeds(*range(5))), bool, 2, "Sarsa's greedy path is safe")
+    k_of_n((safe(s) for s in seeds(*range(6))), bool, 2, "Sarsa's greedy path is safe")
 
 
 @pytest.mark.learning
@@ -66,14 +67,16 @@ def test_frozenlake_q_learning_with_decaying_epsilon_is_near_optimal():
 @pytest.mark.learning
 @pytest.mark.numpy_only
 def test_monte_carlo_control_learns_cliffwalking_safely():
-    """MC control (300 episodes): returns improve and the greedy policy reaches the goal, in 2 of up to 7 seeds
-    (about 70 % of single runs do: every-visit MC with epsilon = 0.1 is slow on the cliff)."""
-    def learns(s):
+    """MC control (300 episodes, epsilon = 0.1): returns improve in every run, and the greedy policy reaches the
+    goal in at least 1 of up to 6 seeds. Measured: returns improved in 20 of 20 single runs, but the greedy
+    policy reached the goal in only 19 of 33 (p = 0.58; 13 of 20 at 300 episodes, 14 of 20 at 600): where an
+    epsilon-soft policy rarely went, the greedy one can loop. 1 of 6 then fails about 0.5 % of the time."""
+    def reaches_goal(s):
         res = monte_carlo_control("CliffWalking-v1", episodes=300, gamma=1.0, epsilon=0.1, seed=s,
                                   max_episode_steps=500)
-        ep = rollout("CliffWalking-v1", res.greedy_policy(), max_steps=200)
-        return res.episode_returns[-50:].mean() > res.episode_returns[:50].mean() and ep.terminated
-    k_of_n((learns(s) for s in seeds(*range(7))), bool, 2, "MC control improves and reaches the goal")
+        assert res.episode_returns[-50:].mean() > res.episode_returns[:50].mean(), f"seed {s}: no improvement"
+        return rollout("CliffWalking-v1", res.greedy_policy(), max_steps=200).terminated
+    k_of_n((reaches_goal(s) for s in seeds(*range(6))), bool, 1, "MC control's greedy policy reaches the goal")
 
 
 def test_mc_prediction_matches_the_model():

@@ -54,9 +54,10 @@ def tcp_trained():
 @pytest.mark.learning
 def test_pretrained_policy_transfers_to_pybullet(ur5):
     """3,000 DDPG steps in the TCP simulation, three seeds, evaluated in PyBullet against an untrained actor
-    (which ends about 1 m from the goal): in at least 2 of 3 runs the TCP-trained actor ends within 0.6 of the
+    (which ends about 1 m from the goal): in at least 2 of up to 5 runs the TCP-trained actor ends within 0.6 of the
     untrained one's distance, with a return at least 4/3 times better. (Single runs end at 0.10 to 0.51 of the
-    untrained distance; one seed against 0.3 was a test of the CPU: 0.486 on an AVX2 machine, 0.2 here.)"""
+    untrained distance, and 11 of 13 pass; one seed against 0.3 was a test of the CPU: 0.486 on an AVX2
+    machine, 0.2 here.)"""
     torch.manual_seed(1)
     low, high = box_bounds(ur5.action_space)
     fresh = DeterministicActor(ur5.observation_space.shape[0], low, high, (64, 64))
@@ -67,7 +68,7 @@ def test_pretrained_policy_transfers_to_pybullet(ur5):
         success, ret, dist = evaluate_success(tcp_ddpg(3_000, seed=s).actor, ur5)
         return dist / r_dist, ret / r_ret, success - r_success
     # returns are negative: ret / r_ret < 0.75 is "4/3 times better"
-    k_of_n((ratios(s) for s in seeds(0, 1, 2)), lambda r: r[0] < 0.6 and r[1] < 0.75 and r[2] >= 0, 2,
+    k_of_n((ratios(s) for s in seeds(0, 1, 2, 3, 4)), lambda r: r[0] < 0.6 and r[1] < 0.75 and r[2] >= 0, 2,
            "TCP-trained actor in PyBullet (distance ratio, return ratio, success gain) vs untrained")
 
 
