@@ -55,7 +55,7 @@ def tcp_trained():
 def test_pretrained_policy_transfers_to_pybullet(ur5):
     """3,000 DDPG steps in the TCP simulation, three seeds, evaluated in PyBullet against an untrained actor
     (which ends about 1 m from the goal): in at least 2 of up to 5 runs the TCP-trained actor ends within 0.6 of the
-    untrained one's distance, with a return at least 4/3 times better. (Single runs end at 0.10 to 0.51 of the
+    untrained one's distance, with a return at least 4/3 times better. (Single runs end at 0.08 to 0.77 of the
     untrained distance, and 11 of 13 pass; one seed against 0.3 was a test of the CPU: 0.486 on an AVX2
     machine, 0.2 here.)"""
     torch.manual_seed(1)
