@@ -212,14 +212,81 @@ def test_success_from_above_not_from_below():
     assert not term and info["distance"] < 1e-9
     term, info = descend_onto_tip(env, tip + [0.08, 0.0, 0.0])    # level from the side: no success
     assert not term and info["distance"] < 1e-9
-    # the test itself, case by case: (previous point, point)
+    # the test itself, case by case: (previous point, point), armed (rule 5) or not
     above, at = tip + [0, 0, 0.015], tip + [0, 0, 0.001]
-    assert env.task.is_success(above, at)
-    assert not env.task.is_success(at, above)                               # rising
-    assert not env.task.is_success(tip + [0, 0, 0.0025], tip + [0, 0, 0.001])  # 1.5 mm: not a descent
-    assert not env.task.is_success(tip + [0, 0, 0.01], tip - [0, 0, 0.012])   # ends under the hook
-    assert not env.task.is_success(tip + [0, 0, 0.06], tip + [0, 0, 0.04])    # not there yet
-    assert env.task.is_success(np.stack([above, at]), np.stack([at, above])).tolist() == [True, False]
+    assert env.task.is_success(above, at, True)
+    assert not env.task.is_success(above, at, False)                              # did not come down the cylinder
+    assert not env.task.is_success(at, above, True)                               # rising
+    assert not env.task.is_success(tip + [0, 0, 0.0025], tip + [0, 0, 0.001], True)  # 1.5 mm: not a descent
+    assert not env.task.is_success(tip + [0, 0, 0.01], tip - [0, 0, 0.012], True)   # ends under the hook
+    assert not env.task.is_success(tip + [0, 0, 0.06], tip + [0, 0, 0.04], True)    # not there yet
+    assert env.task.is_success(np.stack([above, at]), np.stack([at, above]), np.array([True, True])).tolist() \
+        == [True, False]
+
+
+def run_actions(env, start, actions):
+    """Reset at ``start``, take ``actions``; returns the list of (terminated, truncated) per step."""
+    env.reset(options={"start": start})
+    out = []
+    for a in actions:
+        _, _, term, trunc, _ = env.step(np.asarray(a, dtype=np.float32))
+        out.append((term, trunc))
+        if term or trunc:
+            break
+    return out
+
+
+def gaming_paths(tip):
+    """(start, actions) of the two paths that gamed the one-step "from above" test: up from under the tip to
+    1 mm above it, then 2.5 mm down; level at tip height + 3 mm from the side, dipping on the last step."""
+    up = (tip - [0.0, 0.0, 0.02], [[0, 0, 0.02], [0, 0, 0.001], [0, 0, -0.0025]])
+    side = (tip + [0.08, 0.0, 0.003], [[-0.02, 0, 0]] * 3 + [[-0.02, 0, -0.0025]])
+    return {"up from below": up, "level from the side": side}
+
+
+def test_success_cannot_be_gamed_in_one_step():
+    env = mh.TCPMeatHookEnv()
+    tip = env.task.goal
+    for name, (start, actions) in gaming_paths(tip).items():
+        # the last step alone passes rules 1-4: that is what the one-step test looked at
+        path = start + np.cumsum(np.vstack([[0, 0, 0], actions]), axis=0)
+        assert np.linalg.norm(path[-1] - tip) <= 0.02 and path[-2, 2] - path[-1, 2] >= 0.002, name
+        steps = run_actions(env, start, actions)
+        assert not any(term for term, _ in steps), name
+        assert not env.task.success_along(path).any(), name
+        batch = mh.BatchedTCPMeatHook(2)
+        batch.reset(seed=0)
+        batch.tcp[:] = start
+        batch.armed[:] = env.task.approach_armed(batch.tcp, False)
+        for a in actions:
+            _, _, term, _, _ = batch.step(np.tile(a, (2, 1)))
+            assert not term.any(), name
+    # the flag is reset at reset(): armed in one episode, gamed in the next
+    run_actions(env, tip + [0, 0, 0.06], [[0, 0, -0.02]])
+    assert env.armed
+    start, actions = gaming_paths(tip)["level from the side"]
+    assert not any(term for term, _ in run_actions(env, start, actions))
+    # the honest descents: straight down from 6 cm, and from the side high up, then down the cylinder
+    steps = run_actions(env, tip + [0, 0, 0.06], [[0, 0, -0.02]] * 4)
+    assert steps[-1][0] and len(steps) <= 3
+    high = tip + [0.06, 0.0, 0.05]
+    steps = run_actions(env, high, [[-0.02, 0, 0]] * 3 + [[0, 0, -0.02]] * 4)
+    assert steps[-1][0]
+    # entering the cylinder below the arming height does not arm it; leaving it through the side disarms it
+    low = tip + [0.06, 0.0, 0.025]
+    assert not any(t for t, _ in run_actions(env, low, [[-0.02, 0, 0]] * 3 + [[0, 0, -0.02]] * 2))
+    assert not any(t for t, _ in run_actions(env, tip + [0, 0, 0.05],
+                                             [[0, 0, -0.02], [0, 0, -0.01], [0.02, 0, 0], [0.005, 0, 0],
+                                              [-0.02, 0, 0], [-0.005, 0, -0.02]]))
+
+
+def test_success_cannot_be_gamed_on_the_ur5(ur5):
+    """The meat's collision with the goal hook is off, so nothing but the success test stops these."""
+    tip = ur5.task.goal
+    for name, (start, actions) in gaming_paths(tip).items():
+        steps = run_actions(ur5, start, actions)
+        assert len(steps) == len(actions) and not any(term for term, _ in steps), name
+        assert np.linalg.norm(ur5.tcp - tip) < 0.005 and ur5.contacts == 0, name   # it got there, untouched
 
 
 def test_success_from_above_on_the_ur5(ur5):
@@ -280,6 +347,57 @@ def test_demonstrations_to_trajectories(paths):
                                    [np.concatenate([np.arange(s + 1, s + L + 1) for s, L in
                                                     zip(traj.obs_starts(), traj.lengths)])] @ -np.ones(n + 1),
                                    rtol=1e-6)
+
+
+def discounted_returns(traj, gamma):
+    ends = np.cumsum(traj.lengths)
+    return np.array([np.asarray(traj.rewards[e - L:e]) @ gamma ** np.arange(L) for e, L in zip(ends, traj.lengths)])
+
+
+def random_episodes(env, n_episodes, seed):
+    """Random-action episodes as Trajectories, with the env's rewards and terminated flags."""
+    from irl_course.irl.demonstrations import Trajectories
+
+    rng = np.random.default_rng(seed)
+    obs_all, act_all, rew_all, term_all = [], [], [], []
+    for i in range(n_episodes):
+        obs, _ = env.reset(seed=seed + i)
+        o, a, r = [obs], [], []
+        while True:
+            act = rng.uniform(-0.02, 0.02, 3).astype(np.float32)
+            obs, rew, term, trunc, _ = env.step(act)
+            o.append(obs), a.append(act), r.append(rew)
+            if term or trunc:
+                break
+        obs_all.append(np.stack(o)), act_all.append(np.stack(a)), rew_all.append(r), term_all.append(term)
+    return Trajectories.from_episodes(obs_all, act_all, rew_all, term_all)
+
+
+@pytest.mark.parametrize("n", (2, 4))
+def test_return_equals_w_dot_mu(paths, n):
+    """The env pays w . phi(s_{t+1}); meat_hook_feature_expectations sums those states, so the mean
+    discounted return is w . mu on the same episodes: replayed demonstrations (they end in success) and
+    random-action episodes (truncated at T = 75, and at a cap of 30). The rewards are float64 dot products
+    of the float32 observations mu is also computed from, so they agree to float32 rounding of the sums
+    (rtol 1e-6, atol 1e-6 on returns of order 10-100)."""
+    from irl_course.irl.features import feature_expectations
+
+    gamma = 0.97
+    w = -np.random.default_rng(n).uniform(0.1, 1.0, n + 1)
+    sets = {"demonstrations": mh.demonstrations_to_trajectories(paths, viapoints=n, weights=w),
+            "random": random_episodes(mh.TCPMeatHookEnv(viapoints=n, weights=w), 3, seed=5),
+            "random, cap 30": random_episodes(mh.TCPMeatHookEnv(viapoints=n, weights=w, max_steps=30), 2, seed=9)}
+    assert sets["demonstrations"].terminated.all() and not sets["random"].terminated.any()
+    assert set(sets["random, cap 30"].lengths.tolist()) == {30}
+    for name, traj in sets.items():
+        V = discounted_returns(traj, gamma).mean()
+        mu = mh.meat_hook_feature_expectations(traj, n, gamma)
+        assert mu.shape == (n + 1,) and mu.dtype == np.float64
+        np.testing.assert_allclose(w @ mu, V, rtol=1e-6, atol=1e-6, err_msg=name)
+        # the s_0 .. s_T convention of features.feature_expectations is not this env's return
+        assert abs(w @ feature_expectations(traj, mh.meat_hook_feature_map(n), gamma) - V) > 1e-3 * abs(V)
+    with pytest.raises(TypeError):
+        mh.meat_hook_feature_expectations(np.zeros((3, n + 5)), n, gamma)
 
 
 def test_t_over_T_is_needed():

@@ -47,24 +47,40 @@ inequality: P_t stays within ``reach`` of the shoulder); ``0 <= t / T <= 1``.
 outside are clipped, NaN or infinite values raise ``ValueError``. The target is kept inside the workspace
 (``info["clipped"]``).
 
-**Reward** (Eq. 8.3): ``r_t = w . phi(s_t)`` with ``phi = [d_g, d_v,1, .., d_v,N]``
-(:func:`meat_hook_features`) of the observation *after* the move. The default weights are the thesis's
+**Reward** (Eq. 8.3): ``r_t = w . phi(s_{t+1})`` with ``phi = [d_g, d_v,1, .., d_v,N]``
+(:func:`meat_hook_features`) of the observation *after* the move (the state entered), so an episode's
+return sums phi(s_1) .. phi(s_T) - not s_0 .. s_{T-1} as ``continuous_irl.expert_feature_expectations``
+does, nor s_0 .. s_T as ``features.feature_expectations``. :func:`meat_hook_feature_expectations` sums
+the states this env pays for, so that the discounted return under ``w`` equals ``w . mu`` on the same
+episodes (tested; with ``contact_penalty = 0``). The default weights are the thesis's
 hand-made RL baseline, ``w = -1`` everywhere: ``r = -(d_g + sum_i d_v,i)``. The sign: distances are
 positive and good trajectories make them small, so useful weights are negative - as the thesis's learned
 weights are (Appendix B: all of them in [-0.99, -0.01]). Any other ``weights`` (length N + 1) give the
 reward an IRL step proposes.
 
-**Success** (terminated): the hanging point reaches the hook tip *from above*; at step t all of
-(the previous position P_{t-1}, the new one P_t, the tip G)
+**Success** (terminated): the hanging point reaches the hook tip *from above*: it came down onto the
+tip through the *approach cylinder*, the vertical cylinder of radius 2 cm about the tip's vertical axis
+(``APPROACH_RADIUS``) from 1 cm under the tip (``BELOW_TOLERANCE``) upwards. At step t, with P_{t-1} the
+previous position, P_t the new one and G the tip, all of
 
 1. ``||P_t - G|| <= 0.02`` m;
 2. ``P_{t-1,z} > G_z`` - the step started above the tip's height;
 3. ``P_{t-1,z} - P_{t,z} >= 0.002`` m - the step went down;
-4. ``P_{t,z} >= G_z - 0.01`` m - it did not end under the hook.
+4. ``P_{t,z} >= G_z - 0.01`` m - it did not end under the hook;
+5. *armed*: in one sentence, at some step tau <= t the point was inside the approach cylinder at least
+   3 cm above the tip (``P_{tau,z} >= G_z + APPROACH_ARM_HEIGHT``) and it has not left the cylinder since
+   (horizontally within 2 cm of G and no lower than ``G_z - 0.01`` at every step tau..t).
 
-These look at one transition (P_{t-1} is in s_{t-1}), so the termination stays Markov in (s, a, s').
+Rule 5 is what makes it "from above": without it a one-step test is gamed by rising from under the tip
+to 1 mm above it and stepping down 2.5 mm, or by moving level at tip height + 3 mm from the side and
+dipping on the last step - and on the UR5 the meat's collision with the goal hook is switched off, so the
+physics does not stop either. The demonstrations come down the last ``approach_m`` = 5 cm vertically onto
+the hook (:mod:`~irl_course.robot.meat_hook_demos`); measured on the shipped ones, they enter the
+cylinder 3.8-5.3 cm above the tip, so the arming height is 3 cm (8 mm under the lowest entry). The flag
+is kept in the env (``armed``, set from P_0 at ``reset()``); it is a function of the path so far, like
+d_v, and is not in the observation (:meth:`MeatHookTask.approach_armed`, :meth:`MeatHookTask.is_success`).
 **Truncated** after T = 75 steps (the thesis clipped its trajectories to 75 timesteps, §8.2; the
-demonstrations need 57-63 steps of 0.02 m).
+shipped demonstrations need 58-64 steps of 0.02 m).
 
 **Start**: near the table edge, drawn with the env's RNG from the spread of the human starts: a normal
 distribution with the mean and covariance of the demonstrations' first points (:class:`StartSpread`),
@@ -113,7 +129,9 @@ GOAL = vive.EXPERT_GOAL.copy()      # the hook tip (thesis §7.2.2 goal, Fig. 7.
 NOMINAL_START = vive.EXPERT_START.copy()
 SUCCESS_RADIUS = 0.02       # the hanging point within 2 cm of the hook tip ...
 DESCENT_MIN = 0.002         # ... the last step lowered it by at least 2 mm ...
-BELOW_TOLERANCE = 0.01      # ... and it is at most 1 cm below the tip
+BELOW_TOLERANCE = 0.01      # ... and it is at most 1 cm below the tip ...
+APPROACH_RADIUS = 0.02      # ... having come down the vertical cylinder of this radius about the tip ...
+APPROACH_ARM_HEIGHT = 0.03  # ... from at least this far above it (the demos descend the last 5 cm)
 APPROACH_HEIGHT = 0.05      # "top of the hook": where the meat is lowered onto the tip from
 TABLE_EDGE_LIFT = 0.05      # the table-edge viapoint: the meat lifted 5 cm off the table
 MIDWAY_LIFT = 0.12          # the floating viapoint: 12 cm above the midpoint of the two above
@@ -200,6 +218,30 @@ def meat_hook_feature_map(n_viapoints: int) -> Callable[[np.ndarray], np.ndarray
     return phi
 
 
+def meat_hook_feature_expectations(trajectories, n_viapoints: int, gamma: float) -> np.ndarray:
+    """mu = 1/m sum_i sum_{t=1}^{T_i} gamma^(t-1) phi(s_t^(i)), shape (N + 1,), float64: the feature
+    expectations whose ``w . mu`` is the meat-hook env's discounted return under the reward ``w . phi``.
+
+    The env pays ``r_t = w . phi(s_{t+1})`` for the state *entered* (module docstring), so the return
+    G_0 = sum_{t=0}^{T-1} gamma^t r_t sums phi(s_1) .. phi(s_T) - s_0 not at all and the last state s_T
+    always, whether the episode ended by success or by truncation. ``features.feature_expectations`` (s_0
+    .. s_T) and ``continuous_irl.expert_feature_expectations`` (s_0 .. s_{T-1}) use other conventions and
+    give a w . mu that is not this env's return. ``trajectories``: a
+    :class:`~irl_course.irl.demonstrations.Trajectories` of this env's observations (e.g.
+    :func:`demonstrations_to_trajectories`); with ``contact_penalty > 0`` the return is lower by the penalties."""
+    from irl_course.irl.demonstrations import Trajectories
+
+    if not isinstance(trajectories, Trajectories):
+        raise TypeError(f"trajectories must be a Trajectories, got {type(trajectories).__name__}")
+    gamma = float(gamma)
+    if not 0.0 <= gamma <= 1.0:
+        raise ValueError(f"gamma must be in [0, 1], got {gamma}")
+    t = trajectories.time_steps()
+    entered = t > 0                                                 # s_1 .. s_T of every episode
+    phi = meat_hook_features(trajectories.observations[entered], n_viapoints).astype(float)
+    return (gamma ** (t[entered] - 1)) @ phi / trajectories.n_episodes
+
+
 def baseline_weights(n_viapoints: int) -> np.ndarray:
     """The thesis's hand-made RL reward, -(d_g + sum d_v): w = -1 for the goal and every viapoint."""
     return -np.ones(int(n_viapoints) + 1)
@@ -257,6 +299,7 @@ class MeatHookTask:
                  random_start: bool = True, workspace: Workspace = WORKSPACE, max_steps: int = MAX_STEPS):
         self.workspace = workspace
         self.goal = self.check_point(goal, "goal")
+        self._goal_xyz = tuple(float(c) for c in self.goal)
         self.viapoints = viapoint_set(viapoints, demonstrations=demonstrations, goal=self.goal)
         self.n = len(self.viapoints)
         self.weights = self.check_weights(weights)
@@ -323,30 +366,72 @@ class MeatHookTask:
         """d_g = ||p - G|| for positions p (..., 3), shape (...,)."""
         return np.linalg.norm(np.asarray(p, dtype=float) - self.goal, axis=-1)
 
+    # Each method below has a one-point branch in plain floats for the single env's step (the same
+    # arithmetic in the same order, so the same bits as the vectorised branch; 3-10x faster on one point).
     def observe(self, p, dmin, t, d_goal=None) -> np.ndarray:
         """The observation (..., N + 5) float32 of positions p (..., 3), running minima (..., N), steps t
         (``d_goal``: :meth:`goal_distance` of p, if the caller has it already)."""
+        n = self.n
+        if isinstance(p, np.ndarray) and p.ndim == 1 and d_goal is not None and isinstance(t, int):
+            obs = np.empty(n + 5, dtype=np.float32)
+            obs[:3] = p
+            obs[3:3 + n] = dmin
+            obs[3 + n] = d_goal
+            obs[4 + n] = t / self.max_steps
+            return obs
         p = np.asarray(p, dtype=float)
-        obs = np.empty(p.shape[:-1] + (self.n + 5,), dtype=np.float32)
+        obs = np.empty(p.shape[:-1] + (n + 5,), dtype=np.float32)
         obs[..., :3] = p
-        obs[..., 3:3 + self.n] = dmin
-        obs[..., 3 + self.n] = self.goal_distance(p) if d_goal is None else d_goal
-        obs[..., 4 + self.n] = np.asarray(t) / self.max_steps
+        obs[..., 3:3 + n] = dmin
+        obs[..., 3 + n] = self.goal_distance(p) if d_goal is None else d_goal
+        obs[..., 4 + n] = np.asarray(t) / self.max_steps
         return obs
 
     def reward(self, obs) -> np.ndarray:
         """w . phi(obs) (Eq. 8.3), float64, vectorised: the observation holds [d_v, d_g] side by side, so
         the dot product runs over that slice with the weights reordered to match."""
-        return np.asarray(obs)[..., 3:4 + self.n] @ self.obs_weights
+        return np.asarray(obs)[..., 3:4 + self.n].dot(self.obs_weights)
 
-    def is_success(self, prev, p, d_goal=None) -> np.ndarray:
-        """The from-above success test of the module docstring, for one step prev -> p (vectorised;
-        ``d_goal``: :meth:`goal_distance` of p, if the caller has it already)."""
+    def approach_armed(self, p, armed):
+        """The success test's rule 5 (module docstring), one step on: the flag after the point reaches p
+        (..., 3), given the flag before (``armed``; False before P_0). True if p is inside the approach
+        cylinder (within ``APPROACH_RADIUS`` of the tip's vertical axis, no lower than ``BELOW_TOLERANCE``
+        under the tip) and either ``armed`` or p is at least ``APPROACH_ARM_HEIGHT`` above the tip."""
+        gx, gy, gz = self._goal_xyz
+        if isinstance(p, np.ndarray) and p.ndim == 1:
+            x, y, z = p.tolist()
+            dx, dy = x - gx, y - gy
+            return (dx * dx + dy * dy <= APPROACH_RADIUS**2 and z >= gz - BELOW_TOLERANCE
+                    and (bool(armed) or z >= gz + APPROACH_ARM_HEIGHT))
+        p = np.asarray(p, dtype=float)
+        dx, dy, z = p[..., 0] - gx, p[..., 1] - gy, p[..., 2]
+        inside = (dx * dx + dy * dy <= APPROACH_RADIUS**2) & (z >= gz - BELOW_TOLERANCE)
+        return inside & (armed | (z >= gz + APPROACH_ARM_HEIGHT))
+
+    def is_success(self, prev, p, armed, d_goal=None):
+        """The from-above success test of the module docstring for one step prev -> p (..., 3), where
+        ``armed`` is :meth:`approach_armed` *after* the step (vectorised; ``d_goal``: :meth:`goal_distance`
+        of p, if the caller has it already)."""
+        gz = self._goal_xyz[2]
+        if isinstance(p, np.ndarray) and p.ndim == 1 and d_goal is not None:
+            prev_z, z = float(prev[2]), float(p[2])
+            return (bool(armed) and d_goal <= SUCCESS_RADIUS and prev_z > gz and prev_z - z >= DESCENT_MIN
+                    and z >= gz - BELOW_TOLERANCE)
         prev, p = np.asarray(prev, dtype=float), np.asarray(p, dtype=float)
-        gz = self.goal[2]
         d_goal = self.goal_distance(p) if d_goal is None else d_goal
-        return ((d_goal <= SUCCESS_RADIUS) & (prev[..., 2] > gz)
-                & (prev[..., 2] - p[..., 2] >= DESCENT_MIN) & (p[..., 2] >= gz - BELOW_TOLERANCE))
+        prev_z, z = prev[..., 2], p[..., 2]
+        return (armed & (d_goal <= SUCCESS_RADIUS) & (prev_z > gz)
+                & (prev_z - z >= DESCENT_MIN) & (z >= gz - BELOW_TOLERANCE))
+
+    def success_along(self, path) -> np.ndarray:
+        """The success test at every step of a path (T + 1, 3) of positions P_0..P_T, shape (T,): what an
+        env that visits them reports as ``terminated`` (the first True ends its episode)."""
+        p = np.asarray(path, dtype=float)
+        armed = np.zeros(len(p), dtype=bool)
+        flag = False
+        for t in range(len(p)):
+            flag = armed[t] = self.approach_armed(p[t], flag)
+        return self.is_success(p[:-1], p[1:], armed[1:])
 
 
 # -- the environment -------------------------------------------------------------------------------------
@@ -441,16 +526,18 @@ class MeatHookEnv(gym.Env):
         self.tcp = np.array(self.robot.reset(start, self._goal), dtype=float)
         self.dmin = self.task.viapoint_distances(self.tcp)
         self.steps, self.contacts = 0, 0
+        self.armed = bool(self.task.approach_armed(self.tcp, False))     # success rule 5, from P_0
         obs = self.task.observe(self.tcp, self.dmin, 0)
         return obs, {"distance": float(obs[3 + self.n_viapoints]), "is_success": False, "contacts": 0}
 
     def step(self, action):
         ax, ay, az = _decode(action)
-        x0, y0, prev_z = self.tcp.tolist()
-        wanted = (x0 + ax, y0 + ay, prev_z + az)
-        workspace = self.task.workspace
-        inside = workspace.contains_point(wanted)
-        target = np.array(wanted) if inside else _project_point(workspace, *wanted)
+        prev = self.tcp
+        x0, y0, z0 = prev.tolist()
+        wanted = (x0 + ax, y0 + ay, z0 + az)
+        task = self.task
+        inside = task.workspace.contains_point(wanted)
+        target = np.array(wanted) if inside else _project_point(task.workspace, *wanted)
         self.tcp, info = self.robot.move(target)
         self.steps += 1
         p = self.tcp
@@ -461,19 +548,14 @@ class MeatHookEnv(gym.Env):
         np.minimum(self.dmin, np.sqrt(dv, out=dv), out=self.dmin)
         px, py, pz = p.tolist()
         dg = math.sqrt((px - self._gx) ** 2 + (py - self._gy) ** 2 + (pz - self._gz) ** 2)
-        n = self.n_viapoints
-        obs = np.empty(n + 5, dtype=np.float32)
-        obs[:3] = p
-        obs[3:3 + n] = self.dmin
-        obs[3 + n] = dg
-        obs[4 + n] = self.steps / self.task.max_steps
-        reward = float(self._w_obs.dot(obs[3:4 + n]))               # Eq. 8.3: w . [d_g, d_v]
+        obs = task.observe(p, self.dmin, self.steps, dg)
+        reward = float(task.reward(obs))                            # Eq. 8.3: w . [d_g, d_v] of s_{t+1}
         if info.get("contact", False):
             self.contacts += 1
             reward -= self.contact_penalty
-        success = (dg <= SUCCESS_RADIUS and prev_z > self._gz and prev_z - pz >= DESCENT_MIN
-                   and pz >= self._gz - BELOW_TOLERANCE)
-        truncated = (not success) and self.steps >= self.task.max_steps
+        self.armed = armed = bool(task.approach_armed(p, self.armed))
+        success = bool(task.is_success(prev, p, armed, dg))
+        truncated = (not success) and self.steps >= task.max_steps
         info.update(distance=dg, is_success=success, clipped=not inside, contacts=self.contacts)
         return obs, reward, success, truncated, info
 
@@ -525,6 +607,7 @@ class BatchedTCPMeatHook:
         self._v32 = self.task.viapoints.T.astype(np.float32)      # (3, N)
         self.dmin = self._distances(self.tcp)
         self.steps = np.zeros(num_envs, dtype=np.int64)
+        self.armed = np.zeros(num_envs, dtype=bool)                 # success rule 5, per environment
         self.rngs = [gym.utils.seeding.np_random(i)[0] for i in range(num_envs)]
 
     def _distances(self, p) -> np.ndarray:
@@ -549,6 +632,7 @@ class BatchedTCPMeatHook:
             self.steps[i] = 0
         if len(idx):
             self.dmin[idx] = self._distances(self.tcp[idx])
+            self.armed[idx] = self.task.approach_armed(self.tcp[idx], False)
         return self.task.observe(self.tcp, self.dmin, self.steps)
 
     def step(self, actions):
@@ -565,7 +649,8 @@ class BatchedTCPMeatHook:
         d_goal = self.task.goal_distance(self.tcp)                  # once, for the observation and the success test
         obs = self.task.observe(self.tcp, self.dmin, self.steps, d_goal)
         reward = self.task.reward(obs)
-        terminated = self.task.is_success(prev, self.tcp, d_goal)
+        self.armed = self.task.approach_armed(self.tcp, self.armed)
+        terminated = self.task.is_success(prev, self.tcp, self.armed, d_goal)
         truncated = ~terminated & (self.steps >= self.task.max_steps)
         info = {"distance": obs[:, 3 + self.n_viapoints].astype(float), "is_success": terminated,
                 "clipped": np.any(self.tcp != wanted, axis=1)}
@@ -586,8 +671,10 @@ def meat_hook_tree(goal=GOAL):
 class Meat:
     """The piece of meat, a box held under the flange (the gripper between them is drawn, not collided).
 
-    The flange points down; the meat's top face is ``hang_offset`` below the flange and its centre is the
-    *hanging point* - the hole the hook goes through, the UR5's tool centre point in this task."""
+    The flange points down; the meat's top face is ``hang_offset`` (3 cm) below the flange, and the centre
+    of that top face - not the box's centre, which is another ``size[2] / 2`` lower - is the *hanging
+    point*, the hole the hook goes through, the UR5's tool centre point in this task
+    (:meth:`MeatHookUR5.hanging_point`: flange + ``hang_offset`` along the tool axis)."""
 
     size: tuple = (0.14, 0.10, 0.06)   # m, along the tool's x, y, z
     mass: float = 0.5                  # kg
