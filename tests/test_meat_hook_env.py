@@ -499,6 +499,27 @@ def test_bad_demonstrations(paths):
         mh.demonstrations_to_trajectories([])
 
 
+def test_both_validators_share_one_step_rule(paths):
+    """check_paths (the env's) and validate_demonstrations (the pipeline's) apply one step rule,
+    meat_hook_demos.check_steps: Euclidean <= 0.02 m. A diagonal step of 0.02 m per axis (0.035 m long) used
+    to pass the env's per-axis rule and fail the pipeline's."""
+    from irl_course.robot import meat_hook_demos as mhd
+
+    p = paths[0].copy()
+    diagonal = np.vstack([p[:5], p[4] + [-0.02, 0.02, 0.02], p[4] + [-0.02, 0.02, 0.02] + (p[6:] - p[6])])
+    assert np.abs(np.diff(diagonal, axis=0)).max() <= 0.02 + 1e-12                 # inside the action box
+    assert np.linalg.norm(np.diff(diagonal, axis=0), axis=1).max() > 0.03
+    for check in (mh.check_paths, mhd.validate_demonstrations, lambda x: mh.ExpertReplay(x[0])):
+        with pytest.raises(ValueError, match="resampled"):
+            check([diagonal])
+    longer = p.copy()
+    longer[5:] += (longer[5] - longer[4]) * 0.05                                       # one step 5 % long
+    for check in (mh.check_paths, mhd.validate_demonstrations):
+        check(paths)                                                                    # the shipped ones pass both
+        with pytest.raises(ValueError, match="step 4 .* longer than 0.02"):
+            check([longer])
+
+
 # -- the UR5's tool-down kinematics ---------------------------------------------------------------------------
 def test_tool_frames_match_link_frames_and_ik_holds_the_meat_down(ur5, paths):
     from irl_course.robot.envs.ur5_kinematics import link_frames

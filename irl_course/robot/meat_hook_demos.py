@@ -364,6 +364,32 @@ def _install_logs(files: list[Path], log_dir: Path) -> None:
 
 
 # -- checks: base frame, metres ---------------------------------------------------------------------------
+def check_steps(path, i: int = 0, step_m: float = STEP_M) -> np.ndarray:
+    """The one step rule of both demonstration validators (this module's :func:`validate_demonstrations`
+    and the env's ``meat_hook.check_paths``): every step of ``path`` (T, 3) is at most ``step_m`` long,
+    *Euclidean* (1e-6 relative slack), and the median step is not far longer (wrong units). Returns the
+    step lengths; raises ``ValueError`` naming the step.
+
+    Why Euclidean, for both consumers: the demonstrations are resampled by arc length to ``step_m``
+    (:func:`resample`), which guarantees exactly this, so the rule checks what the pipeline promises
+    (a 1 % overlong last step was caught by it); and a step of Euclidean length <= 0.02 m is inside the
+    action box [-0.02, 0.02]^3 (each component is at most the length), so every step the rule accepts
+    is one env action, which is what the replay needs. A path with steps of 0.02 m per axis but longer
+    than 0.02 m (diagonal) is not a resampled demonstration and is refused by both."""
+    steps = np.linalg.norm(np.diff(np.asarray(path, dtype=float), axis=0), axis=1)
+    median = float(np.median(steps))
+    if median > 2 * step_m:
+        raise ValueError(f"demonstration {i}: the median step is {median:.4g} m, far more than the {step_m} m of "
+                         f"one action: wrong units (the env expects metres), or not resampled to {step_m} m steps "
+                         "(meat_hook_demos.resample / trajectory_metrics.resample_by_arclength)?")
+    if steps.max() > step_m * (1 + 1e-6):
+        k = int(np.argmax(steps))
+        raise ValueError(f"demonstration {i}: steps should be {step_m} m along the path (resampled by arc length), "
+                         f"got step {k} of {steps[k]:.4g} m, longer than {step_m} m; wrong units, or not resampled "
+                         "(meat_hook_demos.resample / trajectory_metrics.resample_by_arclength)?")
+    return steps
+
+
 def validate_demonstrations(paths, *, start=vive.EXPERT_START, goal=vive.EXPERT_GOAL, start_tol_m: float = 0.06,
                             goal_tol_m: float = 0.03, step_m: float = STEP_M) -> list[np.ndarray]:
     """Check that ``paths`` are table-edge-to-hook demonstrations in the robot base frame, in metres, and
@@ -394,10 +420,10 @@ def validate_demonstrations(paths, *, start=vive.EXPERT_START, goal=vive.EXPERT_
         if median > 10 * step_m and np.max(np.abs(p)) > 10.0:
             raise ValueError(f"demonstration {i}: median step {median:.4g} and coordinates up to {np.max(np.abs(p)):.4g}: "
                              f"the path looks like millimetres; expected metres ({step_m} m steps)")
-        if not 0.5 * step_m <= median <= step_m * (1 + 1e-6) or steps.max() > step_m * (1 + 1e-6):
+        if median < 0.5 * step_m:
             raise ValueError(f"demonstration {i}: steps should be {step_m} m along the path (resampled by arc length), "
-                             f"got a median of {median:.4g} and a largest step of {steps.max():.4g}; "
-                             f"wrong units, or not resampled (meat_hook_demos.resample)?")
+                             f"got a median of {median:.4g}; not resampled (meat_hook_demos.resample)?")
+        check_steps(p, i, step_m)
         d_start, d_goal = np.linalg.norm(p[0] - start), np.linalg.norm(p[-1] - goal)
         if d_start > start_tol_m or d_goal > goal_tol_m:
             hint = ""

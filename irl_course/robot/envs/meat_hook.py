@@ -891,14 +891,19 @@ class UR5MeatHookEnv(MeatHookEnv):
 
 # -- demonstrations in the env's spaces, and replaying them ------------------------------------------------
 # A path is in metres in the robot base frame: nothing there is 10 m from the base, a point more than 0.1 m
-# outside the workspace is not a UR5 demonstration, and one action moves at most 0.02 m per axis.
+# outside the workspace is not a UR5 demonstration, and a step is at most 0.02 m long (Euclidean:
+# meat_hook_demos.check_steps, the rule both validators share - it implies one action per step).
 _MAX_COORDINATE = 10.0
 _FRAME_SLACK = 0.10
 
 
 def check_paths(paths, *, workspace: Workspace = WORKSPACE) -> list[np.ndarray]:
     """Validate demonstration paths (T_i, 3) for the meat-hook env; returns float copies. Raises
-    ``ValueError`` naming the problem: not (T, 3), NaN, millimetres, wrong frame, steps too long for an action."""
+    ``ValueError`` naming the problem: not (T, 3), NaN, millimetres, wrong frame, a step longer than 0.02 m
+    (:func:`~irl_course.robot.meat_hook_demos.check_steps`, the step rule ``validate_demonstrations`` uses
+    too; this check does not ask for the pipeline's start and end, so any path in the workspace replays)."""
+    from irl_course.robot.meat_hook_demos import check_steps
+
     if isinstance(paths, np.ndarray) and paths.ndim == 2:
         paths = [paths]
     out = []
@@ -912,16 +917,7 @@ def check_paths(paths, *, workspace: Workspace = WORKSPACE) -> list[np.ndarray]:
         if big > _MAX_COORDINATE:
             raise ValueError(f"demonstration {i}: a coordinate of {big:.4g} is more than {_MAX_COORDINATE:g} m from "
                              "the robot base: are the points in millimetres? The env expects metres")
-        steps = np.abs(np.diff(p, axis=0)).max(axis=1)
-        if np.median(steps) > 2 * STEP_SIZE:
-            raise ValueError(f"demonstration {i}: the median step is {np.median(steps):.4g} m along an axis, far more "
-                             f"than the {STEP_SIZE} m of one action: wrong units (the env expects metres), or not "
-                             f"resampled to {STEP_SIZE} m steps (trajectory_metrics.resample_by_arclength)?")
-        if steps.max() > STEP_SIZE * (1 + 1e-6):
-            k = int(np.argmax(steps))
-            raise ValueError(f"demonstration {i}: step {k} moves {steps[k]:.4g} m along an axis, more than one "
-                             f"action's {STEP_SIZE} m: not resampled to {STEP_SIZE} m steps "
-                             "(trajectory_metrics.resample_by_arclength)?")
+        check_steps(p, i, STEP_SIZE)         # the one step rule, shared with validate_demonstrations
         outside = np.linalg.norm(p - workspace.project(p), axis=1)
         if outside.max() > _FRAME_SLACK:
             k = int(np.argmax(outside))
