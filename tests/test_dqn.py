@@ -171,7 +171,7 @@ def test_batched_greedy_evaluation_matches_episode_by_episode_evaluation():
 @pytest.mark.learning
 def test_quick_dqn_learns_cartpole(capsys):
     """A real threshold: random play scores about 22; after 12k steps the greedy policy must average >= 100
-    in at least 2 of up to 4 seeds.
+    in at least 2 of up to 5 seeds (measured: 14 of 16 single runs, the others ended at 40 and 70).
 
     This runs ``demo_step`` (12k steps of ``QUICK_CARTPOLE``, 10 greedy episodes), so it also checks the
     demo's output. At this budget DQN's *final* policy is seed- and CPU-sensitive (seeds 0, 1, 2 ended at
@@ -187,5 +187,5 @@ def test_quick_dqn_learns_cartpole(capsys):
         assert "DQN (double, Polyak target) on CartPole-v1: 12000 env steps" in out
         assert f"greedy return over 10 episodes: {mean:.1f}" in out, out
         return mean
-    k_of_n((greedy_mean(s) for s in seeds(0, 1, 2, 3)), lambda m: m >= 100, 2, "DQN greedy mean return")
+    k_of_n((greedy_mean(s) for s in seeds(0, 1, 2, 3, 4)), lambda m: m >= 100, 2, "DQN greedy mean return")
     assert any(Path(os.environ["IRL_COURSE_OUTPUTS"]).rglob("ch03_dqn_cartpole*"))

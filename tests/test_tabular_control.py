@@ -53,7 +53,8 @@ def test_sarsa_greedy_path_keeps_away_from_the_cliff():
 @pytest.mark.learning
 @pytest.mark.numpy_only
 def test_frozenlake_q_learning_with_decaying_epsilon_is_near_optimal():
-    """5,000 episodes with epsilon decaying to 0.01: the greedy policy is worth >= 95% of V* in 2 of 3 seeds."""
+    """5,000 episodes with epsilon decaying to 0.01: the greedy policy is worth >= 95% of V* in 2 of up to 4 seeds
+    (measured: 14 of 15 single runs; the other reached 61 %)."""
     mdp = FiniteMDP.from_gymnasium("FrozenLake-v1", gamma=0.99)
     V_star, _ = value_iteration(mdp)
 
@@ -61,7 +62,7 @@ def test_frozenlake_q_learning_with_decaying_epsilon_is_near_optimal():
         res = q_learning("FrozenLake-v1", episodes=5000, alpha=0.1, gamma=0.99,
                          epsilon=linear_decay(1.0, 0.01, 4000), seed=s)
         return policy_evaluation(mdp, res.greedy_policy())[0] / V_star[0]
-    k_of_n((value_ratio(s) for s in seeds(0, 1, 2)), lambda v: v >= 0.95, 2, "greedy value / optimal value")
+    k_of_n((value_ratio(s) for s in seeds(0, 1, 2, 3)), lambda v: v >= 0.95, 2, "greedy value / optimal value")
 
 
 @pytest.mark.learning
