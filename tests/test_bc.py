@@ -26,7 +26,9 @@ def test_shipped_experts_load_and_are_experts():
 
 @pytest.mark.learning
 def test_bc_cartpole_from_10_trajectories_reaches_90_percent_of_expert():
-    """Cloning 10 expert trajectories reaches 90% of the expert's return in at least 2 of 3 seeds."""
+    """Cloning 10 expert trajectories reaches 90% of the expert's return in at least 2 of 3 seeds.
+
+    Measured pass rate (seed offsets 0-10 under the base, generic, AVX2 and one-thread variants): 22 of 22 single runs."""
     expert = load_expert("cartpole")
     expert_return = expert.rewards.sum() / expert.n_episodes
 
@@ -41,7 +43,7 @@ def test_bc_cartpole_from_10_trajectories_reaches_90_percent_of_expert():
 def test_bc_pendulum_gaussian_nll_beats_random():
     """Gaussian BC on 10 Pendulum demonstrations beats -900 in 2 of 3 seeds: random play scores about -1200, the
     expert about -140, and BC at this budget typically -570 to -770 (a threshold of -600 failed 2 offsets of
-    the first 3 measured)."""
+    the first 3 measured). Measured pass rate (seed offsets 0-10 under the base, generic, AVX2 and one-thread variants): 25 of 25 single runs."""
     expert = load_expert("pendulum")
 
     def mean_return(s):

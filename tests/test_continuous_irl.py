@@ -150,7 +150,8 @@ def test_sac_on_the_projection_reward_swings_the_pendulum_up():
 
     Swing-up is all or nothing at this budget: a run either holds the pendulum (about -150 to -250) or never
     finds the swing (about -1200); which one a seed gets changes with the CPU. So three seeds train and at
-    least one must swing up (training stops at the first that does)."""
+    least one must swing up (training stops at the first that does).
+    Measured pass rate (seed offsets 0-10 under the base, generic, AVX2 and one-thread variants): 11 of 12 single runs swing up, so 1 of 3 fails about 0.06 % of the time."""
     torch.set_num_threads(1)
     mu = lambda runs: state_action_feature_expectations(runs, cirl.pendulum_features, 0.99)   # noqa: E731
     mu_E = mu(load_expert("pendulum"))

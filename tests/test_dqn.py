@@ -171,7 +171,8 @@ def test_batched_greedy_evaluation_matches_episode_by_episode_evaluation():
 @pytest.mark.learning
 def test_quick_dqn_learns_cartpole(capsys):
     """A real threshold: random play scores about 22; after 12k steps the greedy policy must average >= 100
-    in at least 2 of up to 5 seeds (measured: 14 of 16 single runs, the others ended at 40 and 70).
+    in at least 2 of up to 5 seeds. Measured pass rate (seed offsets 0-10 under the base, generic, AVX2 and one-thread variants): 22 of 25 single runs
+    (the others ended at 40, 69 and 70), so 2 of 5 fails about 0.1 % of the time.
 
     This runs ``demo_step`` (12k steps of ``QUICK_CARTPOLE``, 10 greedy episodes), so it also checks the
     demo's output. At this budget DQN's *final* policy is seed- and CPU-sensitive (seeds 0, 1, 2 ended at

@@ -72,7 +72,8 @@ def test_discriminator_loss_and_input():
 def test_gail_improves_true_return_on_fixed_horizon_cartpole():
     """25k steps of GAIL from 10 expert trajectories: the policy's true return at least doubles from its
     random-ish start and reaches 40 in at least 2 of up to 4 runs (a short run: far from the expert's 500;
-    one seed went 16 -> 49.5 on the authors' machine, another 20 -> 225)."""
+    one seed went 16 -> 49.5 on the authors' machine, another 20 -> 225).
+    Measured pass rate (seed offsets 0-10 under the base, generic, AVX2 and one-thread variants): 22 of 24 single runs, so 2 of 4 fails about 0.2 % of the time."""
     expert = first_episodes(load_expert("cartpole"), 10)
 
     def run(s):

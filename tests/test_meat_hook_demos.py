@@ -84,7 +84,8 @@ def test_shipped_calibration_error_meets_target(shipped):
 @pytest.mark.numpy_only
 def test_calibration_error_target_holds_over_seeds():
     """Mean point-to-path error within 3 mm at chapter 09's default noise, 16 poses: 4 of 5 seeds (measured:
-    40 of 40 seeds, worst 2.69 mm; 12 poses missed on 2 of 40)."""
+    40 of 40 seeds, worst 2.69 mm; 12 poses missed on 2 of 40; over seed offsets 0-20, 84 of 85 single runs,
+    so 4 of 5 fails about 0.15 % of the time)."""
     errors = (mhd.run_pipeline(s).error()["mean_mm"] for s in seeds(1, 2, 3, 4, 5))
     k_of_n(errors, lambda e: e <= mhd.ERROR_TARGET_MM, 4, "mean error of the demonstrations (mm)")
 

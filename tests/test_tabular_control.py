@@ -28,7 +28,8 @@ def cliff_run(fn, seed):
 def test_cliffwalking_q_learning_is_optimal_and_sarsa_earns_more_online():
     """500 episodes, eight seeds: Q-learning's greedy path is the optimal 13-step one in at least 7, and Sarsa
     earns more than Q-learning online (last 100 episodes, epsilon = 0.1) in at least 6 (S&B Example 6.6).
-    Measured single runs: optimal 35 of 35, Sarsa ahead 35 of 36."""
+    Measured over seed offsets 0-20: optimal in 147 of 147 single runs, Sarsa ahead in 133 of 136 (6 of 8 then
+    fails about 0.06 % of the time)."""
     optimal, sarsa_wins = [], []
     for s in seeds(*range(8)):
         q_res, s_res = cliff_run(q_learning, s), cliff_run(sarsa, s)
@@ -43,7 +44,8 @@ def test_cliffwalking_q_learning_is_optimal_and_sarsa_earns_more_online():
 @pytest.mark.numpy_only
 def test_sarsa_greedy_path_keeps_away_from_the_cliff():
     """Sarsa's greedy path reaches the goal by a longer, safer route than the 13-step edge, in 2 of up to 6 seeds
-    (measured: safe in 34 of 43 single runs, p = 0.79, so 2 of 6 fails about 0.2 % of the time)."""
+    (measured over seed offsets 0-20 and a 30-seed scan: safe in 66 of 79 single runs, p = 0.84, so 2 of 6 fails
+    about 0.1 % of the time)."""
     def safe(s):
         ep = rollout("CliffWalking-v1", cliff_run(sarsa, s).greedy_policy(), max_steps=100)
         return ep.terminated and ep.length > 13 and ep.total_reward > -100
@@ -54,7 +56,7 @@ def test_sarsa_greedy_path_keeps_away_from_the_cliff():
 @pytest.mark.numpy_only
 def test_frozenlake_q_learning_with_decaying_epsilon_is_near_optimal():
     """5,000 episodes with epsilon decaying to 0.01: the greedy policy is worth >= 95% of V* in 2 of up to 4 seeds
-    (measured: 14 of 15 single runs; the other reached 61 %)."""
+    (measured over seed offsets 0-20: 42 of 44 single runs; one reached 61 %; 2 of 4 fails about 0.05 %)."""
     mdp = FiniteMDP.from_gymnasium("FrozenLake-v1", gamma=0.99)
     V_star, _ = value_iteration(mdp)
 
@@ -69,15 +71,16 @@ def test_frozenlake_q_learning_with_decaying_epsilon_is_near_optimal():
 @pytest.mark.numpy_only
 def test_monte_carlo_control_learns_cliffwalking_safely():
     """MC control (300 episodes, epsilon = 0.1): returns improve in every run, and the greedy policy reaches the
-    goal in at least 1 of up to 6 seeds. Measured: returns improved in 20 of 20 single runs, but the greedy
-    policy reached the goal in only 19 of 33 (p = 0.58; 13 of 20 at 300 episodes, 14 of 20 at 600): where an
-    epsilon-soft policy rarely went, the greedy one can loop. 1 of 6 then fails about 0.5 % of the time."""
+    goal in at least 1 of up to 7 seeds. Measured (seed offsets 0-20 and a 10-seed scan): returns improved in
+    every run, but the greedy policy reached the goal in only 37 of 67 single runs (p = 0.55; 13 of 20 at 300
+    episodes, 14 of 20 at 600): where an epsilon-soft policy rarely went, the greedy one can loop. 1 of 7 then
+    fails about 0.4 % of the time."""
     def reaches_goal(s):
         res = monte_carlo_control("CliffWalking-v1", episodes=300, gamma=1.0, epsilon=0.1, seed=s,
                                   max_episode_steps=500)
         assert res.episode_returns[-50:].mean() > res.episode_returns[:50].mean(), f"seed {s}: no improvement"
         return rollout("CliffWalking-v1", res.greedy_policy(), max_steps=200).terminated
-    k_of_n((reaches_goal(s) for s in seeds(*range(6))), bool, 1, "MC control's greedy policy reaches the goal")
+    k_of_n((reaches_goal(s) for s in seeds(*range(7))), bool, 1, "MC control's greedy policy reaches the goal")
 
 
 def test_mc_prediction_matches_the_model():

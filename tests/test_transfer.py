@@ -57,7 +57,8 @@ def test_pretrained_policy_transfers_to_pybullet(ur5):
     (which ends about 1 m from the goal): in at least 2 of up to 5 runs the TCP-trained actor ends within 0.6 of the
     untrained one's distance, with a return at least 4/3 times better. (Single runs end at 0.08 to 0.77 of the
     untrained distance, and 11 of 13 pass; one seed against 0.3 was a test of the CPU: 0.486 on an AVX2
-    machine, 0.2 here.)"""
+    machine, 0.2 here.) Measured pass rate (seed offsets 0-10 under the base, generic, AVX2 and one-thread variants): 23 of 26 single runs, so 2 of 5 fails
+    about 0.08 % of the time."""
     torch.manual_seed(1)
     low, high = box_bounds(ur5.action_space)
     fresh = DeterministicActor(ur5.observation_space.shape[0], low, high, (64, 64))
