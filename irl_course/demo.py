@@ -183,6 +183,11 @@ def run(seed: int = 0) -> None:
     import matplotlib
 
     matplotlib.use("Agg")  # the tour writes figures to files; it never opens windows
+    import torch
+
+    # Every network of the tour is tiny, and tiny networks run fastest on one thread, as dqn() already assumes.
+    # The tour is its own process, so this setting does not leak into anyone else's code.
+    torch.set_num_threads(1)
     start = time.perf_counter()
     for number, title, step in CHAPTERS:
         print(f"Chapter {number} - {title}")
