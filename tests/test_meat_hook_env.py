@@ -355,22 +355,10 @@ def discounted_returns(traj, gamma):
 
 
 def random_episodes(env, n_episodes, seed):
-    """Random-action episodes as Trajectories, with the env's rewards and terminated flags."""
-    from irl_course.irl.demonstrations import Trajectories
+    """Random-action episodes as Trajectories, with the env's rewards and terminated flags (the package's own collect)."""
+    from irl_course.irl.demonstrations import collect
 
-    rng = np.random.default_rng(seed)
-    obs_all, act_all, rew_all, term_all = [], [], [], []
-    for i in range(n_episodes):
-        obs, _ = env.reset(seed=seed + i)
-        o, a, r = [obs], [], []
-        while True:
-            act = rng.uniform(-0.02, 0.02, 3).astype(np.float32)
-            obs, rew, term, trunc, _ = env.step(act)
-            o.append(obs), a.append(act), r.append(rew)
-            if term or trunc:
-                break
-        obs_all.append(np.stack(o)), act_all.append(np.stack(a)), rew_all.append(r), term_all.append(term)
-    return Trajectories.from_episodes(obs_all, act_all, rew_all, term_all)
+    return collect(env, None, episodes=n_episodes, seed=seed)
 
 
 @pytest.mark.parametrize("n", (2, 4))
