@@ -6,6 +6,8 @@
     python -m irl_course rlc plot FILE -o fig.png     a colour-coded overview figure
     python -m irl_course rlc template                 print a JSON template to fill in
     python -m irl_course calibrate POSES.csv TRACKER.csv [-o out.json]   hand-eye calibration (chapter 09)
+    python -m irl_course sweep SPEC --out results.jsonl [--backend B] [--address A] [--workers N]   seed x setting sweeps
+    python -m irl_course sweep-table results.jsonl --by method --metric success   mean, 95% bootstrap CI, IQM
 
 FILE is a JSON file of use cases or the word ``thesis`` (the 15 use cases of thesis chapter 4).
 """
@@ -29,6 +31,10 @@ def main(argv: list[str] | None = None) -> int:
         from irl_course.robot import calibrate_cli
 
         return calibrate_cli.main(argv[1:])
+    if argv[:1] in (["sweep"], ["sweep-table"]):  # irl_course.sweep parses the rest, --help included
+        from irl_course import sweep
+
+        return sweep.main(argv)
     parser = argparse.ArgumentParser(prog="python -m irl_course", description="irl_course command line")
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="run one quick, real result from every chapter and save figures under outputs/")
@@ -55,6 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     calibrate = sub.add_parser("calibrate", add_help=False,
                                help="hand-eye calibration from POSES.csv and TRACKER.csv (chapter 09; see calibrate --help)")
     calibrate.add_argument("arguments", nargs=argparse.REMAINDER)
+    sub.add_parser("sweep", add_help=False, help="run a grid of trials (settings x seeds), resumable (see sweep --help)")
 
     args = parser.parse_args(argv)
     if args.command == "demo":
