@@ -330,7 +330,12 @@ def _cores() -> int:
 
 
 def _ray_importable() -> bool:
-    return importlib.util.find_spec("ray") is not None
+    if sys.modules.get("ray") is not None:
+        return True
+    try:
+        return importlib.util.find_spec("ray") is not None
+    except (ImportError, ValueError):
+        return False
 
 
 def _choose_backend(backend: str, address: str | None, workers: int) -> str:

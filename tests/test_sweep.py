@@ -2,6 +2,8 @@
 
 import json
 import os
+import sys
+import types
 
 import numpy as np
 import pytest
@@ -181,6 +183,65 @@ def test_the_ray_backend_gives_the_records_the_serial_backend_gives(tmp_path):
     on_ray = sw.sweep(spec, out=tmp_path / "ray.jsonl", backend="ray", workers=2, progress=False)
     assert [{k: r[k] for k in SAME} for r in on_ray] == [{k: r[k] for k in SAME} for r in serial]
     assert all(r["versions"].get("ray") for r in on_ray)
+
+
+class _FakeRef:
+    """An object ref: hashable, resolved (run) on get."""
+
+    def __init__(self, function, task):
+        self.run = lambda: function(task)
+
+
+class _FakeRay(types.ModuleType):
+    """Just enough of Ray's core API (init, remote, wait, get) to run the Ray backend's logic in-process."""
+
+    __version__ = "0.0-fake"
+
+    def __init__(self):
+        super().__init__("ray")
+        self.inits, self.options, self.up = [], [], False
+
+    def is_initialized(self):
+        return self.up
+
+    def init(self, **kwargs):
+        self.inits.append(kwargs)
+        self.up = True
+
+    def shutdown(self):
+        self.up = False
+
+    def remote(self, **options):
+        self.options.append(options)
+        return lambda function: types.SimpleNamespace(remote=lambda task: _FakeRef(function, task))
+
+    def wait(self, refs, num_returns=1):
+        return refs[:num_returns], refs[num_returns:]
+
+    def get(self, ref):
+        return ref.run()
+
+    def cancel(self, ref, force=False):
+        pass
+
+
+def test_the_ray_backend_logic_on_a_stand_in_for_ray(tmp_path, monkeypatch):
+    fake = _FakeRay()
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    spec = {"seeds": [0, 1], "grids": [{"target": "sweep_targets:quadratic", "settings": {"x": [1, 2]}},
+                                       {"target": "sweep_targets:fails_once", "settings": {"marker_dir": str(tmp_path)}},
+                                       {"target": "sweep_targets:always_fails"}]}
+    serial = sw.sweep(spec, out=tmp_path / "serial.jsonl", backend="serial", progress=False)
+    for marker in tmp_path.glob("seed*"):
+        marker.unlink()
+    on_ray = sw.sweep(spec, out=tmp_path / "ray.jsonl", address="ray://head:10001", progress=False)
+    assert fake.inits == [{"address": "ray://head:10001", "log_to_driver": False}] and not fake.up
+    assert fake.options == [{"num_cpus": 1, "max_retries": 0}]  # a crashed task is our failed attempt, not Ray's retry
+    assert [r["backend"] for r in on_ray] == ["ray"] * len(on_ray)
+    assert [{k: r[k] for k in SAME} for r in on_ray] == [{k: r[k] for k in SAME} for r in serial]
+    assert {r["versions"]["ray"] for r in on_ray} == {"0.0-fake"}
+    sw.sweep({**spec, "seeds": [2]}, out=tmp_path / "ray.jsonl", backend="ray", workers=2, progress=False)
+    assert fake.inits[-1] == {"num_cpus": 2, "include_dashboard": False, "log_to_driver": False}
 
 
 # ---------------------------------------------------------------------------------------------- aggregate
