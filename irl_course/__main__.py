@@ -75,10 +75,15 @@ def main(argv: list[str] | None = None) -> int:
 def _rlc(args) -> int:
     from irl_course.robot import rlc
 
+    for stream in (sys.stdout, sys.stderr):  # a terminal that cannot show a character gets an escape, not a crash
+        if hasattr(stream, "reconfigure"):
+            stream.reconfigure(errors="backslashreplace")
     if args.rlc_command == "template":
         sys.stdout.write(rlc.template_text())
         return 0
     try:
+        if args.rlc_command == "plot":
+            _check_figure_path(args.output, args.file)
         cases = rlc.load_use_cases(args.file)
     except rlc.RLCError as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -97,7 +102,8 @@ def _rlc(args) -> int:
               + (" Not achievable: " + "; ".join(f"{c.name} ({', '.join(c.blockers)} = 5)" for c in blocked) if blocked else ""))
     elif args.rlc_command == "rank":
         ranked = rlc.rank(cases, include_not_achievable=args.all)
-        left_out = [c for c in cases if c not in ranked]
+        kept = {id(c) for c in ranked}                     # by identity: `c not in ranked` is quadratic
+        left_out = [c for c in cases if id(c) not in kept]
         if ranked:
             print(rlc.format_table(ranked, colour=colour, ranked=True))
         else:
@@ -116,14 +122,39 @@ def _rlc(args) -> int:
         plotting.use_style()
         shown = rlc.rank(cases, include_not_achievable=True) if args.ranked else cases
         fig = rlc.plot_overview(shown, title=f"RLC overview of {args.file}")
+        from pathlib import Path
+
+        from irl_course.utils.atomic import atomic_write
+
         try:
-            fig.savefig(args.output)
+            with atomic_write(args.output) as f:       # an interrupted save keeps the old figure
+                fig.savefig(f, format=Path(args.output).suffix[1:].lower())
         except OSError as exc:
-            print(f"error: cannot save {args.output}: {exc}", file=sys.stderr)
+            print(f"error: cannot save {args.output}: {exc.strerror or exc}", file=sys.stderr)
             return 2
         plt.close(fig)
         print(f"saved {args.output} ({len(shown)} use case(s))")
     return 0
+
+
+def _check_figure_path(output: str, source: str) -> None:
+    """Refuse, before any work, a figure path without a known extension, in a missing folder, or = the input."""
+    from pathlib import Path
+
+    from irl_course.robot.rlc import RLCError
+    from irl_course.utils.atomic import check_not_an_input
+
+    path = Path(output)
+    formats = ("png", "pdf", "svg", "jpg", "jpeg", "eps", "ps", "tif", "tiff", "webp")
+    if path.suffix[1:].lower() not in formats:
+        raise RLCError(f"-o {output}: give a file name ending in one of {', '.join('.' + f for f in formats)} "
+                       "(the extension picks the format)")
+    if not path.parent.is_dir():
+        raise RLCError(f"-o {output}: the folder {str(path.parent)!r} does not exist")
+    try:
+        check_not_an_input(path, None if source == "thesis" else source)
+    except ValueError as exc:
+        raise RLCError(f"-o {output}: {exc}") from None
 
 
 if __name__ == "__main__":

@@ -69,6 +69,12 @@ DEFAULT_ROTATION_NOISE_DEG = 0.2
 # ``max_angle_mismatch_deg``: a CalibrationError.
 WARN_NOISE_FACTOR = 6.0
 REFUSE_NOISE_FACTOR = 10.0
+# Residual limits of :func:`check_residuals` (rms over the poses of the predicted against the measured tracker
+# pose). Valid simulated sessions (360: 4, 8 and 16 poses, VIVE noise 1.5 mm / 0.2 deg and 5 mm / 1 deg, with and
+# without occlusions) stayed below 5.2 deg and 37 mm; quaternions stored x, y, z, w or inverted tracker poses
+# gave 16-22 deg and 250-480 mm (6 and 12 poses).
+DEFAULT_MAX_RESIDUAL_DEG = 8.0
+DEFAULT_MAX_RESIDUAL_MM = 100.0
 
 
 # -- validation ---------------------------------------------------------------------------------
@@ -212,7 +218,9 @@ def tsai_lenz_rotation(A, B) -> np.ndarray:
     P_A = 2 * se3.matrix_to_quat(se3.rotation(A))[:, 1:]
     P_B = 2 * se3.matrix_to_quat(se3.rotation(B))[:, 1:]
     C = np.concatenate([-(P_B - P_A)[:, :, None], se3.skew(P_A + P_B)], axis=2).reshape(-1, 4)   # Eq. 6.6 x w
-    q = np.linalg.svd(C)[2][-1]                                  # X's quaternion (w, v), up to sign
+    # X's quaternion (w, v), up to sign. full_matrices=False: the full U would be (3P x 3P) for P pairs, i.e.
+    # 135 GiB at 300 poses (P = 44,850); the thin one is (3P x 4) and gives the same right singular vectors.
+    q = np.linalg.svd(C, full_matrices=False)[2][-1]
     # Eq. 6.7 gives P_X = 2 v; Tsai-Lenz' R(P_X) above, with sqrt(4 - |P_X|^2) = 2 w, is the quaternion's
     # rotation matrix, which is the form used here (it keeps full precision near 180 deg).
     return se3.quat_to_matrix(q)
@@ -324,6 +332,27 @@ def residuals(T_base_tool, T_world_tracker, X, T_world_base, *, pairs: str = "al
     pair_t, pair_r = se3.pose_errors(A @ X, X @ B)
     pose_t, pose_r = se3.pose_errors(predict_tracker(T_base_tool, X, T_world_base), T_world_tracker)
     return Residuals(np.degrees(pair_r), 1e3 * pair_t, np.degrees(pose_r), 1e3 * pose_t)
+
+
+def check_residuals(res: Residuals, *, max_rotation_deg: float = DEFAULT_MAX_RESIDUAL_DEG,
+                    max_translation_mm: float = DEFAULT_MAX_RESIDUAL_MM) -> None:
+    """Raise :class:`CalibrationError` when the calibration does not explain its own data: the rms tracker pose
+    residual above ``max_rotation_deg`` or ``max_translation_mm``.
+
+    The angle check of :func:`check_motions` cannot catch a log whose quaternions are stored in another
+    component order, or whose poses are inverted, because both keep the rotation angle of every motion; the
+    residuals do. What no check can see: POSES and TRACKER swapped gives a consistent calibration of the
+    inverse problem (X and T_world_base of the swapped frames), with small residuals.
+    """
+    s = res.summary()
+    rot, trans = s["pose_rotation_deg_rms"], s["pose_translation_mm_rms"]
+    if rot > max_rotation_deg or trans > max_translation_mm:
+        raise CalibrationError(
+            f"the calibration does not explain its own data: tracker pose residual {rot:.1f} deg / {trans:.0f} mm rms "
+            f"(limits {max_rotation_deg:g} deg / {max_translation_mm:g} mm). Likely causes: quaternion components in "
+            "another order than qw,qx,qy,qz (e.g. x, y, z, w); tracker poses inverted (tracker <- world instead of "
+            "world <- tracker); rows of the two files not recorded at the same poses; positions in other units. "
+            "If the data are right but noisy, raise the limits")
 
 
 @dataclass

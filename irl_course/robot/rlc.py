@@ -36,9 +36,11 @@ with the package (:func:`thesis_use_cases`) next to a template for your own
 
 from __future__ import annotations
 
+import collections
 import json
 import math
 import numbers
+import unicodedata
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -80,7 +82,8 @@ def rlc_score(scores, weights) -> float:
     for i, (xi, wi) in enumerate(zip(x, w)):
         _check_score(f"scores[{i}]", xi)
         _check_weight(f"weights[{i}]", wi)
-    _check_weight_sum(w.sum(), "weights")
+    _check_weight_sum(w.max(), "weights")   # weights are >= 0: some weight > 0 <=> sum > 0, without overflow
+    w = w / w.max()            # S is scale-free; scaling first keeps sum(w) finite for weights near 1e308
     return float(w @ x / w.sum())
 
 
@@ -131,6 +134,8 @@ class UseCase:
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name.strip():
             raise RLCError(f"a use case needs a non-empty name (a string), got {self.name!r}")
+        if any(unicodedata.category(ch) in ("Cc", "Cf") for ch in self.name):  # would reach the terminal as-is
+            raise RLCError(f"use case name {self.name!r} contains control characters (escapes, tabs, newlines)")
         who = f"use case {self.name!r}"
         scores = _variable_map(who, "scores", self.scores)
         weights = _variable_map(who, "weights", self.weights)
@@ -157,8 +162,9 @@ class UseCase:
 
     @property
     def score(self) -> float:
-        """S = w . x / sum(w) (Eq. 4.2)."""
-        return float(self.w @ self.x / self.w.sum())
+        """S = w . x / sum(w) (Eq. 4.2), with w scaled by its largest entry first (the same S, no overflow)."""
+        w = self.w / self.w.max()
+        return float(w @ self.x / w.sum())
 
     @property
     def level(self) -> int:
@@ -211,6 +217,9 @@ def _variable_map(who: str, what: str, mapping) -> Mapping:
 
 def _check_score(where: str, value) -> None:
     ok_type = isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+    if ok_type and isinstance(value, numbers.Integral) and not 1 <= value <= 5:  # before float(): 10**400 overflows
+        shown = repr(value) if abs(value) < 10**20 else f"an integer of {len(str(abs(value)))} digits"
+        raise RLCError(f"{where} must be an integer from 1 to 5, got {shown} (out of range)")
     if ok_type and isinstance(value, float | np.floating) and math.isnan(value):
         raise RLCError(f"{where} is NaN; a score must be an integer from 1 to 5")
     if not ok_type or not float(value).is_integer():
@@ -259,10 +268,13 @@ def use_case_from_dict(data, *, where: str | None = None) -> UseCase:
 
 def parse_use_cases(text: str, *, source: str = "<string>") -> list[UseCase]:
     """Use cases from JSON text: one use case object, a list of them, or ``{"use_cases": [...]}``."""
+    text = text.removeprefix("\ufeff")   # a UTF-8 byte-order mark, as Excel and Notepad write it
     try:
         data = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicate_keys)
     except json.JSONDecodeError as exc:
         raise RLCError(f"{source}: invalid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}") from None
+    except RecursionError:
+        raise RLCError(f"{source}: the JSON is nested too deeply to be an RLC file") from None
     except ValueError as exc:  # NaN / Infinity, which json accepts by default
         raise RLCError(f"{source}: {exc}") from None
     if isinstance(data, dict) and "use_cases" in data:
@@ -280,16 +292,15 @@ def parse_use_cases(text: str, *, source: str = "<string>") -> list[UseCase]:
         name = item.get("name") if isinstance(item, dict) else None
         label = f"{source}: use case #{index}" + (f" ({name!r})" if isinstance(name, str) else "")
         cases.append(use_case_from_dict(item, where=label))
-    names = [c.name for c in cases]
-    dupes = sorted({n for n in names if names.count(n) > 1})
+    counts = collections.Counter(c.name for c in cases)          # linear: 20,000 use cases in well under a second
+    dupes = sorted(n for n, k in counts.items() if k > 1)
     if dupes:
         raise RLCError(f"{source}: use case names must be unique; repeated: {', '.join(map(repr, dupes))}")
     return cases
 
 
 def _no_duplicate_keys(pairs: list[tuple[str, object]]) -> dict:
-    keys = [k for k, _ in pairs]
-    repeated = sorted({k for k in keys if keys.count(k) > 1})
+    repeated = sorted(k for k, n in collections.Counter(k for k, _ in pairs).items() if n > 1)
     if repeated:  # json would silently keep the last one
         raise ValueError(f"the key(s) {', '.join(map(repr, repeated))} appear twice in one object")
     return dict(pairs)
@@ -302,12 +313,17 @@ def _reject_constant(name: str):
 def load_use_cases(path) -> list[UseCase]:
     """Use cases from a JSON file; ``"thesis"`` means the 15 use cases shipped with the package."""
     if str(path) == "thesis":
+        if Path("thesis").exists():
+            raise RLCError("'thesis' names both the built-in use cases and a file in this folder; "
+                           "write ./thesis for the file")
         return thesis_use_cases()
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_bytes().decode("utf-8-sig")
     except OSError as exc:
         raise RLCError(f"{path}: cannot read the file ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise RLCError(f"{path}: not a UTF-8 text file (byte {exc.start}); an RLC file is JSON text") from None
     return parse_use_cases(text, source=str(path))
 
 

@@ -47,6 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from irl_course.robot import se3
+from irl_course.utils.atomic import atomic_write
 
 # The nominal task in the robot base frame, metres (thesis §6.3, Fig. 6.7): table edge -> hook.
 EXPERT_START = np.array([0.0313, 0.7865, 0.0830])
@@ -307,15 +308,22 @@ class TrackerLog:
         return se3.translation(self.poses)
 
 
-def write_tracker_csv(path, timestamps, poses) -> Path:
-    """Write poses (m, 4, 4) with their timestamps (m,) as ``timestamp,x,y,z,qw,qx,qy,qz`` rows."""
+def write_tracker_csv(path, timestamps, poses, *, max_abs_position_m: float = 10.0) -> Path:
+    """Write poses (m, 4, 4) with their timestamps (m,) as ``timestamp,x,y,z,qw,qx,qy,qz`` rows, atomically
+    (an interrupted write keeps the old file). Refuses what :func:`read_tracker_csv` would refuse."""
     poses = se3.check_transforms(np.asarray(poses, dtype=float).reshape(-1, 4, 4), name="poses")
     timestamps = np.asarray(timestamps, dtype=float).reshape(-1)
     if timestamps.shape[0] != poses.shape[0]:
         raise TrackerLogError(f"{timestamps.shape[0]} timestamps for {poses.shape[0]} poses")
+    # refuse what read_tracker_csv would refuse, so that every written log can be read back
+    if not np.all(np.isfinite(timestamps)) or np.any(np.diff(timestamps) <= 0):
+        raise TrackerLogError("timestamps must be finite and strictly increasing")
     xyz, q = se3.pose_to_xyz_quat(poses)
+    if np.abs(xyz).max(initial=0.0) > max_abs_position_m:
+        raise TrackerLogError(f"a position is more than {max_abs_position_m:g} m from the origin; positions must be "
+                              "in metres (read_tracker_csv would refuse this log)")
     path = Path(path)
-    with path.open("w", newline="") as f:
+    with atomic_write(path, "w", newline="", encoding="utf-8") as f:
         w = csv.writer(f)
         w.writerow(CSV_COLUMNS)
         for ti, p, qi in zip(timestamps, xyz, q):
@@ -334,8 +342,14 @@ def read_tracker_csv(path, *, max_abs_position_m: float = 10.0, quat_tol: float 
     path = Path(path)
     if not path.is_file():
         raise TrackerLogError(f"{path}: no such file")
-    with path.open(newline="") as f:
-        rows = list(csv.reader(f))
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as f:   # -sig: a UTF-8 BOM (as Excel writes) is dropped
+            rows = list(csv.reader(f))
+    except UnicodeDecodeError as exc:
+        raise TrackerLogError(f"{path}: not a UTF-8 text file (byte {exc.start}); expected a CSV log with the "
+                              f"header {','.join(CSV_COLUMNS)}") from None
+    except csv.Error as exc:
+        raise TrackerLogError(f"{path}: not a readable CSV file ({exc})") from None
     if not rows:
         raise TrackerLogError(f"{path}: the file is empty; expected a header {','.join(CSV_COLUMNS)}")
     header = tuple(c.strip().lower() for c in rows[0])
