@@ -1,0 +1,348 @@
+"""Chapter 11's experiments: learning the meat-hook task from the expert, every result measured.
+
+The thesis (§8.2-8.3, Figs. 8.10-8.16) trained DDPG on a hand-made reward and on rewards found by LP IRL
+and apprenticeship learning, and judged the trajectories by eye. Here each experiment is one function of a
+viapoint set N (2, 4 or 100, thesis §8.2) and a seed, and returns numbers measured the same way for every
+method (:func:`evaluate_paths`): on 20 start states the env draws and the demonstrations never used
+(:func:`evaluation_starts`),
+
+* ``success_rate`` - the env's from-above success test at the hook;
+* ``frechet`` / ``dtw`` - distance to the nearest demonstration, next to the human spread (how far two
+  demonstrations are from each other);
+* ``final_distance`` to the hook tip, ``path_length``, ``jerk``, ``steps``;
+* what training cost: ``train_env_steps`` (model steps for the planner) and ``train_seconds``.
+
+The methods (:data:`METHODS`):
+
+* ``rl_planner`` - the thesis's hand-made reward -(d_g + sum d_v), optimised by the trajectory optimiser of
+  :mod:`~irl_course.robot.path_planner` (what an *optimal* agent does under that reward);
+* ``rl_ddpg`` - the same reward, solved by DDPG with the thesis's small networks (§8.2) or a larger one;
+* ``lp_irl`` - sampled LP IRL (thesis Algorithm 4) with the planner in the loop;
+* ``projection`` / ``max_margin`` - apprenticeship learning (Algorithm 5), planner in the loop;
+* ``bc`` - behaviour cloning, the floor every imitation method must beat;
+* ``promp`` - a probabilistic movement primitive (:mod:`~irl_course.robot.movement_primitives`), the
+  classical learning-from-demonstration answer.
+
+The expert's feature expectations mu_E (Eq. 3.29 in the env's convention,
+:func:`~irl_course.robot.envs.meat_hook.meat_hook_feature_expectations`) come from one of three sources
+(``mu_source``): ``"demos"`` - the average of the 10 demonstrations' own mu (the estimator of Eq. 3.29);
+``"time_average"`` - mu of the thesis's "expected trajectory", the demonstrations averaged step by step,
+which passes below the hook-top viapoint (Fig. 8.14); ``"dtw"`` - mu of the average after dynamic time
+warping (chapter 11 part 1). The policies of the IRL loop are measured from the demonstrations' starts
+(:func:`training_starts`) so that their mu and mu_E are comparable.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Callable, Sequence
+
+import numpy as np
+
+from irl_course.robot import trajectory_metrics as tm
+from irl_course.robot.envs.meat_hook import (MeatHookTask, TCPMeatHookEnv, baseline_weights,
+                                             demonstrations_to_trajectories, expert_paths,
+                                             meat_hook_feature_expectations)
+from irl_course.robot.path_planner import Plan, plan_paths
+
+GAMMA = 0.99                    # thesis §8.2
+EVAL_SEEDS_FROM = 10_000        # evaluation start i of seed s: env.reset(seed=10_000 + 1000 s + i)
+N_EVAL = 20
+VIAPOINT_SETS = (2, 4, 100)
+METHODS = ("rl_planner", "rl_ddpg", "lp_irl", "projection", "max_margin", "bc", "promp")
+MU_SOURCES = ("demos", "time_average", "dtw")
+
+
+# -- starts, expert feature expectations -------------------------------------------------------------------
+def evaluation_starts(seed: int = 0, n: int = N_EVAL, viapoints=2) -> np.ndarray:
+    """``n`` unseen starts (n, 3): what ``TCPMeatHookEnv.reset(seed=10_000 + 1000 seed + i)`` draws from the
+    human start spread (the same starts the ProMP baseline is measured on)."""
+    env = TCPMeatHookEnv(viapoints=viapoints)
+    out = []
+    for i in range(int(n)):
+        env.reset(seed=EVAL_SEEDS_FROM + 1000 * int(seed) + i)
+        out.append(env.tcp.copy())
+    return np.stack(out)
+
+
+def training_starts() -> np.ndarray:
+    """The 10 demonstrations' first points (10, 3): where the IRL loop measures its policies' mu."""
+    return np.stack([p[0] for p in expert_paths()])
+
+
+def expert_feature_expectations(viapoints=2, *, gamma: float = GAMMA, source: str = "demos") -> np.ndarray:
+    """mu_E (N + 1,) of the expert for one of :data:`MU_SOURCES` (module docstring)."""
+    demos = expert_paths()
+    if source == "demos":
+        paths = demos
+    elif source in ("time_average", "dtw"):
+        align = None if source == "time_average" else "dtw"
+        avg = tm.average_trajectory(demos, align=align, n_points=tm.THESIS_HORIZON)
+        paths = [tm.resample_by_arclength(avg, 0.02)]       # one path of 0.02 m steps, as the demos are
+    else:
+        raise ValueError(f"source must be one of {MU_SOURCES}, got {source!r}")
+    n = len(MeatHookTask(viapoints).viapoints)
+    return meat_hook_feature_expectations(demonstrations_to_trajectories(paths, viapoints), n, gamma)
+
+
+# -- the planner as an IRL solver --------------------------------------------------------------------------
+def planner_solver(viapoints=2, starts=None, *, gamma: float = GAMMA, seed: int = 0,
+                   **plan_kwargs) -> Callable[[np.ndarray], Plan]:
+    """``solver(w) -> Plan`` for the IRL loops: the trajectory optimiser's paths from ``starts`` (default:
+    :func:`training_starts`) under the reward w . phi; every call draws fresh CEM samples."""
+    task = MeatHookTask(viapoints)
+    starts = training_starts() if starts is None else np.asarray(starts, dtype=float)
+    calls = [0]
+
+    def solver(w):
+        calls[0] += 1
+        return plan_paths(task, starts, np.asarray(w, dtype=float), gamma=gamma, seed=seed + 7919 * calls[0],
+                          **plan_kwargs)
+    return solver
+
+
+def plan_feature_expectations(plan: Plan) -> np.ndarray:
+    """mu of a plan: the mean over its starts of sum_t gamma^t phi(s_{t+1}) (the env's convention)."""
+    return plan.mu.mean(axis=0)
+
+
+# -- measuring a result ------------------------------------------------------------------------------------
+def rollout_policy(policy: Callable, starts, viapoints=2) -> tuple[list[np.ndarray], np.ndarray]:
+    """Run an ``obs -> action`` policy in ``TCPMeatHookEnv`` from each start; the paths P_0 .. P_end and
+    the success flags. A policy with a ``reset()`` method has it called before every episode."""
+    env = TCPMeatHookEnv(viapoints=viapoints)
+    paths, success = [], []
+    for start in np.asarray(starts, dtype=float):
+        obs, info = env.reset(options={"start": start})
+        if hasattr(policy, "reset"):
+            policy.reset()
+        path, done, trunc = [env.tcp.copy()], False, False
+        while not (done or trunc):
+            obs, _, done, trunc, info = env.step(np.asarray(policy(obs), dtype=np.float32).reshape(3))
+            path.append(env.tcp.copy())
+        paths.append(np.stack(path))
+        success.append(bool(info["is_success"]))
+    return paths, np.array(success)
+
+
+def human_reference() -> dict:
+    """The demonstrations measured against each other: median pairwise Fréchet / DTW, a demonstration's
+    Fréchet distance to its nearest other one (mean), and their jerk."""
+    demos = expert_paths()
+    pairs = np.triu_indices(len(demos), k=1)
+    fr = tm.human_spread(demos, "frechet")
+    return {"human_spread_frechet": float(np.median(fr.matrix[pairs])),
+            "human_nearest_frechet": float(fr.nearest.mean()),
+            "human_spread_dtw": float(np.median(tm.human_spread(demos, "dtw").matrix[pairs])),
+            "human_jerk": float(np.mean([tm.mean_squared_jerk(d, 1.0) for d in demos]))}
+
+
+def evaluate_paths(paths: Sequence[np.ndarray], success, *, goal=None) -> dict:
+    """The chapter's measures of a set of paths (each P_0 .. P_end, metres): means over the paths, and the
+    per-path values under ``"episodes"``."""
+    demos = expert_paths()
+    goal = MeatHookTask(2).goal if goal is None else np.asarray(goal, dtype=float)
+    rows = {"success": [bool(s) for s in success],
+            "frechet": [tm.nearest_demo(p, demos, "frechet").distance for p in paths],
+            "dtw": [tm.nearest_demo(p, demos, "dtw").distance for p in paths],
+            "final_distance": [tm.final_distance(p, goal) for p in paths],
+            "path_length": [tm.path_length(p) for p in paths],
+            "jerk": [tm.mean_squared_jerk(p, 1.0) if len(p) >= 4 else float("nan") for p in paths],
+            "steps": [len(p) - 1 for p in paths]}
+    out = {"success_rate": float(np.mean(rows["success"]))}
+    out.update({k: float(np.mean(v)) for k, v in rows.items() if k != "success"})
+    out["episodes"] = {k: [float(x) for x in v] for k, v in rows.items()}
+    return out
+
+
+# -- the experiments ---------------------------------------------------------------------------------------
+def run_rl_planner(viapoints=2, seed: int = 0, *, n_eval: int = N_EVAL, weights=None, **plan_kwargs) -> dict:
+    """The hand-made reward (default: -(d_g + sum d_v), §8.2) optimised by the planner from the
+    evaluation starts: how an optimal agent behaves under it."""
+    task = MeatHookTask(viapoints)
+    w = baseline_weights(task.n) if weights is None else task.check_weights(weights)
+    t0 = time.perf_counter()
+    plan = plan_paths(task, evaluation_starts(seed, n_eval, viapoints), w, gamma=GAMMA, seed=seed, **plan_kwargs)
+    seconds = time.perf_counter() - t0
+    out = evaluate_paths([plan.path(i) for i in range(len(plan.returns))], plan.success, goal=task.goal)
+    out.update(weights=w.tolist(), train_seconds=seconds, train_env_steps=_model_steps(plan_kwargs, n_eval))
+    return out
+
+
+def _model_steps(plan_kwargs: dict, n_starts: int) -> int:
+    """Model steps one plan_paths call may take (population x iterations x T per start, an upper bound)."""
+    import inspect
+
+    defaults = {k: v.default for k, v in inspect.signature(plan_paths).parameters.items()
+                if v.default is not inspect.Parameter.empty}
+    kw = {**defaults, **plan_kwargs}
+    return int(kw["population"] * kw["iterations"] * 75 * n_starts)
+
+
+def run_irl(method: str = "lp_irl", viapoints=2, seed: int = 0, *, mu_source: str = "demos", irl_iterations: int = 8,
+            n_eval: int = N_EVAL, progress: bool | None = False, **plan_kwargs) -> dict:
+    """LP IRL (Algorithm 4) or apprenticeship learning (Algorithm 5, ``"projection"`` / ``"max_margin"``)
+    with the planner in the loop, then the final reward's optimal behaviour measured on unseen starts.
+    Adds the learned weights per iteration (``weights_history``) and the final ``weights`` (unit length)."""
+    from irl_course.irl.apprenticeship import apprenticeship
+    from irl_course.irl.lp_irl import lp_irl_sampled
+
+    if method not in ("lp_irl", "projection", "max_margin"):
+        raise ValueError(f"method must be 'lp_irl', 'projection' or 'max_margin', got {method!r}")
+    mu_E = expert_feature_expectations(viapoints, source=mu_source)
+    solver = planner_solver(viapoints, seed=seed, **plan_kwargs)
+    t0 = time.perf_counter()
+    if method == "lp_irl":
+        res = lp_irl_sampled(None, None, mu_E, solver=solver, evaluate=plan_feature_expectations,
+                             iterations=irl_iterations, gamma=GAMMA, seed=seed, progress=progress)
+        w, history, mus = res.w, res.history["w"], res.history["mu"]
+    else:
+        res = apprenticeship(None, None, mu_E, solver=solver, evaluate=plan_feature_expectations, method=method,
+                             iterations=irl_iterations, gamma=GAMMA, seed=seed, progress=progress)
+        # Abbeel & Ng return a mixture of policies; we run the one the mixture weighs most, under the
+        # reward it was solved for (pi_0's is the random unit w the loop starts from)
+        w0 = np.random.default_rng(seed).normal(size=mu_E.size)
+        solved_for = [w0 / np.linalg.norm(w0)] + list(res.history["w"])
+        w, history, mus = solved_for[int(np.argmax(res.mixture))], res.history["w"], res.mus
+    seconds = time.perf_counter() - t0
+    w = np.asarray(w, dtype=float)
+    w_unit = w / max(np.linalg.norm(w), 1e-12)
+    out = run_rl_planner(viapoints, seed, n_eval=n_eval, weights=w_unit, **plan_kwargs)
+    solves = len(history) + 1
+    out.update(method=method, mu_source=mu_source, weights=w_unit.tolist(),
+               weights_history=np.asarray(history).tolist(), mu_expert=mu_E.tolist(),
+               mu_history=np.asarray(mus).tolist(),
+               train_seconds=seconds + out["train_seconds"],
+               train_env_steps=solves * _model_steps(plan_kwargs, len(training_starts())) + out["train_env_steps"])
+    return out
+
+
+def run_bc(viapoints=2, seed: int = 0, *, epochs: int = 200, hidden=(64, 64), n_eval: int = N_EVAL) -> dict:
+    """Behaviour cloning on the demonstrations' (observation, action) pairs (:mod:`~irl_course.irl.bc`)."""
+    from irl_course.irl.bc import behaviour_cloning
+
+    expert = demonstrations_to_trajectories(expert_paths(), viapoints)
+    t0 = time.perf_counter()
+    res = behaviour_cloning(expert, TCPMeatHookEnv(viapoints=viapoints), epochs=epochs, seed=seed, hidden=hidden)
+    seconds = time.perf_counter() - t0
+    paths, success = rollout_policy(res.policy, evaluation_starts(seed, n_eval, viapoints), viapoints)
+    out = evaluate_paths(paths, success)
+    out.update(train_seconds=seconds, train_env_steps=0)
+    return out
+
+
+def run_promp(viapoints=2, seed: int = 0, *, n_eval: int = N_EVAL) -> dict:
+    """The ProMP baseline (:mod:`~irl_course.robot.movement_primitives`), conditioned on start and hook."""
+    from irl_course.robot.movement_primitives import ProMPPolicy, fit_promp
+
+    t0 = time.perf_counter()
+    promp = fit_promp(expert_paths())
+    seconds = time.perf_counter() - t0
+    env_goal = MeatHookTask(viapoints).goal
+    policy = ProMPPolicy(promp, env_goal)
+    paths, success = rollout_policy(policy, evaluation_starts(seed, n_eval, viapoints), viapoints)
+    out = evaluate_paths(paths, success)
+    out.update(train_seconds=seconds, train_env_steps=0)
+    return out
+
+
+def run_cell(method: str, viapoints=2, seed: int = 0, **kwargs) -> dict:
+    """One cell of the grid: ``method`` (:data:`METHODS`) x ``viapoints`` x ``seed``, as a JSON-able dict."""
+    runners = {"rl_planner": run_rl_planner, "bc": run_bc, "promp": run_promp}
+    if method in runners:
+        out = runners[method](viapoints, seed, **kwargs)
+    elif method in ("lp_irl", "projection", "max_margin"):
+        out = run_irl(method, viapoints, seed, **kwargs)
+    elif method == "rl_ddpg":
+        out = run_rl_ddpg(viapoints, seed, **kwargs)
+    else:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    out.setdefault("method", method)
+    out.update(viapoints=viapoints, seed=int(seed))
+    return out
+
+
+def run_rl_ddpg(viapoints=2, seed: int = 0, *, total_steps: int = 40_000, network: str = "thesis",
+                n_eval: int = N_EVAL, weights=None, progress: bool | None = False) -> dict:
+    """DDPG (thesis §8.2, Algorithm 3) on the hand-made reward. ``network="thesis"``: actor 3 x 16 ReLU with a
+    tanh output scaled to 0.02 m, critic 3 x 32 ReLU with a linear output; ``"large"``: 256 x 256 both."""
+    import torch
+
+    from irl_course.deep.ddpg import ddpg
+
+    hidden = {"thesis": ((16, 16, 16), (32, 32, 32)), "large": ((256, 256), (256, 256))}
+    if network not in hidden:
+        raise ValueError(f"network must be 'thesis' or 'large', got {network!r}")
+    actor_hidden, critic_hidden = hidden[network]
+    env = TCPMeatHookEnv(viapoints=viapoints, weights=weights)
+    t0 = time.perf_counter()
+    res = ddpg(env, total_steps=total_steps, seed=seed, actor_hidden=actor_hidden, critic_hidden=critic_hidden,
+               gamma=GAMMA, noise="ou", noise_sigma=0.5, eval_every=total_steps, eval_episodes=5,
+               progress=progress)
+    seconds = time.perf_counter() - t0
+    actor = res.actor.cpu().eval()
+
+    def policy(obs):
+        with torch.no_grad():
+            return actor(torch.as_tensor(obs, dtype=torch.float32)[None]).numpy()[0]
+
+    paths, success = rollout_policy(policy, evaluation_starts(seed, n_eval, viapoints), viapoints)
+    out = evaluate_paths(paths, success)
+    out.update(method="rl_ddpg", network=network, train_seconds=seconds, train_env_steps=int(total_steps))
+    return out
+
+
+# -- aggregating ------------------------------------------------------------------------------------------
+def bootstrap_ci(values, *, n_boot: int = 5000, level: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
+    """(mean, low, high): the mean of ``values`` and a percentile bootstrap interval over them."""
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return float("nan"), float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    means = x[rng.integers(0, x.size, size=(n_boot, x.size))].mean(axis=1)
+    a = (1 - level) / 2
+    return float(x.mean()), float(np.quantile(means, a)), float(np.quantile(means, 1 - a))
+
+
+SUMMARY_METRICS = ("success_rate", "frechet", "dtw", "final_distance", "path_length", "jerk", "train_seconds")
+
+
+def summarise(records: Sequence[dict], metrics: Sequence[str] = SUMMARY_METRICS) -> list[dict]:
+    """One row per (method, mu_source, network, viapoints): n seeds and, per metric, mean with a 95 %
+    bootstrap interval over the seeds."""
+    groups: dict[tuple, list[dict]] = {}
+    for r in records:
+        key = (r["method"], r.get("mu_source", ""), r.get("network", ""), str(r["viapoints"]))
+        groups.setdefault(key, []).append(r)
+    rows = []
+    for (method, source, network, n), recs in sorted(groups.items(), key=lambda kv: (kv[0][3], kv[0][0])):
+        row = {"method": method, "mu_source": source, "network": network, "viapoints": n, "seeds": len(recs)}
+        for m in metrics:
+            row[m] = bootstrap_ci([r[m] for r in recs if m in r])
+        rows.append(row)
+    return rows
+
+
+def markdown_table(rows: Sequence[dict]) -> str:
+    """The summary as a markdown table (distances in cm, success in %)."""
+    head = ("| N | method | seeds | success % | Fréchet to nearest demo (cm) | DTW | final distance (cm) "
+            "| path (m) | train s |\n|---|---|---|---|---|---|---|---|---|")
+    lines = [head]
+
+    def fmt(t, scale=1.0, digits=1):
+        m, lo, hi = (v * scale for v in t)
+        return f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+    for r in rows:
+        name = r["method"] + (f" ({r['mu_source']})" if r["mu_source"] else "") + (
+            f" ({r['network']})" if r["network"] else "")
+        lines.append(f"| {r['viapoints']} | {name} | {r['seeds']} | {fmt(r['success_rate'], 100, 0)} "
+                     f"| {fmt(r['frechet'], 100)} | {fmt(r['dtw'], 1, 2)} | {fmt(r['final_distance'], 100)} "
+                     f"| {fmt(r['path_length'], 1, 2)} | {fmt(r['train_seconds'], 1, 0)} |")
+    return "\n".join(lines)
+
+
+__all__ = ["GAMMA", "METHODS", "MU_SOURCES", "VIAPOINT_SETS", "evaluation_starts", "training_starts",
+           "expert_feature_expectations", "planner_solver", "plan_feature_expectations", "rollout_policy",
+           "human_reference", "evaluate_paths", "run_rl_planner", "run_irl", "run_bc", "run_promp", "run_rl_ddpg",
+           "run_cell", "bootstrap_ci", "summarise", "markdown_table"]

@@ -1,0 +1,141 @@
+"""Chapter 11 part 2: the trajectory optimiser and the experiment functions of irl_course.robot.capstone."""
+
+import math
+
+import numpy as np
+import pytest
+
+from irl_course.robot import capstone as cap
+from irl_course.robot.envs.meat_hook import (STEP_SIZE, MeatHookTask, TCPMeatHookEnv, baseline_weights,
+                                             expert_paths)
+from irl_course.robot.path_planner import plan_paths, rollout_knots
+from tests.portable import k_of_n, seeds
+
+SMALL = dict(population=32, iterations=6)
+
+
+@pytest.fixture(scope="module")
+def small_plan():
+    task = MeatHookTask(2)
+    starts = cap.evaluation_starts(0, 3)
+    return task, starts, plan_paths(task, starts, baseline_weights(2), seed=0, **SMALL)
+
+
+def test_plan_replays_exactly_in_the_env(small_plan):
+    """The planner's model is the env: its actions, replayed in TCPMeatHookEnv, give the same path,
+    the same success flag and the same discounted return, and returns = mu @ w."""
+    task, starts, plan = small_plan
+    w = baseline_weights(2)
+    np.testing.assert_allclose(plan.mu @ w, plan.returns, rtol=1e-12)
+    env = TCPMeatHookEnv(viapoints=2)
+    for i, start in enumerate(starts):
+        env.reset(options={"start": start})
+        ret, done, trunc, t = 0.0, False, False, 0
+        while not (done or trunc):
+            _, r, done, trunc, _ = env.step(plan.actions[i, t])
+            ret += cap.GAMMA**t * r
+            t += 1
+            np.testing.assert_allclose(env.tcp, plan.paths[i, t], atol=1e-12)
+        assert done == bool(plan.success[i]) and t == plan.steps[i]
+        # the env's observation is float32: its distances (and so the reward) are rounded to ~1e-7 m
+        assert math.isclose(ret, plan.returns[i], rel_tol=1e-5)
+
+
+@pytest.mark.parametrize("speed", ["step", "box"])
+def test_planner_moves_within_its_speed(speed):
+    task = MeatHookTask(2)
+    plan = plan_paths(task, cap.evaluation_starts(1, 2), baseline_weights(2), speed=speed, seed=1, **SMALL)
+    if speed == "step":
+        assert np.linalg.norm(plan.actions, axis=-1).max() <= STEP_SIZE * (1 + 1e-9)
+    else:
+        assert np.abs(plan.actions).max() <= STEP_SIZE * (1 + 1e-9)
+        assert np.linalg.norm(plan.actions, axis=-1).max() > 1.2 * STEP_SIZE    # diagonal moves are longer
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(starts=np.zeros((2, 2))), "starts must be"),
+    (dict(gamma=1.5), "gamma"),
+    (dict(knots=0), "knots"),
+    (dict(population=2.5), "population"),
+    (dict(speed="fast"), "speed"),
+    (dict(elite_frac=0.9), "elite_frac"),
+])
+def test_planner_refuses_bad_input(kwargs, message):
+    task = MeatHookTask(2)
+    args = dict(starts=cap.evaluation_starts(0, 1), weights=baseline_weights(2))
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=message):
+        plan_paths(task, args.pop("starts"), args.pop("weights"), **args)
+
+
+def test_rollout_knots_stops_paying_at_success():
+    """A hand-made knot path over the hook top and down onto the tip succeeds, and the episode (and the
+    payments) end there."""
+    task = MeatHookTask(2)
+    start = task.spread.mean
+    knots = np.stack([task.viapoints[0], task.viapoints[1], task.goal])[None]
+    ret, done, steps, acts, path, mu = rollout_knots(task, start[None], knots, baseline_weights(2), 0.99,
+                                                     record=True)
+    assert done[0] and steps[0] < task.max_steps
+    assert np.all(acts[0, steps[0]:] == 0.0) and np.all(path[0, steps[0]:] == path[0, steps[0]])
+    np.testing.assert_allclose(mu @ baseline_weights(2), ret)
+
+
+@pytest.mark.learning
+@pytest.mark.numpy_only
+def test_planner_hangs_the_meat_under_the_hand_made_reward():
+    """Under -(d_g + d_v1 + d_v2) (thesis §8.2) an optimal agent reaches the hook from above. Measured at
+    this budget (population 128, 30 iterations, 6 unseen starts), seeds 0-4 and 1000, 2001, 3002: 6/6 in 7
+    of 8, 5/6 in one; the rule asks 5 of 6 in 1 of up to 3 seeds."""
+    task = MeatHookTask(2)
+
+    def runs():
+        for s in seeds(0, 1, 2):
+            plan = plan_paths(task, cap.evaluation_starts(s, 6), baseline_weights(2), seed=s)
+            yield int(plan.success.sum())
+    k_of_n(runs(), lambda n_success: n_success >= 5, k=1, what="planner: successes of 6 unseen starts")
+
+
+def test_expert_feature_expectations_sources():
+    mus = {s: cap.expert_feature_expectations(2, source=s) for s in cap.MU_SOURCES}
+    for mu in mus.values():
+        assert mu.shape == (3,) and np.all(mu > 0)
+    assert not np.allclose(mus["demos"], mus["time_average"])
+    with pytest.raises(ValueError, match="source"):
+        cap.expert_feature_expectations(2, source="median")
+
+
+def test_evaluate_paths_of_the_demonstrations_themselves():
+    demos = expert_paths()
+    out = cap.evaluate_paths(demos[:3], [True, True, False])
+    assert out["frechet"] == 0.0 and out["dtw"] == 0.0          # each is its own nearest demonstration
+    assert out["success_rate"] == pytest.approx(2 / 3)
+    assert 1.0 < out["path_length"] < 1.4 and out["final_distance"] < 0.03
+
+
+def test_evaluation_starts_are_the_envs_and_unseen():
+    a, b = cap.evaluation_starts(0, 5), cap.evaluation_starts(1, 5)
+    assert a.shape == (5, 3) and not np.allclose(a, b)
+    env = TCPMeatHookEnv(viapoints=2)
+    env.reset(seed=cap.EVAL_SEEDS_FROM + 2)
+    np.testing.assert_array_equal(env.tcp, a[2])
+    demo_starts = cap.training_starts()
+    assert np.min(np.linalg.norm(a[:, None] - demo_starts[None], axis=-1)) > 1e-6
+
+
+def test_bootstrap_ci():
+    m, lo, hi = cap.bootstrap_ci([1.0, 2.0, 3.0, 4.0])
+    assert m == 2.5 and lo < m < hi and 1.0 <= lo and hi <= 4.0
+    assert cap.bootstrap_ci([0.7] * 5) == (0.7, 0.7, 0.7)
+    assert all(math.isnan(v) for v in cap.bootstrap_ci([]))
+
+
+def test_run_cell_irl_and_table():
+    rec = cap.run_cell("lp_irl", 2, 0, irl_iterations=2, n_eval=2, **SMALL)
+    assert rec["method"] == "lp_irl" and rec["viapoints"] == 2 and rec["seed"] == 0
+    assert np.linalg.norm(rec["weights"]) == pytest.approx(1.0)
+    assert len(rec["weights_history"]) == 2 and len(rec["episodes"]["success"]) == 2
+    table = cap.markdown_table(cap.summarise([rec, dict(rec, seed=1)]))
+    assert "| 2 | lp_irl (demos) | 2 |" in table
+    with pytest.raises(ValueError, match="method must be one of"):
+        cap.run_cell("dagger", 2, 0)
