@@ -6,6 +6,7 @@
     python -m irl_course rlc plot FILE -o fig.png     a colour-coded overview figure
     python -m irl_course rlc template                 print a JSON template to fill in
     python -m irl_course calibrate POSES.csv TRACKER.csv [-o out.json]   hand-eye calibration (chapter 09)
+    python -m irl_course capstone [--method M ..] [--viapoints N ..] [--seeds K]   chapter 11's grid, or cells of it
     python -m irl_course sweep SPEC --out results.jsonl [--backend B] [--address A] [--workers N]   seed x setting sweeps
     python -m irl_course sweep-table results.jsonl --by method --metric success   mean, 95% bootstrap CI, IQM
 
@@ -27,6 +28,10 @@ FILE_HELP = "a JSON file of use cases (start from `rlc template`), or `thesis` f
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["capstone"]:  # its own parser (irl_course.robot.capstone.main)
+        from irl_course.robot import capstone
+
+        return capstone.main(argv[1:])
     if argv[:1] == ["calibrate"]:  # its own parser (irl_course.robot.calibrate_cli) handles the rest, --help included
         from irl_course.robot import calibrate_cli
 
@@ -62,6 +67,8 @@ def main(argv: list[str] | None = None) -> int:
                                help="hand-eye calibration from POSES.csv and TRACKER.csv (chapter 09; see calibrate --help)")
     calibrate.add_argument("arguments", nargs=argparse.REMAINDER)
     sub.add_parser("sweep", add_help=False, help="run a grid of trials (settings x seeds), resumable (see sweep --help)")
+    sub.add_parser("capstone", add_help=False,
+                   help="chapter 11: run cells of the meat-hook grid (method x viapoints x seed), print the table")
 
     args = parser.parse_args(argv)
     if args.command == "demo":

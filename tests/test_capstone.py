@@ -139,3 +139,23 @@ def test_run_cell_irl_and_table():
     assert "| 2 | lp_irl (demos) | 2 |" in table
     with pytest.raises(ValueError, match="method must be one of"):
         cap.run_cell("dagger", 2, 0)
+
+
+def test_command_line_runs_a_cell(tmp_path, capsys):
+    from irl_course.__main__ import main
+
+    out = tmp_path / "cells.jsonl"
+    assert main(["capstone", "--method", "promp", "--viapoints", "2", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "| 2 | promp | 1 | 100 [100, 100] |" in printed and "human demonstrations" in printed
+    assert out.exists()
+
+
+def test_shipped_results_load_and_are_checked(tmp_path):
+    data = cap.load_results()
+    assert data["trials"] and {r["method"] for r in data["summary"]} >= {"rl_planner", "promp"}
+    bad = dict(data, trials=[dict(data["trials"][0], frechet=95.0)])        # centimetres where metres belong
+    path = tmp_path / "bad.json"
+    path.write_text(__import__("json").dumps(bad))
+    with pytest.raises(ValueError, match="metres"):
+        cap.load_results(path)

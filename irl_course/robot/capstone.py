@@ -34,7 +34,9 @@ warping (chapter 11 part 1). The policies of the IRL loop are measured from the 
 
 from __future__ import annotations
 
+import json
 import time
+from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
@@ -51,6 +53,7 @@ N_EVAL = 20
 VIAPOINT_SETS = (2, 4, 100)
 METHODS = ("rl_planner", "rl_ddpg", "lp_irl", "projection", "max_margin", "bc", "promp")
 MU_SOURCES = ("demos", "time_average", "dtw")
+RESULTS_PATH = Path(__file__).resolve().parents[1] / "data" / "capstone_results.json"
 
 
 # -- starts, expert feature expectations -------------------------------------------------------------------
@@ -316,7 +319,7 @@ def summarise(records: Sequence[dict], metrics: Sequence[str] = SUMMARY_METRICS)
         key = (r["method"], r.get("mu_source", ""), r.get("network", ""), str(r["viapoints"]))
         groups.setdefault(key, []).append(r)
     rows = []
-    for (method, source, network, n), recs in sorted(groups.items(), key=lambda kv: (kv[0][3], kv[0][0])):
+    for (method, source, network, n), recs in sorted(groups.items(), key=lambda kv: (int(kv[0][3]) if kv[0][3].isdigit() else 10**6, kv[0][0], kv[0][1])):
         row = {"method": method, "mu_source": source, "network": network, "viapoints": n, "seeds": len(recs)}
         for m in metrics:
             row[m] = bootstrap_ci([r[m] for r in recs if m in r])
@@ -342,7 +345,60 @@ def markdown_table(rows: Sequence[dict]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["GAMMA", "METHODS", "MU_SOURCES", "VIAPOINT_SETS", "evaluation_starts", "training_starts",
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m irl_course capstone``: run cells of the grid through the sweep runner (resumable, in
+    parallel with ``--workers``), then print the table of every finished cell in ``--out``."""
+    import argparse
+
+    from irl_course.sweep import load_records, sweep
+
+    ap = argparse.ArgumentParser(prog="python -m irl_course capstone", description=(
+        "Chapter 11: learn the meat-hook task from the expert. Runs method x viapoints x seed cells, measured on "
+        f"{N_EVAL} unseen starts; without --method, every method of the grid. The whole shipped grid: "
+        "python -m benchmarks.make_capstone_results."))
+    ap.add_argument("--method", nargs="+", choices=METHODS, default=[m for m in METHODS if m != "rl_ddpg"])
+    ap.add_argument("--viapoints", nargs="+", type=int, choices=VIAPOINT_SETS, default=[2, 4])
+    ap.add_argument("--seeds", type=int, default=1, help="seeds 0 .. K-1 (default 1)")
+    ap.add_argument("--mu-source", choices=MU_SOURCES, default="demos", help="the expert's mu for the IRL methods")
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--out", default="outputs/capstone_cells.jsonl", help="JSON-lines records (a rerun resumes)")
+    args = ap.parse_args(argv)
+    if args.seeds < 1:
+        ap.error(f"--seeds must be at least 1, got {args.seeds}")
+    irl = [m for m in args.method if m in ("lp_irl", "projection", "max_margin")]
+    other = [m for m in args.method if m not in irl]
+    grids = []
+    if irl:
+        grids.append({"settings": {"method": irl, "viapoints": args.viapoints, "mu_source": [args.mu_source]}})
+    if other:
+        grids.append({"settings": {"method": other, "viapoints": args.viapoints}})
+    spec = {"target": "irl_course.robot.capstone:run_cell", "seeds": args.seeds, "grids": grids}
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    sweep(spec, out=args.out, workers=args.workers)
+    records = [r["result"] for r in load_records(args.out) if r["status"] == "ok"]
+    print(markdown_table(summarise(records)))
+    print(f"human demonstrations: median pairwise Fréchet {100 * human_reference()['human_spread_frechet']:.1f} cm")
+    return 0
+
+
+def load_results(path=RESULTS_PATH) -> dict:
+    """The shipped grid results (``python -m benchmarks.make_capstone_results`` writes them): a dict with
+    ``trials`` (one dict per method x N x seed), ``summary`` (:func:`summarise` rows), ``human`` and ``meta``.
+    Plain JSON; checked for the keys and the value ranges the chapter reads."""
+    data = json.loads(Path(path).read_text(encoding="utf-8"))
+    if not isinstance(data, dict) or not {"trials", "summary", "human", "meta"} <= set(data):
+        raise ValueError(f"{path}: not a capstone results file (needs trials, summary, human, meta)")
+    for i, t in enumerate(data["trials"]):
+        missing = {"method", "viapoints", "seed", "success_rate", "frechet"} - set(t)
+        if missing:
+            raise ValueError(f"{path}: trial {i} lacks {sorted(missing)}")
+        if not 0.0 <= t["success_rate"] <= 1.0 or not 0.0 <= t["frechet"] < 5.0:
+            raise ValueError(f"{path}: trial {i} has success_rate {t['success_rate']} (must be in [0, 1]) or "
+                             f"Fréchet {t['frechet']} m (metres, below 5)")
+    return data
+
+
+__all__ = ["main", "load_results", "RESULTS_PATH", "GAMMA", "METHODS", "MU_SOURCES", "VIAPOINT_SETS", "evaluation_starts", "training_starts",
            "expert_feature_expectations", "planner_solver", "plan_feature_expectations", "rollout_policy",
            "human_reference", "evaluate_paths", "run_rl_planner", "run_irl", "run_bc", "run_promp", "run_rl_ddpg",
            "run_cell", "bootstrap_ci", "summarise", "markdown_table"]
