@@ -1,6 +1,6 @@
 """``python -m irl_course demo``: one quick, real result from every chapter that exists so far.
 
-Each chapter adds one step function here, in course order; the capstone will end the tour. A step
+Each chapter adds one step function here, in course order; the capstone (chapter 11) ends the tour. A step
 prints what it measured and saves its figure under ``outputs/`` (or ``$IRL_COURSE_OUTPUTS``).
 """
 
@@ -165,6 +165,13 @@ def chapter_10(seed: int) -> None:
     demo_step(seed)
 
 
+def chapter_11(seed: int) -> None:
+    """The capstone: the meat-hook task solved under the hand-made reward, the ProMP, the shipped grid."""
+    from irl_course.robot.capstone import demo_step
+
+    demo_step(seed)
+
+
 CHAPTERS = [
     ("01", "MDPs and Gymnasium: value iteration on an explicit model", chapter_01),
     ("02", "Tabular methods: Sarsa vs Q-learning on the cliff", chapter_02),
@@ -176,6 +183,7 @@ CHAPTERS = [
     ("08", "RL complexity: scoring and ranking the thesis' use cases", chapter_08),
     ("09", "Expert data: VIVE hand-eye calibration, true errors", chapter_09),
     ("10", "Simulation environments: TCP simulation, PyBullet UR5, pymunk rack", chapter_10),
+    ("11", "Capstone: hanging meat on the hook, measured against the demonstrations", chapter_11),
 ]
 
 

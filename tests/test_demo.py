@@ -54,6 +54,11 @@ def test_demo_runs_and_saves_figures(tmp_path):
     # chapter 09: 12 noisy poses calibrate X to within a few millimetres of the truth
     mm, deg = (float(x) for x in re.search(r"true error of X: ([\d.]+) mm, ([\d.]+) deg", done.stdout).groups())
     assert mm < 5.0 and deg < 0.5
+    # chapter 11: the planner and the ProMP on 5 unseen meat-hook starts, and the shipped grid's LP IRL rows
+    planned, promp = (int(x) for x in re.search(
+        r"optimal agent under .* success (\d+)%.*\n.*ProMP on the same starts: success (\d+)%", done.stdout).groups())
+    assert 0 <= planned <= 100 and 0 <= promp <= 100
+    assert (tmp_path / "ch11_meat_hook_paths.png").stat().st_size > 10_000
     assert (tmp_path / "ch02_cliffwalking_sarsa_vs_q_learning.png").stat().st_size > 10_000
     sarsa, q_learning = (float(x) for x in re.findall(r"last 100 episodes\s+(-?[\d.]+)", done.stdout))
     assert sarsa > q_learning  # Sarsa's safe path earns more online
