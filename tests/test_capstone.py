@@ -159,3 +159,15 @@ def test_shipped_results_load_and_are_checked(tmp_path):
     path.write_text(__import__("json").dumps(bad))
     with pytest.raises(ValueError, match="metres"):
         cap.load_results(path)
+
+
+def test_transfer_to_the_ur5_replays_the_same_paths():
+    """ProMP paths from 2 unseen starts: measured in the TCP simulation, then driven on the PyBullet UR5."""
+    rec = cap.run_cell("promp", 2, 0, stage="ur5", n_eval=2)
+    assert rec["stage"] == "ur5" and len(rec["ur5_episodes"]["success"]) == 2
+    assert 0.0 <= rec["ur5_success_rate"] <= 1.0 and 0.0 <= rec["ur5_contact_rate"] <= 1.0
+    assert "→ UR5" in cap.markdown_table(cap.summarise([rec]))
+    with pytest.raises(ValueError, match="stage"):
+        cap.run_cell("promp", 2, 0, stage="real robot")
+    with pytest.raises(ValueError, match="run_transfer takes"):
+        cap.run_transfer("bc", 2, 0)

@@ -249,10 +249,15 @@ def run_promp(viapoints=2, seed: int = 0, *, n_eval: int = N_EVAL) -> dict:
     return out
 
 
-def run_cell(method: str, viapoints=2, seed: int = 0, **kwargs) -> dict:
-    """One cell of the grid: ``method`` (:data:`METHODS`) x ``viapoints`` x ``seed``, as a JSON-able dict."""
+def run_cell(method: str, viapoints=2, seed: int = 0, stage: str = "tcp", **kwargs) -> dict:
+    """One cell of the grid: ``method`` (:data:`METHODS`) x ``viapoints`` x ``seed``, as a JSON-able dict.
+    ``stage="ur5"``: the method's TCP paths replayed on the PyBullet UR5 too (:func:`run_transfer`)."""
     runners = {"rl_planner": run_rl_planner, "bc": run_bc, "promp": run_promp}
-    if method in runners:
+    if stage not in ("tcp", "ur5"):
+        raise ValueError(f"stage must be 'tcp' or 'ur5', got {stage!r}")
+    if stage == "ur5":
+        out = run_transfer(method, viapoints, seed, **kwargs)
+    elif method in runners:
         out = runners[method](viapoints, seed, **kwargs)
     elif method in ("lp_irl", "projection", "max_margin"):
         out = run_irl(method, viapoints, seed, **kwargs)
@@ -261,7 +266,7 @@ def run_cell(method: str, viapoints=2, seed: int = 0, **kwargs) -> dict:
     else:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     out.setdefault("method", method)
-    out.update(viapoints=viapoints, seed=int(seed))
+    out.update(viapoints=viapoints, seed=int(seed), stage=stage)
     return out
 
 
@@ -295,6 +300,50 @@ def run_rl_ddpg(viapoints=2, seed: int = 0, *, total_steps: int = 40_000, networ
     return out
 
 
+# -- from the TCP simulation to the PyBullet UR5 (thesis §7.4) -------------------------------------------
+def ur5_replay(paths: Sequence[np.ndarray], viapoints=2) -> dict:
+    """Drive the PyBullet UR5 carrying the meat (``UR5MeatHookEnv``) along TCP paths, each from its own start,
+    with :class:`~irl_course.robot.envs.meat_hook.ExpertReplay` (inverse kinematics per 0.02 m step, a step
+    lost to a contact caught up later). Returns ``ur5_success_rate``, ``ur5_contact_rate`` (episodes with any
+    contact of arm or meat with the tree, the table or the arm itself), ``ur5_contact_steps`` (mean steps in
+    contact), ``ur5_final_distance`` and the per-episode lists under ``ur5_episodes``."""
+    from irl_course.robot.envs.meat_hook import UR5MeatHookEnv, replay
+
+    env = UR5MeatHookEnv(viapoints=viapoints)
+    try:
+        out = replay(env, list(paths))
+    finally:
+        env.close()
+    return {"ur5_success_rate": float(out["success"].mean()), "ur5_contact_rate": float((out["contacts"] > 0).mean()),
+            "ur5_contact_steps": float(out["contacts"].mean()), "ur5_final_distance": float(out["final_distance"].mean()),
+            "ur5_episodes": {k: v.astype(float).tolist() for k, v in out.items()}}
+
+
+def run_transfer(method: str = "rl_planner", viapoints=2, seed: int = 0, *, weights=None, n_eval: int = N_EVAL,
+                 **plan_kwargs) -> dict:
+    """A TCP-simulation result carried to the PyBullet UR5: the paths of ``method`` (``"rl_planner"`` under
+    ``weights``, default the hand-made reward - pass a learned w for an IRL method's reward - or ``"promp"``)
+    from the evaluation starts, measured in the TCP simulation and then replayed on the UR5."""
+    task = MeatHookTask(viapoints)
+    starts = evaluation_starts(seed, n_eval, viapoints)
+    t0 = time.perf_counter()
+    if method == "rl_planner":
+        w = baseline_weights(task.n) if weights is None else task.check_weights(weights)
+        plan = plan_paths(task, starts, w, gamma=GAMMA, seed=seed, **plan_kwargs)
+        paths, success = [plan.path(i) for i in range(len(starts))], plan.success
+    elif method == "promp":
+        from irl_course.robot.movement_primitives import ProMPPolicy, fit_promp
+
+        paths, success = rollout_policy(ProMPPolicy(fit_promp(expert_paths()), task.goal), starts, viapoints)
+    else:
+        raise ValueError(f"run_transfer takes method 'rl_planner' or 'promp' (paths of 0.02 m steps), got {method!r}")
+    out = evaluate_paths(paths, success, goal=task.goal)
+    t1 = time.perf_counter()
+    out.update(ur5_replay(paths, viapoints))
+    out.update(method=method, stage="ur5", train_seconds=t1 - t0, ur5_seconds=time.perf_counter() - t1)
+    return out
+
+
 # -- aggregating ------------------------------------------------------------------------------------------
 def bootstrap_ci(values, *, n_boot: int = 5000, level: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
     """(mean, low, high): the mean of ``values`` and a percentile bootstrap interval over them."""
@@ -308,19 +357,22 @@ def bootstrap_ci(values, *, n_boot: int = 5000, level: float = 0.95, seed: int =
     return float(x.mean()), float(np.quantile(means, a)), float(np.quantile(means, 1 - a))
 
 
-SUMMARY_METRICS = ("success_rate", "frechet", "dtw", "final_distance", "path_length", "jerk", "train_seconds")
+SUMMARY_METRICS = ("success_rate", "frechet", "dtw", "final_distance", "path_length", "jerk", "train_seconds",
+                   "ur5_success_rate", "ur5_contact_rate")
 
 
 def summarise(records: Sequence[dict], metrics: Sequence[str] = SUMMARY_METRICS) -> list[dict]:
-    """One row per (method, mu_source, network, viapoints): n seeds and, per metric, mean with a 95 %
-    bootstrap interval over the seeds."""
+    """One row per (method, mu_source, network, stage, viapoints): n seeds and, per metric, mean with a 95 %
+    bootstrap interval over the seeds (NaNs where a record lacks the metric, e.g. UR5 measures of a TCP run)."""
     groups: dict[tuple, list[dict]] = {}
     for r in records:
-        key = (r["method"], r.get("mu_source", ""), r.get("network", ""), str(r["viapoints"]))
+        key = (str(r["viapoints"]), r["method"], r.get("mu_source", ""), r.get("network", ""), r.get("stage", "tcp"))
         groups.setdefault(key, []).append(r)
     rows = []
-    for (method, source, network, n), recs in sorted(groups.items(), key=lambda kv: (int(kv[0][3]) if kv[0][3].isdigit() else 10**6, kv[0][0], kv[0][1])):
-        row = {"method": method, "mu_source": source, "network": network, "viapoints": n, "seeds": len(recs)}
+    for (n, method, source, network, stage), recs in sorted(
+            groups.items(), key=lambda kv: (int(kv[0][0]) if kv[0][0].isdigit() else 10**6,) + kv[0][1:]):
+        row = {"method": method, "mu_source": source, "network": network, "stage": stage, "viapoints": n,
+               "seeds": len(recs)}
         for m in metrics:
             row[m] = bootstrap_ci([r[m] for r in recs if m in r])
         rows.append(row)
@@ -330,7 +382,8 @@ def summarise(records: Sequence[dict], metrics: Sequence[str] = SUMMARY_METRICS)
 def markdown_table(rows: Sequence[dict]) -> str:
     """The summary as a markdown table (distances in cm, success in %)."""
     head = ("| N | method | seeds | success % | Fréchet to nearest demo (cm) | DTW | final distance (cm) "
-            "| path (m) | train s |\n|---|---|---|---|---|---|---|---|---|")
+            "| path (m) | train s | UR5 success % | UR5 episodes with a contact % |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|")
     lines = [head]
 
     def fmt(t, scale=1.0, digits=1):
@@ -338,10 +391,12 @@ def markdown_table(rows: Sequence[dict]) -> str:
         return f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
     for r in rows:
         name = r["method"] + (f" ({r['mu_source']})" if r["mu_source"] else "") + (
-            f" ({r['network']})" if r["network"] else "")
+            f" ({r['network']})" if r["network"] else "") + (" → UR5" if r.get("stage") == "ur5" else "")
+        ur5 = (f" | {fmt(r['ur5_success_rate'], 100, 0)} | {fmt(r['ur5_contact_rate'], 100, 0)} |"
+               if r.get("stage") == "ur5" and "ur5_success_rate" in r else " | — | — |")
         lines.append(f"| {r['viapoints']} | {name} | {r['seeds']} | {fmt(r['success_rate'], 100, 0)} "
                      f"| {fmt(r['frechet'], 100)} | {fmt(r['dtw'], 1, 2)} | {fmt(r['final_distance'], 100)} "
-                     f"| {fmt(r['path_length'], 1, 2)} | {fmt(r['train_seconds'], 1, 0)} |")
+                     f"| {fmt(r['path_length'], 1, 2)} | {fmt(r['train_seconds'], 1, 0)}" + ur5)
     return "\n".join(lines)
 
 
@@ -445,4 +500,4 @@ def load_results(path=RESULTS_PATH) -> dict:
 __all__ = ["main", "load_results", "RESULTS_PATH", "GAMMA", "METHODS", "MU_SOURCES", "VIAPOINT_SETS", "evaluation_starts", "training_starts",
            "expert_feature_expectations", "planner_solver", "plan_feature_expectations", "rollout_policy",
            "human_reference", "evaluate_paths", "run_rl_planner", "run_irl", "run_bc", "run_promp", "run_rl_ddpg",
-           "run_cell", "bootstrap_ci", "summarise", "markdown_table"]
+           "run_cell", "ur5_replay", "run_transfer", "bootstrap_ci", "summarise", "markdown_table"]
