@@ -43,6 +43,7 @@ from irl_course.deep.nets import polyak_update
 from irl_course.deep.noise import make_noise
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import make_env
+from irl_course.utils.validation import check_gamma, check_nonneg, check_nonneg_int, check_positive, check_positive_int, check_probability
 from irl_course.utils.progress import progress as progress_bar
 
 # Evaluation episode i is reset with seed EVAL_SEED + i at every evaluation of every run, whatever the training
@@ -117,6 +118,10 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
     (``config`` records ``init_from``'s), and the observation and action spaces must match the ones it was
     trained on. Only the weights carry over: the replay buffer and the Adam moments start afresh.
     """
+    check_positive_int(total_steps=total_steps, batch_size=batch_size, buffer_size=buffer_size)
+    check_nonneg_int(learning_starts=learning_starts, eval_every=eval_every, eval_episodes=eval_episodes)
+    check_gamma(gamma), check_probability(tau=tau), check_positive(actor_lr=actor_lr, critic_lr=critic_lr)
+    check_nonneg(noise_sigma=noise_sigma)
     env = make_env(env)
     obs_dim, act_dim, low, high = check_box_env(env, "ddpg")
     device = resolve_device(device)

@@ -46,6 +46,7 @@ from irl_course.deep.q_networks import QNetwork, double_dqn_next_values, td_targ
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import make_env
 from irl_course.utils.progress import progress as progress_bar
+from irl_course.utils.validation import check_gamma, check_nonneg_int, check_positive, check_positive_int, check_probability
 
 # RL Baselines3 Zoo, hyperparams/dqn.yml (the values the Zoo's benchmark reports).
 HYPERPARAMETERS = {
@@ -190,15 +191,12 @@ def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy,
          per_beta0, noisy_sigma0, eval_every, eval_episodes, eval_env, device, progress) -> DQNResult:
     env = make_env(env)
     obs_dim, n_actions = check_dqn_env(env)
-    for name, value in [("total_steps", total_steps), ("batch_size", batch_size), ("buffer_size", buffer_size),
-                        ("train_freq", train_freq), ("gradient_steps", gradient_steps),
-                        ("target_update_interval", target_update_interval), ("n_step", n_step)]:
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    if not 0.0 <= gamma <= 1.0:
-        raise ValueError(f"gamma must be in [0, 1], got {gamma}")
-    config = {k: v for k, v in locals().items() if k not in {"env", "eval_env", "obs_dim", "n_actions", "name",
-                                                             "value"}}
+    check_positive_int(total_steps=total_steps, batch_size=batch_size, buffer_size=buffer_size, train_freq=train_freq,
+                       gradient_steps=gradient_steps, target_update_interval=target_update_interval, n_step=n_step)
+    check_nonneg_int(learning_starts=learning_starts), check_gamma(gamma), check_positive(learning_rate=learning_rate)
+    check_probability(tau=tau, exploration_initial_eps=exploration_initial_eps, exploration_fraction=exploration_fraction,
+                      exploration_final_eps=exploration_final_eps)
+    config = {k: v for k, v in locals().items() if k not in {"env", "eval_env", "obs_dim", "n_actions"}}
     device = resolve_device(device)
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)

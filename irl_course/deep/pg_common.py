@@ -21,6 +21,7 @@ from irl_course.deep.distributions import check_spaces
 from irl_course.deep.normalization import ObsNormalizer, RewardScaler
 from irl_course.deep.rollout_buffer import RolloutBuffer
 from irl_course.utils.envs import evaluate, make_env
+from irl_course.utils.validation import check_positive as _check_positive
 
 
 def make_vector_env(env, n_envs: int, *, algorithm: str = "this algorithm") -> gym.vector.VectorEnv:
@@ -240,6 +241,5 @@ def make_adam(params, lr: float) -> torch.optim.Optimizer:
 
 
 def check_positive(**kwargs) -> None:
-    for name, value in kwargs.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) or value <= 0:
-            raise ValueError(f"{name} must be a positive number, got {value!r}")
+    """Kept for old imports: :func:`irl_course.utils.validation.check_positive` is the shared rule."""
+    _check_positive(**kwargs)

@@ -32,6 +32,7 @@ from irl_course.deep.pg_common import (Collector, Evaluator, PolicyGradientResul
                                        make_adam, make_policy_fn, make_vector_env)
 from irl_course.utils.device import resolve_device
 from irl_course.utils.progress import progress as progress_bar
+from irl_course.utils.validation import check_gamma, check_nonneg, check_positive_int, check_probability
 
 
 def ppo_clip_loss(log_probs: torch.Tensor, old_log_probs: torch.Tensor, advantages: torch.Tensor,
@@ -61,8 +62,10 @@ def ppo(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
     ``eval_every > 0`` runs a deterministic ``eval_episodes`` evaluation every that many env steps
     (``eval_env`` defaults to a fresh copy of ``env``), recorded in ``history``.
     """
-    check_positive(total_steps=total_steps, n_envs=n_envs, n_steps=n_steps, batch_size=batch_size,
-                   n_epochs=n_epochs, lr=lr, clip=clip)
+    check_positive_int(total_steps=total_steps, n_envs=n_envs, n_steps=n_steps, batch_size=batch_size,
+                       n_epochs=n_epochs)
+    check_positive(lr=lr, clip=clip), check_gamma(gamma), check_probability(gae_lambda=gae_lambda)
+    check_nonneg(vf_coef=vf_coef, ent_coef=ent_coef, max_grad_norm=max_grad_norm)
     if target_kl is not None:
         check_positive(target_kl=target_kl)
     device = resolve_device(device)

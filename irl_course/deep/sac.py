@@ -41,6 +41,7 @@ from irl_course.deep.ddpg import ACResult, check_box_env, make_adam, run_off_pol
 from irl_course.deep.nets import polyak_update
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import make_env
+from irl_course.utils.validation import check_gamma, check_nonneg_int, check_positive, check_positive_int, check_probability
 
 
 def default_target_entropy(low: np.ndarray, high: np.ndarray) -> float:
@@ -68,6 +69,9 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
     ``batch_size`` transitions (the rule of :func:`~irl_course.deep.ddpg.update_due`). ``eval_info`` and
     ``eval_at_start`` as in :func:`~irl_course.deep.ddpg.ddpg`.
     """
+    check_positive_int(total_steps=total_steps, batch_size=batch_size, buffer_size=buffer_size, n_critics=n_critics)
+    check_nonneg_int(learning_starts=learning_starts, eval_every=eval_every, eval_episodes=eval_episodes)
+    check_gamma(gamma), check_probability(tau=tau), check_positive(lr=lr)
     if variant not in ("v1", "v2"):
         raise ValueError(f"variant must be 'v1' (state-value network) or 'v2' (twin Q + learned alpha), got {variant!r}")
     if alpha is None:

@@ -26,6 +26,7 @@ from irl_course.deep.nets import polyak_update
 from irl_course.deep.noise import make_noise
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import make_env
+from irl_course.utils.validation import check_gamma, check_nonneg, check_nonneg_int, check_positive, check_positive_int, check_probability
 
 
 def td3(env, *, total_steps: int = 15_000, seed: int = 0, hidden: Sequence[int] = (256, 256),
@@ -38,8 +39,11 @@ def td3(env, *, total_steps: int = 15_000, seed: int = 0, hidden: Sequence[int] 
     """Train TD3 on ``env``; noises are in units of the action box's half-width, and ``eval_info`` /
     ``eval_at_start`` and the start of the updates (:func:`~irl_course.deep.ddpg.update_due`) work, as in
     :func:`ddpg`."""
-    if policy_delay < 1:
-        raise ValueError(f"policy_delay must be at least 1, got {policy_delay}")
+    check_positive_int(total_steps=total_steps, batch_size=batch_size, buffer_size=buffer_size,
+                       policy_delay=policy_delay)
+    check_nonneg_int(learning_starts=learning_starts, eval_every=eval_every, eval_episodes=eval_episodes)
+    check_gamma(gamma), check_probability(tau=tau), check_positive(lr=lr)
+    check_nonneg(noise_sigma=noise_sigma, target_noise=target_noise, target_noise_clip=target_noise_clip)
     env = make_env(env)
     obs_dim, act_dim, low, high = check_box_env(env, "td3")
     device = resolve_device(device)

@@ -28,6 +28,7 @@ from irl_course.deep.pg_common import (Collector, Evaluator, PolicyGradientResul
                                        fit_value_function, make_adam, make_policy_fn, make_vector_env)
 from irl_course.utils.device import resolve_device
 from irl_course.utils.progress import progress as progress_bar
+from irl_course.utils.validation import check_gamma, check_nonneg, check_positive_int, check_probability
 
 
 def conjugate_gradient(Avp: Callable[[torch.Tensor], torch.Tensor], b: torch.Tensor, *, iters: int = 10,
@@ -119,7 +120,10 @@ def trpo(env, *, total_steps: int, seed: int = 0, n_envs: int = 2, n_steps: int 
     Per iteration: a rollout of ``n_envs * n_steps`` steps, GAE(lambda) advantages, one
     :func:`trpo_step` with KL bound ``max_kl``, then ``vf_epochs`` passes of Adam on the value loss.
     """
-    check_positive(total_steps=total_steps, n_envs=n_envs, n_steps=n_steps, max_kl=max_kl, vf_lr=vf_lr)
+    check_positive_int(total_steps=total_steps, n_envs=n_envs, n_steps=n_steps, cg_iters=cg_iters,
+                       vf_epochs=vf_epochs, vf_batch_size=vf_batch_size)
+    check_positive(max_kl=max_kl, vf_lr=vf_lr), check_gamma(gamma), check_probability(gae_lambda=gae_lambda)
+    check_nonneg(damping=damping)
     device = resolve_device(device)
     torch.manual_seed(seed)
     envs = make_vector_env(env, n_envs, algorithm="trpo")

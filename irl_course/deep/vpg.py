@@ -29,6 +29,7 @@ from irl_course.deep.pg_common import (Collector, Evaluator, PolicyGradientResul
                                        fit_value_function, make_adam, make_policy_fn, make_vector_env)
 from irl_course.utils.device import resolve_device
 from irl_course.utils.progress import progress as progress_bar
+from irl_course.utils.validation import check_gamma, check_nonneg, check_positive_int, check_probability
 
 
 def vpg(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int = 128, gamma: float = 0.99,
@@ -39,7 +40,10 @@ def vpg(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
         eval_env=None, eval_every: int = 0, eval_episodes: int = 10, progress: bool | None = None,
         device="auto") -> PolicyGradientResult:
     """Train VPG (Algorithm 2) on ``env`` for ``total_steps`` env steps; see the module docstring."""
-    check_positive(total_steps=total_steps, n_envs=n_envs, n_steps=n_steps, pi_lr=pi_lr, vf_lr=vf_lr)
+    check_positive_int(total_steps=total_steps, n_envs=n_envs, n_steps=n_steps, vf_epochs=vf_epochs,
+                       vf_batch_size=vf_batch_size)
+    check_positive(pi_lr=pi_lr, vf_lr=vf_lr), check_gamma(gamma), check_probability(gae_lambda=gae_lambda)
+    check_nonneg(ent_coef=ent_coef)
     if advantage not in ("gae", "reward_to_go"):
         raise ValueError(f"advantage must be 'gae' or 'reward_to_go', got {advantage!r}")
     if not baseline and advantage != "reward_to_go":

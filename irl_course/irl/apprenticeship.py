@@ -21,7 +21,6 @@ lambda_j (from the QP) and its feature expectations are sum_j lambda_j mu_j, wit
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -32,6 +31,7 @@ from irl_course.irl.demonstrations import Trajectories
 from irl_course.irl.features import feature_expectations
 from irl_course.irl.lp_irl import sampling_evaluator
 from irl_course.utils.progress import progress as progress_bar
+from irl_course.utils.validation import check_gamma, check_nonneg, check_positive_int
 
 
 @dataclass
@@ -98,8 +98,7 @@ def apprenticeship(env, features, expert, *, solver: Callable, method: str = "pr
     """
     if method not in ("projection", "max_margin"):
         raise ValueError(f"method must be 'projection' or 'max_margin', got {method!r}")
-    if isinstance(iterations, bool) or not isinstance(iterations, numbers.Integral) or iterations < 1:
-        raise ValueError(f"iterations must be an integer >= 1, got {iterations!r}")
+    check_positive_int(iterations=iterations, episodes=episodes), check_gamma(gamma), check_nonneg(epsilon=epsilon)
     if isinstance(expert, Trajectories):
         mu_E = feature_expectations(expert, features, gamma)                 # line 1
     else:

@@ -30,6 +30,7 @@ from irl_course.deep.nets import mlp
 from irl_course.irl.demonstrations import Trajectories
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import make_env
+from irl_course.utils.validation import check_nonneg, check_positive, check_positive_int
 from irl_course.utils.progress import progress as progress_bar
 
 
@@ -86,8 +87,7 @@ def behaviour_cloning(expert: Trajectories, env, *, epochs: int = 50, seed: int 
 
     ``env`` (an id or an env) only provides the spaces, to check the data and to build the network.
     """
-    if epochs < 1 or batch_size < 1 or lr <= 0:
-        raise ValueError(f"epochs, batch_size and lr must be positive, got {epochs}, {batch_size}, {lr}")
+    check_positive_int(epochs=epochs, batch_size=batch_size), check_positive(lr=lr), check_nonneg(weight_decay=weight_decay)
     env = make_env(env)
     obs, actions = state_action_pairs(expert)
     discrete = check_spaces(obs, actions, env)

@@ -68,6 +68,7 @@ from irl_course.deep.trpo import trpo_step
 from irl_course.irl.bc import check_spaces, state_action_pairs
 from irl_course.irl.demonstrations import Trajectories
 from irl_course.utils.device import resolve_device
+from irl_course.utils.validation import check_gamma, check_nonneg, check_positive_int, check_probability
 from irl_course.utils.envs import make_env
 from irl_course.utils.progress import progress as progress_bar
 
@@ -201,11 +202,11 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
         raise ValueError(f"reward must be one of {REWARDS}, got {reward!r}")
     if d_input not in D_INPUTS:
         raise ValueError(f"d_input must be one of {D_INPUTS}, got {d_input!r}")
-    check_positive(total_steps=total_steps, n_envs=n_envs, n_steps=n_steps, batch_size=batch_size,
-                   n_epochs=n_epochs, lr=lr, d_lr=d_lr, d_steps=d_steps, d_batch_size=d_batch_size, max_kl=max_kl,
-                   vf_lr=vf_lr, vf_epochs=vf_epochs)
-    if grad_penalty < 0 or ent_coef < 0:
-        raise ValueError(f"grad_penalty and ent_coef must be >= 0, got {grad_penalty}, {ent_coef}")
+    check_positive_int(total_steps=total_steps, n_envs=n_envs, n_steps=n_steps, batch_size=batch_size,
+                       n_epochs=n_epochs, d_steps=d_steps, d_batch_size=d_batch_size, vf_epochs=vf_epochs)
+    check_positive(lr=lr, d_lr=d_lr, max_kl=max_kl, vf_lr=vf_lr, clip=clip)
+    check_gamma(gamma), check_probability(gae_lambda=gae_lambda)
+    check_nonneg(grad_penalty=grad_penalty, ent_coef=ent_coef, vf_coef=vf_coef, max_grad_norm=max_grad_norm)
     device = resolve_device(device)
     torch.manual_seed(seed)
     generator = torch.Generator().manual_seed(seed)

@@ -31,7 +31,6 @@ Both LPs go to ``scipy.optimize.linprog(method="highs")``; an infeasible or unbo
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -43,6 +42,7 @@ from irl_course.irl.features import feature_expectations, linear_reward_mdp
 from irl_course.tabular.dp import bellman_backup, value_iteration
 from irl_course.tabular.mdp import FiniteMDP
 from irl_course.utils.progress import progress as progress_bar
+from irl_course.utils.validation import check_gamma, check_nonneg, check_positive_int
 
 
 class LPError(RuntimeError):
@@ -91,8 +91,7 @@ def lp_irl_finite(mdp: FiniteMDP, expert_policy, *, l1_penalty: float = 0.0, r_m
     """Ng and Russell's LP on a known finite MDP; returns the state reward R (S,) that explains
     ``expert_policy`` (an int array (S,)) best. ``r_max=None`` drops the bound (the LP is then unbounded
     and raises :class:`LPError`: the scale of a reward is never identified)."""
-    if not isinstance(l1_penalty, numbers.Real) or l1_penalty < 0:
-        raise ValueError(f"l1_penalty must be a number >= 0, got {l1_penalty!r}")
+    check_nonneg(l1_penalty=l1_penalty)
     if r_max is not None and not r_max > 0:
         raise ValueError(f"r_max must be positive or None, got {r_max!r}")
     S, A = mdp.n_states, mdp.n_actions
@@ -179,6 +178,7 @@ def lp_irl_sampled(env, features, expert_trajectories: Trajectories | np.ndarray
     elsewhere (e.g. from state-action features, :func:`~irl_course.irl.features.state_action_feature_expectations`);
     then pass ``evaluate`` too, and ``env`` and ``features`` may be None.
     """
+    check_positive_int(iterations=iterations, episodes=episodes), check_gamma(gamma)
     if isinstance(expert_trajectories, Trajectories):
         mu_E = feature_expectations(expert_trajectories, features, gamma)    # line 2
     elif isinstance(expert_trajectories, np.ndarray):
@@ -190,8 +190,6 @@ def lp_irl_sampled(env, features, expert_trajectories: Trajectories | np.ndarray
     else:
         raise TypeError(f"expert_trajectories must be a Trajectories or a NumPy array mu_E, "
                         f"got {type(expert_trajectories).__name__}")
-    if isinstance(iterations, bool) or not isinstance(iterations, numbers.Integral) or iterations < 1:
-        raise ValueError(f"iterations must be an integer >= 1, got {iterations!r}")
     if not penalty >= 1:
         raise ValueError(f"penalty must be >= 1 (1: the thesis' Eq. 3.28, 2: Ng and Russell), got {penalty}")
     k = mu_E.size

@@ -32,6 +32,7 @@ from scipy.special import logsumexp
 from irl_course.irl.demonstrations import Trajectories
 from irl_course.irl.features import state_feature_matrix
 from irl_course.tabular.mdp import FiniteMDP
+from irl_course.utils.validation import check_nonneg, check_positive, check_positive_int
 
 
 def soft_bellman_backup(mdp: FiniteMDP, reward: np.ndarray, V_next: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -112,6 +113,7 @@ def maxent_irl(mdp: FiniteMDP, features, expert, *, horizon: int | None = None, 
     sum_{t<T} Pr(S_t = s) (then ``horizon`` is required and ``start`` defaults to ``mdp.initial``).
     ``horizon`` defaults to the longest episode's number of states. ``l2`` adds -l2/2 |theta|^2.
     """
+    check_nonneg(l2=l2), check_positive_int(iterations=iterations), check_positive(tol=tol)
     S = mdp.n_states
     Phi = np.asarray(features, dtype=float) if not callable(features) else state_feature_matrix(features, S)
     if Phi.ndim != 2 or Phi.shape[0] != S or not np.all(np.isfinite(Phi)):

@@ -25,6 +25,8 @@ from typing import Sequence
 import numpy as np
 import scipy.sparse as sp
 
+from irl_course.utils.validation import check_distribution
+
 _PROB_TOL = 1e-8
 
 
@@ -49,11 +51,11 @@ class FiniteMDP:
     """
 
     def __init__(self, P, R, gamma: float, *, terminal=None, initial=None, grid_shape=None):
-        if isinstance(gamma, bool) or not isinstance(gamma, numbers.Real) or not (0.0 <= float(gamma) <= 1.0):
-            raise ValueError(f"gamma must be a number in [0, 1], got {gamma!r}")
+        if isinstance(gamma, bool) or not isinstance(gamma, numbers.Real) or not (0 <= gamma <= 1):  # no float(): 10**400
+            raise ValueError(f"gamma must be a number in [0, 1], got {gamma!r:.60}")
         self.gamma = float(gamma)
 
-        R = np.asarray(R, dtype=float)
+        R = _float_array("R", R)
         if R.ndim != 2:
             raise ValueError(f"R must have shape (S, A), got an array of shape {R.shape}")
         S, A = R.shape
@@ -67,7 +69,7 @@ class FiniteMDP:
                 raise ValueError(f"sparse P must have shape (S*A, S) = ({S * A}, {S}) to match R {R.shape}, got {P.shape}")
             P_flat = sp.csr_array(P, dtype=float)
         else:
-            P = np.asarray(P, dtype=float)
+            P = _float_array("P", P)
             if P.shape != (S, A, S):
                 raise ValueError(f"P must have shape (S, A, S) = ({S}, {A}, {S}) to match R {R.shape}, got {P.shape}")
             P_flat = P.reshape(S * A, S).copy()  # our own copy: later edits by the caller cannot bypass validation
@@ -105,11 +107,7 @@ class FiniteMDP:
         if initial is None:
             live = ~terminal
             initial = live / live.sum() if live.any() else np.full(S, 1.0 / S)
-        initial = np.asarray(initial, dtype=float)
-        if initial.shape != (S,):
-            raise ValueError(f"initial must have shape ({S},), got {initial.shape}")
-        if np.any(initial < -_PROB_TOL) or abs(initial.sum() - 1.0) > 1e-6:
-            raise ValueError(f"initial must be a probability distribution (non-negative, sums to 1); sums to {initial.sum():.6g}")
+        initial = check_distribution("initial", initial, S)
 
         if grid_shape is not None:
             grid_shape = tuple(int(n) for n in grid_shape)
@@ -204,6 +202,14 @@ class FiniteMDP:
                 grid_shape = candidate
                 break
         return cls(P, R, gamma, terminal=terminal, initial=initial, grid_shape=grid_shape)
+
+
+def _float_array(name: str, x) -> np.ndarray:
+    """``x`` as a float array, or ValueError naming it (text, None, ragged lists, integers beyond float range)."""
+    try:
+        return np.asarray(x, dtype=float)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise ValueError(f"{name} must be an array of numbers ({type(exc).__name__}: {str(exc)[:80]})") from None
 
 
 def _row_min(P_flat) -> np.ndarray:
