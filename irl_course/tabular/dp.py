@@ -19,9 +19,11 @@ import warnings
 
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.csgraph as csgraph
 import scipy.sparse.linalg as spla
 
 from irl_course.tabular.mdp import FiniteMDP
+from irl_course.utils.validation import check_positive, check_positive_int
 
 
 def bellman_backup(mdp: FiniteMDP, V: np.ndarray) -> np.ndarray:
@@ -65,20 +67,48 @@ def policy_model(mdp: FiniteMDP, policy) -> tuple:
     )
 
 
+def states_that_never_terminate(P_pi, terminal: np.ndarray) -> np.ndarray:
+    """Mask (S,) of the states from which the chain P_pi reaches no terminal state, with any probability.
+
+    This is the model's own test of a proper policy (one that terminates from everywhere): a graph
+    search backwards from the terminal states along the transitions of positive probability. It does not
+    depend on how nearly singular I - P_pi is, which a linear solver cannot tell apart from "improper".
+    """
+    S = terminal.size
+    edges = sp.coo_array(P_pi) if sp.issparse(P_pi) else sp.coo_array(np.asarray(P_pi))
+    positive = edges.data > 0
+    sources = np.flatnonzero(terminal)
+    # reversed graph (s' -> s for every P_pi[s, s'] > 0) plus a virtual node S pointing at each terminal state
+    rows = np.concatenate([edges.col[positive], np.full(sources.size, S)])
+    cols = np.concatenate([edges.row[positive], sources])
+    graph = sp.csr_array((np.ones(rows.size), (rows, cols)), shape=(S + 1, S + 1))
+    reached = np.zeros(S + 1, dtype=bool)
+    reached[csgraph.breadth_first_order(graph, S, directed=True, return_predecessors=False)] = True
+    return ~reached[:S]
+
+
 def policy_evaluation(mdp: FiniteMDP, policy, *, method: str = "exact", tol: float = 1e-10,
                       max_iter: int = 100_000) -> np.ndarray:
     """V^pi for a deterministic (S,) or stochastic (S, A) policy.
 
     ``method="exact"`` solves the linear Bellman equations (I - gamma P_pi) V = R_pi over the
-    non-terminal states. ``method="iterative"`` repeats the backup V <- R_pi + gamma P_pi V; as in
+    non-terminal states; with gamma = 1 it first checks on the model that the policy is proper (reaches a
+    terminal state from every state, :func:`states_that_never_terminate`) and raises ``ValueError`` if not. ``method="iterative"`` repeats the backup V <- R_pi + gamma P_pi V; as in
     :func:`value_iteration`, it stops once the error bound delta * gamma / (1 - gamma) is below ``tol``
     (for gamma = 1, once no value changes by more than ``tol``).
     """
-    if tol <= 0:
-        raise ValueError(f"tol must be positive, got {tol}")
+    check_positive(tol=tol), check_positive_int(max_iter=max_iter)
     P_pi, R_pi = policy_model(mdp, policy)
     live = ~mdp.terminal
     V = np.zeros(mdp.n_states)
+    if method == "exact" and mdp.gamma == 1.0:
+        stuck = states_that_never_terminate(P_pi, mdp.terminal)
+        if stuck.any():
+            raise ValueError(
+                f"with gamma = 1 this policy is improper: from {stuck.sum()} of {mdp.n_states} states (e.g. state "
+                f"{int(np.flatnonzero(stuck)[0])}) it never reaches a terminal state, so the Bellman equations "
+                "(I - P_pi) V = R_pi have no unique solution there. Mark the goal states terminal=, use a policy "
+                "that reaches one from everywhere, or use gamma < 1")
     if method == "exact":
         idx = np.flatnonzero(live)
         P_live = P_pi[idx][:, idx]
@@ -124,8 +154,7 @@ def value_iteration(mdp: FiniteMDP, *, tol: float = 1e-8, max_iter: int = 100_00
     gamma = 1 there is no such bound and it stops when delta < ``tol``.
     Pass a list as ``residuals`` to receive the largest change of every sweep (for convergence plots).
     """
-    if tol <= 0:
-        raise ValueError(f"tol must be positive, got {tol}")
+    check_positive(tol=tol), check_positive_int(max_iter=max_iter)   # max_iter=0 ended in an UnboundLocalError
     stop = _stopping_threshold(tol, mdp.gamma)
     V = np.zeros(mdp.n_states)
     for _ in range(max_iter):
@@ -150,6 +179,7 @@ def policy_iteration(mdp: FiniteMDP, *, policy=None, max_iter: int = 1_000) -> t
     one, so ties cannot make the loop cycle. ``policy`` is the starting policy (default: action 0
     everywhere); with gamma = 1 it must be proper.
     """
+    check_positive_int(max_iter=max_iter)
     S = mdp.n_states
     policy = np.zeros(S, dtype=int) if policy is None else np.asarray(policy).copy()
     if policy.shape != (S,) or not np.issubdtype(policy.dtype, np.integer):
