@@ -27,6 +27,7 @@ import numpy as np
 
 from benchmarks._common import emit
 from irl_course.robot.envs.monitor import drift, stability_test
+from irl_course.utils.atomic import savez_atomic
 
 OUT = Path(__file__).resolve().parents[1] / "irl_course" / "data" / "stability_dqn.npz"
 ENVS = {"pybullet": "irl_course/UR5Reach-v0", "tcp": "irl_course/TCPReach-v0"}
@@ -59,7 +60,7 @@ def run(steps: int, seed: int, save: bool) -> None:
         for key, v in rec.items():
             arrays[f"{name}_{key}"] = v
     if save:
-        np.savez_compressed(OUT, total_steps=steps, seed=seed, **arrays)
+        savez_atomic(OUT, total_steps=steps, seed=seed, **arrays)
         print(f"wrote {OUT}", file=sys.stderr)
 
 

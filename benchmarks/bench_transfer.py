@@ -28,6 +28,7 @@ from irl_course.robot.envs.transfer import (
     pretrain_finetune,
     train_from_scratch,
 )
+from irl_course.utils.atomic import savez_atomic
 
 OUT = ROOT / "irl_course" / "data" / "transfer_curves.npz"
 
@@ -54,7 +55,7 @@ def run(seeds, *, pretrain: int = 8_000, finetune: int = 6_000, eval_every: int 
             curves[f"{arm}_seed{seed}_distance"] = h.final_distance
             curves[f"{arm}_seed{seed}_seconds"] = np.array([h.seconds["tcp"], h.seconds["pybullet"]])
     if save:
-        np.savez_compressed(OUT, seeds=np.array(seeds), pretrain_steps=pretrain, tolerance=TOLERANCE, **curves)
+        savez_atomic(OUT, seeds=np.array(seeds), pretrain_steps=pretrain, tolerance=TOLERANCE, **curves)
         print(f"wrote {OUT}", file=sys.stderr)
     return curves
 

@@ -22,6 +22,7 @@ sys.path.insert(0, str(ROOT))
 from irl_course.deep.actor_critic_nets import save_state_npz  # noqa: E402
 from irl_course.deep.ddpg import ddpg  # noqa: E402
 from irl_course.deep.sac import sac  # noqa: E402
+from irl_course.utils.atomic import savez_atomic
 
 SEED = 0
 CONFIGS = {
@@ -57,7 +58,7 @@ def main(names: list[str]) -> None:
             save_state_npz(actor, ROOT / "irl_course" / "data" / "sac_pendulum_actor.npz", obs_dim=3,
                            low=actor.rescale.low.numpy(), high=actor.rescale.high.numpy(),
                            hidden=np.array(result.config["hidden"]), total_steps=steps, seed=SEED)
-        np.savez_compressed(out, **arrays)   # after every run, so a partial regeneration keeps the rest
+        savez_atomic(out, **arrays)   # after every run, so a partial regeneration keeps the rest
 
 
 if __name__ == "__main__":

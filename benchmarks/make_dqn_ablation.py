@@ -27,6 +27,7 @@ import numpy as np
 import torch
 
 from irl_course.deep.dqn import HYPERPARAMETERS, dqn
+from irl_course.utils.atomic import savez_atomic
 
 DATA = Path(__file__).resolve().parents[1] / "irl_course" / "data"
 
@@ -102,7 +103,7 @@ def run(env_id: str, configs: dict, seeds: list[int], steps: int, eval_every: in
             eval_mean, train_mean, seconds = (np.stack([rows[n][k] for n in names]) for k in range(3))
         else:
             raise SystemExit(f"--merge: {out} has a different step grid or seeds; rerun every configuration")
-    np.savez_compressed(out, configs=np.array(names), seeds=np.array(seeds), steps=edges, eval_mean=eval_mean,
+    savez_atomic(out, configs=np.array(names), seeds=np.array(seeds), steps=edges, eval_mean=eval_mean,
                         train_mean=train_mean, seconds=seconds, env_id=np.array(env_id),
                         command=np.array(command))
     print(f"wrote {out} ({out.stat().st_size / 1024:.1f} KiB)", flush=True)

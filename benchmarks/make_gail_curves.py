@@ -33,6 +33,7 @@ from irl_course.irl.experts import load_expert
 from irl_course.irl.gail import HYPERPARAMETERS, gail
 from irl_course.irl.wrappers import DiscreteActions, discrete_actions, discretize_actions, fixed_horizon
 from irl_course.utils.envs import evaluate
+from irl_course.utils.atomic import savez_atomic
 
 DATA = Path(__file__).resolve().parent.parent / "irl_course" / "data"
 COUNTS = (1, 4, 10, 25)
@@ -110,7 +111,7 @@ def main() -> None:
         data = {**dict(np.load(path)), **pendulum_counts(args.seeds)}
     else:
         data = {**cartpole(args.seeds), **pendulum(), **pendulum_counts(args.seeds)}
-    np.savez_compressed(path, **data)
+    savez_atomic(path, **data)
     print(f"wrote {path} ({path.stat().st_size} bytes)")
 
 

@@ -38,6 +38,7 @@ from irl_course.deep.sac import pretrained_pendulum_actor  # noqa: E402
 from irl_course.irl import continuous_irl as cirl  # noqa: E402
 from irl_course.irl.demonstrations import collect  # noqa: E402
 from irl_course.utils.envs import evaluate  # noqa: E402
+from irl_course.utils.atomic import savez_atomic
 
 DATA = ROOT / "irl_course" / "data"
 SEED = 0
@@ -86,7 +87,7 @@ def pendulum() -> None:
               "true_return_std": round(float(arrays[f"{name}_returns"].std()), 1)})
     for name, policy in policies.items():
         arrays[f"{name}_angles"] = cirl.pendulum_angles(policy, episodes=n).astype(np.float32)   # keeps the file small
-    np.savez_compressed(DATA / "irl_pendulum.npz", methods=np.array(PENDULUM_METHODS),
+    savez_atomic(DATA / "irl_pendulum.npz", methods=np.array(PENDULUM_METHODS),
                         w_true=cirl.PENDULUM_TRUE_WEIGHTS, feature_names=np.array(cirl.PENDULUM_FEATURE_NAMES),
                         mu_expert=res.mu_expert, sac_steps=np.array(PENDULUM["sac_steps"]),
                         iterations=np.array(PENDULUM["iterations"]), **arrays,
@@ -108,7 +109,7 @@ def mountaincar() -> None:
     features = cirl.mountaincar_features(MOUNTAINCAR["n_features"], sigma=MOUNTAINCAR["sigma"])
     h = res.history
     reached = float(np.mean(res.true_returns > -200))
-    np.savez_compressed(
+    savez_atomic(
         DATA / "irl_mountaincar.npz", method=np.array(res.method), w=res.w, centres=features.centres,
         sigma=np.array(MOUNTAINCAR["sigma"]), w_solved=h["w"], mu=h["mu"], mu_expert=res.mu_expert, margin=h["margin"],
         iteration_true_return=h["true_return"], solve_seconds=h["solve_seconds"],

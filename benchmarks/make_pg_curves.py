@@ -22,6 +22,7 @@ from benchmarks.bench_pg import PENDULUM_PPO
 from irl_course.deep.ppo import ppo
 from irl_course.deep.trpo import trpo
 from irl_course.deep.vpg import vpg
+from irl_course.utils.atomic import savez_atomic
 
 DATA = Path(__file__).resolve().parent.parent / "irl_course" / "data"
 SEEDS = (0, 1, 2)
@@ -76,7 +77,7 @@ def main(names: list[str]) -> None:
         path = DATA / filename
         data = dict(np.load(path)) if names and path.exists() else {}
         data.update(curves(env_id, chosen, total_steps, eval_every, seeds))
-        np.savez_compressed(path, **data)
+        savez_atomic(path, **data)
 
 
 if __name__ == "__main__":

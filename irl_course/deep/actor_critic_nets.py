@@ -27,6 +27,7 @@ from torch import nn
 import torch.nn.functional as F
 
 from irl_course.deep.nets import ACTIVATIONS, mlp
+from irl_course.utils.atomic import atomic_write
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
 
@@ -198,10 +199,13 @@ def freeze(module: nn.Module, frozen: bool = True) -> None:
 
 
 def save_state_npz(module: nn.Module, path, **meta) -> None:
-    """Save ``module.state_dict()`` (plus numeric ``meta`` arrays, e.g. ``hidden=[256, 256]``) as a .npz."""
+    """Save ``module.state_dict()`` (plus numeric ``meta`` arrays, e.g. ``hidden=[256, 256]``) as a .npz,
+    atomically (``.npz`` is appended to a path without it, as ``np.savez`` does)."""
     arrays = {f"state/{k}": v.detach().cpu().numpy() for k, v in module.state_dict().items()}
     arrays.update({f"meta/{k}": np.asarray(v) for k, v in meta.items()})
-    np.savez_compressed(path, **arrays)
+    path = str(path) if str(path).endswith(".npz") else f"{path}.npz"
+    with atomic_write(path) as f:
+        np.savez_compressed(f, **arrays)
 
 
 def load_state_npz(path) -> tuple[dict[str, torch.Tensor], dict[str, np.ndarray]]:

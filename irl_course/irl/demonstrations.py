@@ -25,6 +25,7 @@ from typing import Iterator, Sequence
 
 import numpy as np
 
+from irl_course.utils.atomic import atomic_write
 from irl_course.utils.envs import make_env, rollout
 
 
@@ -145,25 +146,36 @@ class Trajectories:
 
     # -- files -------------------------------------------------------------------------------
     def save(self, path) -> Path:
-        """Write a ``.npz`` file (plain arrays, no pickles)."""
+        """Write a ``.npz`` file (plain arrays, no pickles), atomically (an interrupted save keeps the old file)."""
         path = Path(path)
+        path = path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
         arrays = {"observations": self.observations, "actions": self.actions, "lengths": self.lengths,
                   "terminated": self.terminated}
         if self.rewards is not None:
             arrays["rewards"] = self.rewards
-        np.savez(path, **arrays)
-        return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
+        with atomic_write(path) as f:
+            np.savez(f, **arrays)
+        return path
 
     @classmethod
     def load(cls, path) -> "Trajectories":
-        """Read a file written by :meth:`save`; validated like any other construction."""
-        with np.load(path, allow_pickle=False) as data:
-            missing = {"observations", "actions", "lengths"} - set(data.files)
-            if missing:
-                raise ValueError(f"{path} is not a Trajectories file: it lacks {sorted(missing)}")
-            return cls(data["observations"], data["actions"], data["lengths"],
-                       data["rewards"] if "rewards" in data.files else None,
-                       data["terminated"] if "terminated" in data.files else None)
+        """Read a file written by :meth:`save`; validated like any other construction. A file that is not a
+        readable ``.npz`` (truncated, corrupted, another format) raises ``ValueError`` naming it."""
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                if not hasattr(data, "files"):
+                    raise ValueError(f"{path} is not a Trajectories file: a single .npy array, not an .npz archive")
+                missing = {"observations", "actions", "lengths"} - set(data.files)
+                if missing:
+                    raise ValueError(f"{path} is not a Trajectories file: it lacks {sorted(missing)}")
+                arrays = {k: data[k] for k in ("observations", "actions", "lengths", "rewards", "terminated")
+                          if k in data.files}
+        except (FileNotFoundError, IsADirectoryError, PermissionError, ValueError):
+            raise
+        except Exception as exc:     # a corrupted archive: BadZipFile, zlib.error, EOFError, NotImplementedError, ...
+            raise ValueError(f"{path} is not a readable .npz file ({type(exc).__name__}: {exc})") from None
+        return cls(arrays["observations"], arrays["actions"], arrays["lengths"], arrays.get("rewards"),
+                   arrays.get("terminated"))
 
 
 def collect(env, policy, *, episodes: int, seed: int = 0, max_steps: int | None = None) -> Trajectories:
