@@ -48,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from irl_course.robot import se3
+from irl_course.utils.validation import check_number
 
 
 class CalibrationError(ValueError):
@@ -73,6 +74,8 @@ REFUSE_NOISE_FACTOR = 10.0
 # pose). Valid simulated sessions (360: 4, 8 and 16 poses, VIVE noise 1.5 mm / 0.2 deg and 5 mm / 1 deg, with and
 # without occlusions) stayed below 5.2 deg and 37 mm; quaternions stored x, y, z, w or inverted tracker poses
 # gave 16-22 deg and 250-480 mm (6 and 12 poses).
+# A robot or VIVE pose farther than this from its origin is a unit or data error (the logs' reader allows 10 m).
+MAX_ABS_POSITION_M = 1000.0
 DEFAULT_MAX_RESIDUAL_DEG = 8.0
 DEFAULT_MAX_RESIDUAL_MM = 100.0
 
@@ -96,6 +99,10 @@ def check_session(T_base_tool, T_world_tracker, *, atol: float = 1e-6) -> tuple[
             se3.check_transforms(T, name=name, atol=atol)
         except se3.SE3Error as exc:
             raise CalibrationError(str(exc)) from None
+        far = np.abs(se3.translation(T)).max(axis=1) > MAX_ABS_POSITION_M
+        if far.any():   # 1e308 m passes the rigidity check, then overflows to a NaN X
+            raise CalibrationError(f"{name}[{int(np.argmax(far))}] is more than {MAX_ABS_POSITION_M:g} m from the origin; "
+                                   "positions must be in metres")
     return A, B
 
 
@@ -143,11 +150,11 @@ def check_motions(A, B, *, min_rotation_deg: float = 2.0, min_axis_spread: float
     The limit cannot be scaled by the spread of the mismatches themselves: a swapped list "shows" 20 deg
     of noise, so it would pass. Only a noise level declared independently of the data separates the two.
     """
-    sigma = rotation_noise_deg
-    number = isinstance(sigma, (int, float, np.integer, np.floating)) and not isinstance(sigma, bool)
-    if not (number and np.isfinite(sigma) and sigma >= 0):
+    try:
+        sigma = check_number("rotation_noise_deg", rotation_noise_deg, low=0.0)   # finite, >= 0; 10**400 refused
+    except ValueError:
         raise CalibrationError(f"rotation_noise_deg should be a non-negative number of degrees (the tracker's "
-                               f"per-axis orientation jitter), got {rotation_noise_deg!r}")
+                               f"per-axis orientation jitter), got {rotation_noise_deg!r:.40}") from None
     angle_A = np.degrees(se3.rotation_angle(se3.rotation(A)))
     angle_B = np.degrees(se3.rotation_angle(se3.rotation(B)))
     moving = angle_A > min_rotation_deg
@@ -270,6 +277,8 @@ def world_to_base(T_base_tool, T_world_tracker, X) -> np.ndarray:
     """
     T_base_tool, T_world_tracker = check_session(T_base_tool, T_world_tracker)
     X = se3.check_transforms(X, name="X")
+    if X.shape != (4, 4):
+        raise CalibrationError(f"X should be one transform of shape (4, 4), got shape {X.shape}")
     estimates = T_world_tracker @ se3.inverse(X) @ se3.inverse(T_base_tool)    # Eq. 6.5, one per pose
     return se3.make_transform(se3.chordal_mean(se3.rotation(estimates)), se3.translation(estimates).mean(axis=0))
 

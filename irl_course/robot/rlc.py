@@ -148,13 +148,13 @@ class UseCase:
                 raise RLCError(f"{who}: {name} must be a string, got {getattr(self, name)!r}")
         for name in ("actions", "states", "reward_ideas"):
             items = getattr(self, name)
-            if isinstance(items, str) or not all(isinstance(item, str) for item in items):
+            if not isinstance(items, (list, tuple)) or not all(isinstance(item, str) for item in items):
                 raise RLCError(f"{who}: {name} must be a list of strings, got {items!r}")
             object.__setattr__(self, name, tuple(items))
         if self.printed_score is not None:
             p = self.printed_score
-            if isinstance(p, bool) or not isinstance(p, numbers.Real) or not math.isfinite(p):
-                raise RLCError(f"{who}: printed_score must be a number or null, got {p!r}")
+            if isinstance(p, bool) or not isinstance(p, numbers.Real) or not _finite(p):
+                raise RLCError(f"{who}: printed_score must be a number or null, got {_short(p)}")
         object.__setattr__(self, "scores", {v: int(scores[v]) for v in VARIABLES})
         object.__setattr__(self, "weights", {v: float(weights[v]) for v in VARIABLES})
         object.__setattr__(self, "x", np.array([self.scores[v] for v in VARIABLES], dtype=float))
@@ -228,11 +228,23 @@ def _check_score(where: str, value) -> None:
         raise RLCError(f"{where} must be an integer from 1 to 5, got {value!r} (out of range)")
 
 
+def _finite(value) -> bool:
+    try:
+        return math.isfinite(value)
+    except OverflowError:           # an integer beyond float range, e.g. 10**400
+        return False
+
+
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else f"{text[:20]}... ({len(text)} characters)"
+
+
 def _check_weight(where: str, value) -> None:
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        raise RLCError(f"{where} must be a number >= 0, got {value!r}")
-    if math.isnan(value) or math.isinf(value):
-        raise RLCError(f"{where} must be a finite number >= 0, got {value!r}")
+        raise RLCError(f"{where} must be a number >= 0, got {_short(value)}")
+    if not _finite(value):
+        raise RLCError(f"{where} must be a finite number >= 0, got {_short(value)}")
     if value < 0:
         raise RLCError(f"{where} must be >= 0, got {value!r} (a negative weight)")
 
