@@ -95,6 +95,9 @@ class PymunkRackEnv(gym.Env):
         return np.concatenate([tcp, tip, tip - tcp, [angle, omega]]).astype(np.float32)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if options:   # it ignored them silently: say so instead (the hook and the scene are constructor arguments)
+            raise ValueError(f"PymunkRack-v0's reset takes no options, got {sorted(options)}; pass hook= etc. to "
+                             "gymnasium.make instead")
         super().reset(seed=seed)
         self._build(self.np_random)
         self.steps = 0

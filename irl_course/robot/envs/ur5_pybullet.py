@@ -297,10 +297,21 @@ class PyBulletUR5:
         img = pb.getCameraImage(width, height, view, proj, renderer=pb.ER_TINY_RENDERER, physicsClientId=self.cid)
         return np.asarray(img[2], dtype=np.uint8).reshape(height, width, 4)[..., :3].copy()
 
+    @property
+    def cid(self) -> int:
+        """The PyBullet client id; a clear error once :meth:`close` has run (it was a TypeError from PyBullet)."""
+        if self._cid is None:
+            raise RuntimeError("this PyBullet simulation was closed (env.close()); make a new environment to go on")
+        return self._cid
+
+    @cid.setter
+    def cid(self, value) -> None:
+        self._cid = value
+
     def close(self):
-        if self.cid is not None and pb.isConnected(self.cid):
-            pb.disconnect(self.cid)
-        self.cid = None
+        if getattr(self, "_cid", None) is not None and pb.isConnected(self._cid):
+            pb.disconnect(self._cid)
+        self._cid = None
 
 
 class UR5ReachEnv(ReachEnv):
