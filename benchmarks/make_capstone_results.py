@@ -39,16 +39,17 @@ def compact(records: list[dict]) -> list[dict]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--trials", default=str(ROOT / "outputs" / "capstone_trials.jsonl"))
+    ap.add_argument("--trials", nargs="+", default=[str(ROOT / "outputs" / "capstone_trials.jsonl")],
+                    help="the records file the grid runs into (first); more files are only read")
     ap.add_argument("--spec", default=str(SPEC))
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--no-run", action="store_true", help="only summarise the trials file")
     ap.add_argument("--out", default=str(cap.RESULTS_PATH))
     args = ap.parse_args(argv)
-    Path(args.trials).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.trials[0]).parent.mkdir(parents=True, exist_ok=True)
     if not args.no_run:
-        sweep(args.spec, out=args.trials, workers=args.workers)
-    records = load_records(args.trials)
+        sweep(args.spec, out=args.trials[0], workers=args.workers)
+    records = [r for path in args.trials for r in load_records(path)]
     trials = compact(records)
     failed = [r for r in records if r["status"] != "ok"]
     out = {"trials": trials, "summary": cap.summarise(trials), "human": cap.human_reference(),
