@@ -184,3 +184,18 @@ def test_tsai_lenz_scales_to_hundreds_of_poses():
     A, B, _ = calibration.motion_pairs(s.T_base_tool, s.T_world_tracker)
     R = calibration.tsai_lenz_rotation(A, B)
     assert np.degrees(se3.rotation_distance(R, se3.rotation(s.X_true))) < 0.2
+
+
+def test_a_non_utf8_stdout_gets_escapes_not_a_crash(tmp_path, monkeypatch, session):
+    import io
+    import sys
+
+    case = dict(CASE, name="Fleisch am Haken: Rücken, 5 µm")
+    path = _file(tmp_path, "ü.json", json.dumps(case))
+    out = io.TextIOWrapper(io.BytesIO(), encoding="ascii")
+    monkeypatch.setattr(sys, "stdout", out)
+    assert main(["rlc", "score", str(path)]) == 0
+    out.flush()
+    assert b"R\\xfccken" in out.buffer.getvalue()
+    poses, tracker = _logs(tmp_path, session.T_base_tool, session.T_world_tracker)
+    assert calibrate_cli.main([poses, tracker, "-o", str(tmp_path / "é.json")]) == 0

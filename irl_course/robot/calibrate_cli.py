@@ -75,6 +75,9 @@ def main(argv: list[str] | None = None) -> int:
     from irl_course.utils.atomic import atomic_write
 
     args = build_parser().parse_args(argv)
+    for stream in (sys.stdout, sys.stderr):  # a terminal that cannot show a path's character gets an escape, not a crash
+        if hasattr(stream, "reconfigure"):
+            stream.reconfigure(errors="backslashreplace")
     noise = calibration.DEFAULT_ROTATION_NOISE_DEG if args.rotation_noise_deg is None else args.rotation_noise_deg
     max_deg = calibration.DEFAULT_MAX_RESIDUAL_DEG if args.max_residual_deg is None else args.max_residual_deg
     max_mm = calibration.DEFAULT_MAX_RESIDUAL_MM if args.max_residual_mm is None else args.max_residual_mm
