@@ -1,0 +1,111 @@
+"""GAIL on the meat-hook task (irl_course.robot.capstone_gail): action wrappers, expert data, the result format."""
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from gymnasium.utils.env_checker import check_env
+
+from irl_course.robot import capstone_gail as cg
+from irl_course.robot.envs.meat_hook import MAX_STEPS, STEP_SIZE, TCPMeatHookEnv
+
+RESULT_KEYS = {"success_rate", "frechet", "dtw", "final_distance", "path_length", "jerk", "steps", "episodes",
+               "train_seconds", "train_env_steps"}
+
+
+@pytest.mark.parametrize("n", [7, 27])
+def test_discrete_wrapper_spaces_and_table(n):
+    env = cg.DiscreteTCPActions(TCPMeatHookEnv(), n)
+    assert env.action_space == gym.spaces.Discrete(n)
+    assert env.observation_space == env.unwrapped.observation_space
+    table = env.table
+    assert table.shape == (n, 3) and table.dtype == np.float32
+    assert len({tuple(r) for r in table}) == n                       # all moves distinct
+    assert np.all(np.isin(np.round(table / STEP_SIZE, 6), (-1.0, 0.0, 1.0)))
+    assert not table[env.stay].any()
+    if n == 7:                                                       # one axis at a time, or stay
+        assert np.all(np.count_nonzero(table, axis=1) <= 1)
+    for i in range(n):                                               # each move maps back to itself
+        np.testing.assert_array_equal(env.action(i), table[i])
+        assert env.nearest(table[i]) == i
+
+
+def test_discrete_wrapper_moves_the_tcp_and_passes_check_env():
+    env = cg.DiscreteTCPActions(TCPMeatHookEnv(), 7)
+    env.reset(seed=3)
+    p0 = env.unwrapped.tcp.copy()
+    env.step(0)                                                      # +x by 0.02 m
+    np.testing.assert_allclose(env.unwrapped.tcp - p0, [STEP_SIZE, 0, 0], atol=1e-6)
+    with pytest.raises(ValueError):
+        env.action(7)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")                              # "env is wrapped", "no spec": expected here
+        check_env(env, skip_render_check=True)
+        check_env(cg.DiscreteTCPActions(TCPMeatHookEnv(), 27), skip_render_check=True)
+        check_env(cg.ScaledActions(TCPMeatHookEnv()), skip_render_check=True)
+
+
+def test_nearest_action_mapping():
+    seven = cg.DiscreteTCPActions(TCPMeatHookEnv(), 7)
+    full = cg.DiscreteTCPActions(TCPMeatHookEnv(), 27)
+    a = np.array([[0.019, 0.003, -0.001], [0.0, -0.015, 0.004], [0.001, 0.0, -0.001], [0.014, 0.014, 0.0]])
+    np.testing.assert_allclose(seven.table[seven.nearest(a[:3])], [[0.02, 0, 0], [0, -0.02, 0], [0, 0, 0]], rtol=1e-6)
+    np.testing.assert_allclose(full.table[full.nearest(a[3])], [0.02, 0.02, 0.0], rtol=1e-6)   # diagonal with 27
+    with pytest.raises(ValueError):
+        cg.discrete_action_table(6)
+    with pytest.raises(TypeError):
+        cg.DiscreteTCPActions(gym.make("CartPole-v1"), 7)
+
+
+def test_scaled_actions():
+    env = cg.ScaledActions(TCPMeatHookEnv())
+    assert env.action_space == gym.spaces.Box(-1.0, 1.0, (3,), dtype=np.float32)
+    np.testing.assert_allclose(env.action(np.array([1.0, -0.5, 3.0])), [0.02, -0.01, 0.02], atol=1e-7)
+
+
+def test_experts_padded_to_the_horizon():
+    cont = cg.expert_for("continuous")
+    assert cont.n_episodes == 10 and np.all(cont.lengths == MAX_STEPS) and not cont.terminated.any()
+    assert np.abs(cont.actions).max() <= 1.0 + 1e-6
+    raw = cg.expert_for("continuous", absorbing=False)
+    n0 = int(raw.lengths[0])
+    o = cont.observations[:MAX_STEPS + 1]
+    np.testing.assert_array_equal(o[n0:], np.repeat(o[n0:n0 + 1], MAX_STEPS + 1 - n0, axis=0))   # absorbing
+    np.testing.assert_array_equal(cont.actions[n0:MAX_STEPS], 0.0)
+    disc, paths = cg.discretize_demonstrations(None, 2, 27)
+    assert disc.actions.dtype == np.int64 and len(paths) == 10
+    assert disc.terminated.sum() >= 5                                 # measured: 7 of 10 reach the hook
+    padded = cg.expert_for("discrete", n_actions=27)
+    assert np.all(padded.lengths == MAX_STEPS)
+    stay = cg.DiscreteTCPActions(TCPMeatHookEnv(), 27).stay
+    assert padded.actions[int(disc.lengths[1]) + MAX_STEPS] == stay if disc.terminated[1] else True
+
+
+@pytest.mark.parametrize("variant", ["continuous", "discrete"])
+def test_run_gail_smoke(variant):
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        out = cg.run_gail(2, 0, total_steps=300, variant=variant, n_eval=2, n_envs=2, n_steps=75, n_epochs=1,
+                          batch_size=150, d_steps=1)
+    finally:
+        torch.set_num_threads(threads)
+    assert RESULT_KEYS <= set(out)
+    assert out["method"] == "gail" and out["variant"] == variant
+    assert 0.0 <= out["success_rate"] <= 1.0 and out["frechet"] >= 0 and 1 <= out["steps"] <= MAX_STEPS
+    assert out["train_seconds"] > 0 and out["train_env_steps"] == 300
+    assert len(out["episodes"]["frechet"]) == 2
+    assert len(out["diagnostics"]["final_points"]) == 2
+
+
+@pytest.mark.parametrize("kwargs", [dict(variant="tabular"), dict(variant="discrete", n_actions=6)])
+def test_bad_arguments_raise(kwargs):
+    with pytest.raises(ValueError):
+        cg.run_gail(2, 0, total_steps=100, **kwargs)
+    if "n_actions" not in kwargs:
+        with pytest.raises(ValueError):
+            cg.make_env_factory(kwargs["variant"])
+        with pytest.raises(ValueError):
+            cg.expert_for(kwargs["variant"])
