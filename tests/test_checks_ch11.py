@@ -186,3 +186,191 @@ def fraction_of_segment(traj, n_points):
 def test_resample_bugs_are_caught(bug, message):
     with pytest.raises(ExerciseCheckFailed, match=message):
         ch11.resample_by_progress(bug)
+
+
+# -- exercise 11.4: one step of the IRL loop --------------------------------------------------------------
+def good_irl_step(mu_E, mus, *, clip=True, sign=1.0, normalise=True, guard=True):
+    mu_bar = np.array(mus[0], dtype=float)
+    for mu in mus[1:]:
+        step = mu - mu_bar
+        if guard and step @ step == 0:
+            continue
+        alpha = step @ (mu_E - mu_bar) / (step @ step)
+        mu_bar = mu_bar + (np.clip(alpha, 0.0, 1.0) if clip else alpha) * step
+    w = sign * (mu_E - mu_bar)
+    return mu_bar, (w / np.linalg.norm(w) if normalise else w)
+
+
+def library_irl_step(mu_E, mus):
+    from irl_course.irl.apprenticeship import projection_step
+
+    mu_bar = mus[0]
+    for mu in mus[1:]:
+        mu_bar = projection_step(mu_E, mu_bar, mu)
+    return mu_bar, (mu_E - mu_bar) / np.linalg.norm(mu_E - mu_bar)
+
+
+def test_irl_step_hand_cases_match_their_labels():
+    """The answers written into the case labels (and the notebook) are the library's."""
+    answers = [((1, 0), (0, 1)), ((1, 0), np.array([2, 1]) / np.sqrt(5)), ((1, 1), np.array([-1, 1]) / np.sqrt(2)),
+               ((1.2, 1.6), np.array([2, 1]) / np.sqrt(5)), ((1, 2, 3), -np.array([1, 2, 3]) / np.sqrt(14)),
+               ((1, 0), np.array([-1, 1]) / np.sqrt(2))]
+    cases = ch11._irl_step_cases()
+    for (label, mu_E, mus), (mu_bar, w) in zip(cases, answers):
+        got_bar, got_w = library_irl_step(mu_E, mus)
+        np.testing.assert_allclose(got_bar, mu_bar, atol=1e-12, err_msg=label)
+        np.testing.assert_allclose(got_w, w, atol=1e-12, err_msg=label)
+    meat = cases[len(answers):]
+    assert len(meat) == 4 and {mu_E.size for _, mu_E, _ in meat} == {3, 5}
+    for label, mu_E, mus in meat:                     # the expert keeps the distances smaller: w mostly negative
+        assert np.all(np.isfinite(mus)) and np.all(mus >= 0), label
+    alphas = [a for _, mu_E, mus in meat for a in ch11._fold_projection(mu_E, mus)[1]]
+    assert max(alphas) > 1.05 and min(alphas) < -0.05      # clipping matters on the real features, both ways
+
+
+# -- exercise 11.5: the GAIL reward from logits ------------------------------------------------------------
+def good_reward(logits):
+    logits = np.asarray(logits)
+    return np.where(logits > 0, logits + np.log1p(np.exp(-np.abs(logits))), np.log1p(np.exp(-np.abs(logits))))
+
+
+def sigmoid(logits):
+    return 1.0 / (1.0 + np.exp(-logits))
+
+
+# -- exercise 11.6: the success test -----------------------------------------------------------------------
+def good_success(path, goal, *, armed_rule=True, descent_rule=True, above_rule=True, sticky=False, from_p0=True,
+                 radius_only=False):
+    from irl_course.robot.envs import meat_hook as mh
+
+    path, goal = np.asarray(path, dtype=float), np.asarray(goal, dtype=float)
+    h = path[:, 2] - goal[2]
+    inside = (np.hypot(path[:, 0] - goal[0], path[:, 1] - goal[1]) <= mh.APPROACH_RADIUS) & (h >= -mh.BELOW_TOLERANCE)
+    armed, flag = np.zeros(len(path), dtype=bool), False
+    for t in range(len(path)):
+        arms = inside[t] and h[t] >= mh.APPROACH_ARM_HEIGHT and (from_p0 or t > 0)
+        flag = (flag or arms) if sticky else (inside[t] and (flag or arms))
+        armed[t] = flag
+    ok = np.linalg.norm(path[1:] - goal, axis=1) <= mh.SUCCESS_RADIUS
+    if radius_only:
+        return ok
+    ok = ok & (h[1:] >= -mh.BELOW_TOLERANCE)
+    if above_rule:
+        ok &= h[:-1] > 0
+    if descent_rule:
+        ok &= h[:-1] - h[1:] >= mh.DESCENT_MIN
+    if armed_rule:
+        ok &= armed[1:]
+    return ok
+
+
+def test_success_cases_match_their_labels():
+    """The flags the labels promise are what the env's own test reports."""
+    from irl_course.robot.envs.meat_hook import GOAL, MeatHookTask
+
+    want = [[0, 0, 0, 0, 1, 1, 1, 0],                                    # straight down: steps ending 1.5, 0.5, -0.5 cm
+            [0] * 6, [0] * 6, [0] * 8,
+            [0, 0, 0, 0, 0, 0, 0, 1],                                    # creeping: only the final drop
+            [0, 1], [0, 0]]
+    cases = ch11._success_cases(GOAL)
+    assert len(cases) == len(want)
+    for (label, path), flags in zip(cases, want):
+        np.testing.assert_array_equal(MeatHookTask(goal=GOAL).success_along(path), np.array(flags, dtype=bool),
+                                      err_msg=label)
+    rules_1_to_4 = [MeatHookTask().is_success(p[:-1], p[1:], True).any() for _, p in cases[1:4]]
+    assert all(rules_1_to_4), "each gaming path passes rules 1-4 somewhere: rule 5 is what refuses it"
+
+
+def test_new_answers_pass(capsys):
+    from irl_course.irl.gail import reward_from_logits
+    from irl_course.robot.envs.meat_hook import MeatHookTask
+
+    ch11.irl_step(good_irl_step)
+    ch11.irl_step(library_irl_step)
+    ch11.reward_from_logits(good_reward)
+    ch11.reward_from_logits(lambda l: np.logaddexp(0.0, l))
+    ch11.reward_from_logits(lambda l: reward_from_logits(l).numpy())          # the library, torch float32
+    ch11.success_along(good_success)
+    ch11.success_along(lambda path, goal: MeatHookTask(goal=goal).success_along(path))
+    out = capsys.readouterr().out
+    assert out.count("\u2714") == 7
+    for n in (4, 5, 6):
+        assert f"Exercise 11.{n}" in out
+
+
+@pytest.mark.parametrize("check", [ch11.irl_step, ch11.reward_from_logits, ch11.success_along])
+def test_new_stubs_say_not_implemented(check):
+    with pytest.raises(ExerciseCheckFailed, match=r"Exercise 11\.[456] .*not implemented yet"):
+        check(stub)
+
+
+@pytest.mark.parametrize("bug, message", [
+    (lambda e, m: good_irl_step(e, m, clip=False), "alpha is not clipped"),             # planted: no clipping
+    (lambda e, m: good_irl_step(e, m, sign=-1.0), "wrong sign"),                        # planted: w = mu_bar - mu_E
+    (lambda e, m: good_irl_step(e, m, normalise=False), "not normalised"),              # planted: no normalisation
+    (lambda e, m: good_irl_step(e, m, sign=-1.0, normalise=False), "wrong sign"),     # |mu_E - mu_bar| = 1 first
+    (lambda e, m: (good_irl_step(e, m)[0], (e - good_irl_step(e, m)[0]) / np.abs(e - good_irl_step(e, m)[0]).sum()),
+     "L1"),
+    (lambda e, m: good_irl_step(e, m, guard=False), "length 0"),                        # 0/0 on a repeated policy
+    (lambda e, m: (m[-1], (e - m[-1]) / np.linalg.norm(e - m[-1])), "last policy's mu"),
+    (lambda e, m: good_irl_step(e, m[[0, -1]]), "segment from mus\\[0\\] to the last policy only"),
+    (lambda e, m: (m.mean(0), (e - m.mean(0)) / np.linalg.norm(e - m.mean(0))), "plain mean"),
+    (lambda e, m: (good_irl_step(e, m)[0], good_irl_step(e, m[:-1])[1]), "before the last projection step"),
+    (lambda e, m: good_irl_step(e, m)[::-1], "swapped"),
+    (lambda e, m: good_irl_step(e, m)[1], "one array"),
+    (lambda e, m: (good_irl_step(e, m)[0].tolist(), good_irl_step(e, m)[1]), "numpy array"),
+    (lambda e, m: (good_irl_step(e, m)[0][:1], good_irl_step(e, m)[1]), "shape"),
+])
+def test_irl_step_bugs_are_caught(bug, message):
+    with pytest.raises(ExerciseCheckFailed, match=r"Exercise 11\.4 .*" + message):
+        ch11.irl_step(bug)
+
+
+@pytest.mark.parametrize("bug, message", [
+    (lambda l: np.log(sigmoid(l)), "log D, the 'log_d' reward"),                        # planted: log D
+    (lambda l: -np.log(1.0 - sigmoid(l)), "Not numerically stable"),                    # planted: unstable
+    (lambda l: np.log1p(np.exp(l)), "Not numerically stable"),                          # overflows beyond 709
+    (lambda l: -np.logaddexp(0.0, l), "sign is flipped"),                               # planted: wrong sign
+    (lambda l: -np.log(sigmoid(l)), "expert's label is 1"),                             # labels swapped
+    (lambda l: np.asarray(l, dtype=float), "airl"),
+    (lambda l: sigmoid(l), "D = sigmoid\\(logit\\) itself"),
+    (lambda l: -np.log(1.0 - np.asarray(l)), "not probabilities"),                      # logits taken for D
+    (lambda l: np.logaddexp(0.0, l).tolist(), "numpy array"),
+    (lambda l: np.logaddexp(0.0, l).ravel(), "shape"),                                  # (3, 1) flattened
+    (lambda l: -np.log(1.0 - sigmoid(l) + 1e-8), "an epsilon"),                         # an epsilon "fix"
+])
+def test_reward_from_logits_bugs_are_caught(bug, message):
+    with pytest.raises(ExerciseCheckFailed, match=r"Exercise 11\.5 .*" + message):
+        ch11.reward_from_logits(bug)
+
+
+def hard_coded_goal(path, goal):
+    from irl_course.robot.envs.meat_hook import GOAL
+    return good_success(path, GOAL)
+
+
+@pytest.mark.parametrize("bug, message", [
+    (lambda p, g: good_success(p, g, armed_rule=False), "rule 5: not armed"),           # planted: no armed rule
+    (lambda p, g: good_success(p, g, descent_rule=False), "rule 3: the step goes down by 1.0 mm"),  # planted
+    (lambda p, g: good_success(p, g, radius_only=True), "says success.*rule 2"),        # planted: radius only
+    (lambda p, g: good_success(p, g, sticky=True), "which disarms it"),                 # armed never reset
+    (lambda p, g: good_success(p, g, from_p0=False), "no success at step 1.*P_0 counts"),   # P_0 cannot arm
+    (lambda p, g: good_success(p, g, above_rule=False), "rule 2: the step starts -5.0 mm"),
+    (hard_coded_goal, "another hook tip"),
+    (lambda p, g: np.r_[False, good_success(p, g)], "T \\+ 1 points makes T steps"),
+    (lambda p, g: good_success(p, g).astype(int), "dtype bool"),
+    (lambda p, g: good_success(p, g).tolist(), "numpy array"),
+])
+def test_success_along_bugs_are_caught(bug, message):
+    with pytest.raises(ExerciseCheckFailed, match=r"Exercise 11\.6 .*" + message):
+        ch11.success_along(bug)
+
+
+def test_radius_only_is_caught_on_each_gaming_path():
+    """The planted 'radius check only' bug fails on every path the docstring's gaming cases describe."""
+    from irl_course.robot.envs.meat_hook import GOAL, MeatHookTask
+
+    for label, path in ch11._success_cases(GOAL)[1:4]:
+        assert not MeatHookTask().success_along(path).any(), label
+        assert good_success(path, GOAL, radius_only=True).any(), label
+        assert good_success(path, GOAL, armed_rule=False).any(), label
