@@ -50,6 +50,7 @@ BAD_DEEP = [
     (sac, dict(total_steps=2.5), "total_steps"), (sac, dict(tau=2.0), "tau"), (sac, dict(lr=-1.0), "lr"),
     (ddpg, dict(gamma=1.5), "gamma"), (ddpg, dict(batch_size=0), "batch_size"), (ddpg, dict(noise_sigma=-1), "noise_sigma"),
     (td3, dict(gamma=1.01), "gamma"), (td3, dict(policy_delay=0), "policy_delay"),
+    (sac, dict(log_every=0), "log_every"), (ddpg, dict(eval_episodes=0), "eval_episodes"),
     (ppo, dict(gamma=1.5), "gamma"), (ppo, dict(gae_lambda=2.0), "gae_lambda"), (ppo, dict(n_epochs=1.5), "n_epochs"),
     (trpo, dict(gamma=-0.1), "gamma"), (trpo, dict(cg_iters=0), "cg_iters"),
     (vpg, dict(gamma=1.5), "gamma"), (vpg, dict(total_steps="100"), "total_steps"),

@@ -203,6 +203,9 @@ def save_state_npz(module: nn.Module, path, **meta) -> None:
     atomically (``.npz`` is appended to a path without it, as ``np.savez`` does)."""
     arrays = {f"state/{k}": v.detach().cpu().numpy() for k, v in module.state_dict().items()}
     arrays.update({f"meta/{k}": np.asarray(v) for k, v in meta.items()})
+    if hasattr(path, "write"):          # an open binary file: the caller owns it
+        np.savez_compressed(path, **arrays)
+        return
     path = str(path) if str(path).endswith(".npz") else f"{path}.npz"
     with atomic_write(path) as f:
         np.savez_compressed(f, **arrays)

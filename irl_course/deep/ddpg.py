@@ -287,8 +287,9 @@ def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, lear
     :func:`update_due`: after the ``learning_starts`` random steps and once the buffer holds ``batch_size``
     transitions. Evaluation copies of the env are closed at the end, also on errors.
     """
-    if total_steps < 1 or learning_starts < 0:
-        raise ValueError(f"need total_steps >= 1 and learning_starts >= 0, got {total_steps}, {learning_starts}")
+    check_positive_int(total_steps=total_steps, log_every=log_every), check_nonneg_int(learning_starts=learning_starts)
+    if eval_every > 0:
+        check_positive_int(eval_episodes=eval_episodes)   # 0 episodes would record NaN means
     if batch_size < 1 or buffer.capacity < batch_size:
         raise ValueError(f"need 1 <= batch_size <= buffer_size, got batch_size={batch_size} and "
                          f"buffer_size={buffer.capacity}: a smaller buffer never holds one batch, so nothing "
