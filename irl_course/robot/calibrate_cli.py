@@ -23,7 +23,10 @@ Hand-eye calibration of a VIVE tracker on a robot tool (thesis §6.2): solves A 
 X = T_tool_tracker (tool <- tracker), then T_world_base (VIVE world <- robot base), with which
 recorded points map into the robot base frame: p_base = inv(T_world_base) p_world (Eq. 6.1).
 Both CSV files: timestamp,x,y,z,qw,qx,qy,qz (seconds, metres, unit quaternion), one row per pose,
-row i of POSES (robot T_base_tool) taken at the same moment as row i of TRACKER (T_world_tracker)."""
+row i of POSES (robot T_base_tool) taken at the same moment as row i of TRACKER (T_world_tracker).
+A result whose residuals exceed the limits is refused (exit 2): quaternions stored x, y, z, w, inverted
+poses or rows of different poses. Not detectable: POSES and TRACKER swapped (a consistent inverse problem).
+Long logs (30 Hz): keep 50-100 poses (every k-th row of both files) or use --pairs consecutive."""
 
 
 def build_parser() -> argparse.ArgumentParser:
