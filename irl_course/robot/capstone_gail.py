@@ -26,6 +26,20 @@ What the policy plays in, and why:
   lost is what 7 or 27 directions cannot do (the thesis's "downsampling and rounding errors").
 
 The reported policy is the *last* one (no selection on evaluation starts).
+
+Measured (``python -m benchmarks.bench_capstone_gail``, N = 2, 300k env steps, :data:`GAIL_DEFAULTS`, one torch
+thread, 2 shared cores under load 3-9; human spread: median pairwise Fréchet 8.7 cm, 20 unseen starts):
+
+* continuous, seed 0: success 65 %, Fréchet to the nearest demo 3.5 cm (0.40 x the spread), final distance
+  2.2 cm, 679 s (load ~9); the 7 failures stop 1.0 cm from the tip without the from-above descent (3) or
+  hover 4-4.3 cm above it (4). Seed 1: success 90 %, Fréchet 2.7 cm (0.31 x), 227 s (load ~3); its 2 failures
+  hover 5-6 cm away. The successes end 1.6-2.0 cm from the tip: just inside the 2 cm success radius.
+* discrete, 27 moves, seed 0: success 0 %, Fréchet 7.9 cm, every episode ends 7-11 cm from the tip, hovering
+  above and beside the hook; 659 s. The discretised expert itself reaches the hook in only 7 of 10 replays
+  (7 moves: 0 of 10, Fréchet 32 cm), so "discretised GAIL cannot solve the task" holds here as in §8.3.
+* D's accuracy at the end, expert / policy: 0.81 / 0.75 and 0.75 / 0.72 (continuous), 0.62 / 0.62
+  (discrete); the env return (baseline reward) reaches the expert's (-68) by ~60k steps in every run, so it
+  does not tell success from hovering.
 """
 
 from __future__ import annotations
