@@ -28,7 +28,7 @@ from irl_course.sweep import load_records, sweep  # noqa: E402
 from irl_course.utils.atomic import atomic_write  # noqa: E402
 
 SPEC = ROOT / "benchmarks" / "capstone_grid.json"
-KEEP = ("method", "viapoints", "seed", "mu_source", "network", "stage", "weights", "weights_history", "mu_expert",
+KEEP = ("method", "viapoints", "seed", "mu_source", "network", "variant", "n_actions", "stage", "weights", "weights_history", "mu_expert",
         "mu_history") + cap.SUMMARY_METRICS + ("steps", "train_env_steps")
 
 

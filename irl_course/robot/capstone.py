@@ -19,6 +19,8 @@ The methods (:data:`METHODS`):
 * ``rl_ddpg`` - the same reward, solved by DDPG with the thesis's small networks (§8.2) or a larger one;
 * ``lp_irl`` - sampled LP IRL (thesis Algorithm 4) with the planner in the loop;
 * ``projection`` / ``max_margin`` - apprenticeship learning (Algorithm 5), planner in the loop;
+* ``gail`` - GAIL on the demonstrations, continuous or discretised as in thesis §8.3
+  (:mod:`~irl_course.robot.capstone_gail`);
 * ``bc`` - behaviour cloning, the floor every imitation method must beat;
 * ``promp`` - a probabilistic movement primitive (:mod:`~irl_course.robot.movement_primitives`), the
   classical learning-from-demonstration answer.
@@ -51,7 +53,7 @@ GAMMA = 0.99                    # thesis §8.2
 EVAL_SEEDS_FROM = 10_000        # evaluation start i of seed s: env.reset(seed=10_000 + 1000 s + i)
 N_EVAL = 20
 VIAPOINT_SETS = (2, 4, 100)
-METHODS = ("rl_planner", "rl_ddpg", "lp_irl", "projection", "max_margin", "bc", "promp")
+METHODS = ("rl_planner", "rl_ddpg", "lp_irl", "projection", "max_margin", "gail", "bc", "promp")
 MU_SOURCES = ("demos", "time_average", "dtw")
 RESULTS_PATH = Path(__file__).resolve().parents[1] / "data" / "capstone_results.json"
 
@@ -263,6 +265,11 @@ def run_cell(method: str, viapoints=2, seed: int = 0, stage: str = "tcp", **kwar
         out = run_irl(method, viapoints, seed, **kwargs)
     elif method == "rl_ddpg":
         out = run_rl_ddpg(viapoints, seed, **kwargs)
+    elif method == "gail":
+        from irl_course.robot.capstone_gail import run_gail
+
+        out = run_gail(viapoints, seed, **kwargs)
+        out.pop("diagnostics", None)
     else:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     out.setdefault("method", method)
@@ -362,16 +369,17 @@ SUMMARY_METRICS = ("success_rate", "frechet", "dtw", "final_distance", "path_len
 
 
 def summarise(records: Sequence[dict], metrics: Sequence[str] = SUMMARY_METRICS) -> list[dict]:
-    """One row per (method, mu_source, network, stage, viapoints): n seeds and, per metric, mean with a 95 %
+    """One row per (method, mu_source, setting (DDPG's network or GAIL's variant), stage, viapoints): n seeds and, per metric, mean with a 95 %
     bootstrap interval over the seeds (NaNs where a record lacks the metric, e.g. UR5 measures of a TCP run)."""
     groups: dict[tuple, list[dict]] = {}
     for r in records:
-        key = (str(r["viapoints"]), r["method"], r.get("mu_source", ""), r.get("network", ""), r.get("stage", "tcp"))
+        setting = r.get("network") or r.get("variant") or ""      # DDPG's network, GAIL's variant
+        key = (str(r["viapoints"]), r["method"], r.get("mu_source", ""), setting, r.get("stage", "tcp"))
         groups.setdefault(key, []).append(r)
     rows = []
-    for (n, method, source, network, stage), recs in sorted(
+    for (n, method, source, setting, stage), recs in sorted(
             groups.items(), key=lambda kv: (int(kv[0][0]) if kv[0][0].isdigit() else 10**6,) + kv[0][1:]):
-        row = {"method": method, "mu_source": source, "network": network, "stage": stage, "viapoints": n,
+        row = {"method": method, "mu_source": source, "setting": setting, "stage": stage, "viapoints": n,
                "seeds": len(recs)}
         for m in metrics:
             row[m] = bootstrap_ci([r[m] for r in recs if m in r])
@@ -391,7 +399,7 @@ def markdown_table(rows: Sequence[dict]) -> str:
         return f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
     for r in rows:
         name = r["method"] + (f" ({r['mu_source']})" if r["mu_source"] else "") + (
-            f" ({r['network']})" if r["network"] else "") + (" → UR5" if r.get("stage") == "ur5" else "")
+            f" ({r['setting']})" if r["setting"] else "") + (" → UR5" if r.get("stage") == "ur5" else "")
         ur5 = (f" | {fmt(r['ur5_success_rate'], 100, 0)} | {fmt(r['ur5_contact_rate'], 100, 0)} |"
                if r.get("stage") == "ur5" and "ur5_success_rate" in r else " | — | — |")
         lines.append(f"| {r['viapoints']} | {name} | {r['seeds']} | {fmt(r['success_rate'], 100, 0)} "
@@ -411,7 +419,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "Chapter 11: learn the meat-hook task from the expert. Runs method x viapoints x seed cells, measured on "
         f"{N_EVAL} unseen starts; without --method, every method of the grid. The whole shipped grid: "
         "python -m benchmarks.make_capstone_results."))
-    ap.add_argument("--method", nargs="+", choices=METHODS, default=[m for m in METHODS if m != "rl_ddpg"])
+    ap.add_argument("--method", nargs="+", choices=METHODS, default=[m for m in METHODS if m not in ("rl_ddpg", "gail")],
+                    help="default: every method but the slow learners rl_ddpg and gail (minutes per seed)")
     ap.add_argument("--viapoints", nargs="+", type=int, choices=VIAPOINT_SETS, default=[2, 4])
     ap.add_argument("--seeds", type=int, default=1, help="seeds 0 .. K-1 (default 1)")
     ap.add_argument("--mu-source", choices=MU_SOURCES, default="demos", help="the expert's mu for the IRL methods")
