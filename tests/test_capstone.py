@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from irl_course.robot import capstone as cap
+from irl_course.robot.envs import meat_hook as mh
 from irl_course.robot.envs.meat_hook import (STEP_SIZE, MeatHookTask, TCPMeatHookEnv, baseline_weights,
                                              expert_paths)
 from irl_course.robot.path_planner import plan_paths, rollout_knots
@@ -52,8 +53,26 @@ def test_planner_moves_within_its_speed(speed):
         assert np.linalg.norm(plan.actions, axis=-1).max() > 1.2 * STEP_SIZE    # diagonal moves are longer
 
 
+def test_planner_does_at_least_as_well_as_the_expert_on_the_experts_starts():
+    """An optimal agent earns at least the expert's return under any reward the expert is scored by. From each
+    demonstration's own start, under the hand-made reward (N = 2), the plan's discounted return is at least the
+    demonstration's. Measured (seeds 0, 1): the plan beats every demonstration by 1.4-1.6 or more. (Review found
+    the search from the straight line alone settling beside the tip; the second starting guess fixed it.)"""
+    task, w = MeatHookTask(2), baseline_weights(2)
+    demos = expert_paths()
+    expert = np.array([mh.meat_hook_feature_expectations(mh.demonstrations_to_trajectories([d], 2), 2, cap.GAMMA) @ w
+                       for d in demos])
+    plan = plan_paths(task, cap.training_starts(), w, seed=0)
+    assert np.all(plan.returns >= expert), f"plan returns {plan.returns.round(2)} vs the expert's {expert.round(2)}"
+    assert plan.success.all()
+
+
 @pytest.mark.parametrize("kwargs, message", [
     (dict(starts=np.zeros((2, 2))), "starts must be"),
+    (dict(starts=np.array([[5.0, 0.0, 0.3]])), "inside the workspace"),
+    (dict(smoothing=1.0), "smoothing"),
+    (dict(init_std=0.0), "init_std"),
+    (dict(inits="line"), "inits"),
     (dict(gamma=1.5), "gamma"),
     (dict(knots=0), "knots"),
     (dict(population=2.5), "population"),
@@ -120,7 +139,7 @@ def test_evaluation_starts_are_the_envs_and_unseen():
     env.reset(seed=cap.EVAL_SEEDS_FROM + 2)
     np.testing.assert_array_equal(env.tcp, a[2])
     demo_starts = cap.training_starts()
-    assert np.min(np.linalg.norm(a[:, None] - demo_starts[None], axis=-1)) > 1e-6
+    assert np.min(np.linalg.norm(a[:, None] - demo_starts[None], axis=-1)) > 1e-3     # none is a demo's start
 
 
 def test_bootstrap_ci():
