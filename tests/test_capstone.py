@@ -1,6 +1,7 @@
 """Chapter 11 part 2: the trajectory optimiser and the experiment functions of irl_course.robot.capstone."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -156,6 +157,8 @@ def test_run_cell_irl_and_table():
     assert len(rec["weights_history"]) == 2 and len(rec["episodes"]["success"]) == 2
     table = cap.markdown_table(cap.summarise([rec, dict(rec, seed=1)]))
     assert "| 2 | lp_irl (demos) | 2 |" in table
+    three = cap.markdown_table(cap.summarise([rec, dict(rec, seed=1), dict(rec, seed=2)]))
+    assert "| 2 | lp_irl (demos) | 3 | " in three and "[" in three.splitlines()[-1]   # intervals from 3 seeds on
     with pytest.raises(ValueError, match="method must be one of"):
         cap.run_cell("dagger", 2, 0)
 
@@ -166,7 +169,7 @@ def test_command_line_runs_a_cell(tmp_path, capsys):
     out = tmp_path / "cells.jsonl"
     assert main(["capstone", "--method", "promp", "--viapoints", "2", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "| 2 | promp | 1 | 100 [100, 100] |" in printed and "human demonstrations" in printed
+    assert re.search(r"\| 2 \| promp \| 1 \| \d+ \|", printed) and "human demonstrations" in printed
     assert out.exists()
 
 

@@ -38,7 +38,8 @@ from irl_course.utils.validation import check_gamma, check_nonneg, check_positiv
 class ApprenticeshipResult:
     """``w`` the unit weights of the last MDP solved; ``policies`` pi_0 .. pi_n; ``mus`` (n+1, k) their feature
     expectations; ``mixture`` (n+1,) the QP's weights lambda; ``history['t']`` the margin t_i of every
-    iteration and ``history['distance']`` |mu_E - mu_bar|_2 after it."""
+    iteration, ``history['distance']`` |mu_E - mu_bar|_2 after it and ``history['solved_for']`` (n+1, k) the
+    weights each of pi_0 .. pi_n was solved for."""
 
     w: np.ndarray
     policies: list
@@ -119,6 +120,7 @@ def apprenticeship(env, features, expert, *, solver: Callable, method: str = "pr
     w = rng.normal(size=k)
     w /= np.linalg.norm(w)
     ws = []
+    solved_for = [w.copy()]                  # the weights each policy was solved for (pi_0: the random start)
     policies = [solver(w)]                                                   # line 2: some policy pi_0
     mus = [measure(policies[0])]
     mu_bar = mus[0]
@@ -133,6 +135,7 @@ def apprenticeship(env, features, expert, *, solver: Callable, method: str = "pr
             break
         w = w / t
         ws.append(w)
+        solved_for.append(w)
         policy = solver(w)                                                   # lines 5-6
         mu = measure(policy)                                                 # lines 7-8
         policies.append(policy)
@@ -149,4 +152,5 @@ def apprenticeship(env, features, expert, *, solver: Callable, method: str = "pr
     w_last = ws[-1] if ws else w  # the weights of the last solve (after a stop, w = mu_E - mu_bar ~ 0 says nothing)
     return ApprenticeshipResult(w=np.asarray(w_last), policies=policies, mus=mus, mixture=lam, mu_expert=mu_E,
                                 history={"t": np.array(ts), "distance": np.array(dists),
+                                         "solved_for": np.array(solved_for).reshape(-1, k),
                                          "w": np.array(ws).reshape(-1, k)})

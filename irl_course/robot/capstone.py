@@ -206,9 +206,8 @@ def run_irl(method: str = "lp_irl", viapoints=2, seed: int = 0, *, mu_source: st
                              iterations=irl_iterations, gamma=GAMMA, seed=seed, progress=progress)
         # Abbeel & Ng return a mixture of policies; we run the one the mixture weighs most, under the
         # reward it was solved for (pi_0's is the random unit w the loop starts from)
-        w0 = np.random.default_rng(seed).normal(size=mu_E.size)
-        solved_for = [w0 / np.linalg.norm(w0)] + list(res.history["w"])
-        w, history, mus = solved_for[int(np.argmax(res.mixture))], res.history["w"], res.mus
+        w = res.history["solved_for"][int(np.argmax(res.mixture))]
+        history, mus = res.history["w"], res.mus
     seconds = time.perf_counter() - t0
     w = np.asarray(w, dtype=float)
     w_unit = w / max(np.linalg.norm(w), 1e-12)
@@ -331,6 +330,9 @@ def run_transfer(method: str = "rl_planner", viapoints=2, seed: int = 0, *, weig
     """A TCP-simulation result carried to the PyBullet UR5: the paths of ``method`` (``"rl_planner"`` under
     ``weights``, default the hand-made reward - pass a learned w for an IRL method's reward - or ``"promp"``)
     from the evaluation starts, measured in the TCP simulation and then replayed on the UR5."""
+    if plan_kwargs.get("speed", "step") != "step":
+        raise ValueError("run_transfer replays paths of 0.02 m steps on the UR5 (ExpertReplay); plan with "
+                         f"speed='step', not {plan_kwargs['speed']!r}")
     task = MeatHookTask(viapoints)
     starts = evaluation_starts(seed, n_eval, viapoints)
     t0 = time.perf_counter()
@@ -344,10 +346,11 @@ def run_transfer(method: str = "rl_planner", viapoints=2, seed: int = 0, *, weig
         paths, success = rollout_policy(ProMPPolicy(fit_promp(expert_paths()), task.goal), starts, viapoints)
     else:
         raise ValueError(f"run_transfer takes method 'rl_planner' or 'promp' (paths of 0.02 m steps), got {method!r}")
-    out = evaluate_paths(paths, success, goal=task.goal)
     t1 = time.perf_counter()
+    out = evaluate_paths(paths, success, goal=task.goal)
+    t2 = time.perf_counter()
     out.update(ur5_replay(paths, viapoints))
-    out.update(method=method, stage="ur5", train_seconds=t1 - t0, ur5_seconds=time.perf_counter() - t1)
+    out.update(method=method, stage="ur5", train_seconds=t1 - t0, ur5_seconds=time.perf_counter() - t2)
     return out
 
 
@@ -365,7 +368,7 @@ def bootstrap_ci(values, *, n_boot: int = 5000, level: float = 0.95, seed: int =
 
 
 SUMMARY_METRICS = ("success_rate", "frechet", "dtw", "final_distance", "path_length", "jerk", "train_seconds",
-                   "ur5_success_rate", "ur5_contact_rate")
+                   "train_env_steps", "ur5_success_rate", "ur5_contact_rate")
 
 
 def summarise(records: Sequence[dict], metrics: Sequence[str] = SUMMARY_METRICS) -> list[dict]:
@@ -388,23 +391,28 @@ def summarise(records: Sequence[dict], metrics: Sequence[str] = SUMMARY_METRICS)
 
 
 def markdown_table(rows: Sequence[dict]) -> str:
-    """The summary as a markdown table (distances in cm, success in %)."""
-    head = ("| N | method | seeds | success % | Fréchet to nearest demo (cm) | DTW | final distance (cm) "
-            "| path (m) | train s | UR5 success % | UR5 episodes with a contact % |\n"
-            "|---|---|---|---|---|---|---|---|---|---|---|")
+    """The summary as a markdown table (distances in cm, success in %): means with their 95 % bootstrap
+    interval over seeds from 3 seeds on (a percentile bootstrap over 5 seeds covers somewhat less than 95 %)."""
+    head = ("| N | method | seeds | success % | Fréchet to nearest demo (cm) | DTW (m) | final distance (cm) "
+            "| path (m) | jerk (m²/step⁶) | train s | train env steps | UR5 success % | UR5 episodes with a contact % |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     lines = [head]
-
-    def fmt(t, scale=1.0, digits=1):
-        m, lo, hi = (v * scale for v in t)
-        return f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
     for r in rows:
+        few = r["seeds"] < 3      # a bootstrap interval over 1-2 seeds says nothing: the mean alone
+
+        def fmt(t, scale=1.0, digits=1, few=few):
+            m, lo, hi = (v * scale for v in t)
+            if np.isnan(m):
+                return "—"
+            return f"{m:.{digits}f}" if few else f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
         name = r["method"] + (f" ({r['mu_source']})" if r["mu_source"] else "") + (
             f" ({r['setting']})" if r["setting"] else "") + (" → UR5" if r.get("stage") == "ur5" else "")
         ur5 = (f" | {fmt(r['ur5_success_rate'], 100, 0)} | {fmt(r['ur5_contact_rate'], 100, 0)} |"
                if r.get("stage") == "ur5" and "ur5_success_rate" in r else " | — | — |")
         lines.append(f"| {r['viapoints']} | {name} | {r['seeds']} | {fmt(r['success_rate'], 100, 0)} "
                      f"| {fmt(r['frechet'], 100)} | {fmt(r['dtw'], 1, 2)} | {fmt(r['final_distance'], 100)} "
-                     f"| {fmt(r['path_length'], 1, 2)} | {fmt(r['train_seconds'], 1, 0)}" + ur5)
+                     f"| {fmt(r['path_length'], 1, 2)} | {r['jerk'][0]:.1e} | {fmt(r['train_seconds'], 1, 0)} "
+                     f"| {r['train_env_steps'][0]:.2g}" + ur5)
     return "\n".join(lines)
 
 
