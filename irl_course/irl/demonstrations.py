@@ -63,6 +63,9 @@ class Trajectories:
                 raise ValueError(f"{name} contain NaN or infinite values (first at row {_first_bad_row(arr)})")
         rewards = None
         if self.rewards is not None:
+            kind = np.asarray(self.rewards).dtype.kind
+            if kind not in "biuf":     # complex, dates, durations, text would be converted silently
+                raise TypeError(f"rewards must be real numbers, got dtype {np.asarray(self.rewards).dtype}")
             rewards = np.asarray(self.rewards, dtype=float)
             if rewards.shape != (T,):
                 raise ValueError(f"rewards must have shape ({T},), one per action, got {rewards.shape}")

@@ -81,9 +81,20 @@ DEFAULT_MAX_RESIDUAL_MM = 100.0
 
 
 # -- validation ---------------------------------------------------------------------------------
+def _float_array(name: str, x) -> np.ndarray:
+    """``x`` as a float array, or CalibrationError: text, dicts, ragged lists, 10**400, complex numbers."""
+    try:
+        arr = np.asarray(x)
+        if arr.dtype.kind == "c":        # float() would drop the imaginary part with only a warning
+            raise TypeError("complex numbers")
+        return np.asarray(arr, dtype=float)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise CalibrationError(f"{name} should be an array of numbers ({type(exc).__name__}: {str(exc)[:80]})") from None
+
+
 def check_session(T_base_tool, T_world_tracker, *, atol: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
     """Both pose lists as (n, 4, 4) float arrays, or CalibrationError: lengths, n >= 3, finite, rigid."""
-    A, B = np.asarray(T_base_tool, dtype=float), np.asarray(T_world_tracker, dtype=float)
+    A, B = _float_array("T_base_tool", T_base_tool), _float_array("T_world_tracker", T_world_tracker)
     for name, T in (("T_base_tool", A), ("T_world_tracker", B)):
         if T.ndim != 3 or T.shape[1:] != (4, 4):
             raise CalibrationError(f"{name} should be a stack of poses of shape (n, 4, 4), got shape {T.shape}")
@@ -276,7 +287,7 @@ def world_to_base(T_base_tool, T_world_tracker, X) -> np.ndarray:
     thesis' element-wise mean of the 4 x 4 matrices would leave a rotation block that is not orthonormal.
     """
     T_base_tool, T_world_tracker = check_session(T_base_tool, T_world_tracker)
-    X = se3.check_transforms(X, name="X")
+    X = se3.check_transforms(_float_array("X", X), name="X")
     if X.shape != (4, 4):
         raise CalibrationError(f"X should be one transform of shape (4, 4), got shape {X.shape}")
     estimates = T_world_tracker @ se3.inverse(X) @ se3.inverse(T_base_tool)    # Eq. 6.5, one per pose
@@ -288,8 +299,8 @@ def to_base(points_world, T_world_base) -> np.ndarray:
 
     p_base = T_base_world p_world with T_base_world = T_world_base^-1.
     """
-    T_base_world = se3.inverse(se3.check_transforms(T_world_base, name="T_world_base"))
-    p = np.asarray(points_world, dtype=float)
+    T_base_world = se3.inverse(se3.check_transforms(_float_array("T_world_base", T_world_base), name="T_world_base"))
+    p = _float_array("points_world", points_world)
     if p.ndim >= 2 and p.shape[-2:] == (4, 4):
         return T_base_world @ p
     if p.shape[-1:] != (3,):
@@ -391,7 +402,7 @@ def calibrate(T_base_tool, T_world_tracker, *, method: str = "tsai_lenz", pairs:
     Raises :class:`CalibrationError` on degenerate or grossly inconsistent data, and warns
     (:class:`CalibrationWarning`) when the data are noisier than ``rotation_noise_deg`` explains.
     """
-    if method not in SOLVERS:
+    if not isinstance(method, str) or method not in SOLVERS:    # a list or dict: unhashable, a TypeError
         raise CalibrationError(f"method should be one of {sorted(SOLVERS)}, got {method!r}")
     T_base_tool, T_world_tracker = check_session(T_base_tool, T_world_tracker)
     X = SOLVERS[method](T_base_tool, T_world_tracker, pairs=pairs, rotation_noise_deg=rotation_noise_deg)

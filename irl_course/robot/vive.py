@@ -315,6 +315,8 @@ def write_tracker_csv(path, timestamps, poses, *, max_abs_position_m: float = 10
     timestamps = np.asarray(timestamps, dtype=float).reshape(-1)
     if timestamps.shape[0] != poses.shape[0]:
         raise TrackerLogError(f"{timestamps.shape[0]} timestamps for {poses.shape[0]} poses")
+    if poses.shape[0] == 0:   # a header alone: read_tracker_csv refuses it ("no data rows")
+        raise TrackerLogError("no poses to write: a tracker log needs at least one row")
     # refuse what read_tracker_csv would refuse, so that every written log can be read back
     if not np.all(np.isfinite(timestamps)) or np.any(np.diff(timestamps) <= 0):
         raise TrackerLogError("timestamps must be finite and strictly increasing")
@@ -354,7 +356,9 @@ def read_tracker_csv(path, *, max_abs_position_m: float = 10.0, quat_tol: float 
         raise TrackerLogError(f"{path}: the file is empty; expected a header {','.join(CSV_COLUMNS)}")
     header = tuple(c.strip().lower() for c in rows[0])
     if header != CSV_COLUMNS:
-        raise TrackerLogError(f"{path}, row 1: header should be {','.join(CSV_COLUMNS)}, got {','.join(rows[0])}")
+        got = ",".join(rows[0])          # repr: a quoted cell may hold a newline or a terminal escape
+        raise TrackerLogError(f"{path}, row 1: header should be {','.join(CSV_COLUMNS)}, "
+                              f"got {got[:120]!r}{' ...' if len(got) > 120 else ''}")
     data = []
     for number, row in enumerate(rows[1:], start=2):
         if not row or all(not c.strip() for c in row):

@@ -109,9 +109,12 @@ class FiniteMDP:
             initial = live / live.sum() if live.any() else np.full(S, 1.0 / S)
         initial = check_distribution("initial", initial, S)
 
-        if grid_shape is not None:
+        if grid_shape is not None:   # int() would take inf (OverflowError), 2.7 (-> 2) and "12" (-> (1, 2))
+            if (not isinstance(grid_shape, (tuple, list)) or len(grid_shape) != 2
+                    or not all(isinstance(n, numbers.Integral) and not isinstance(n, (bool, np.bool_)) for n in grid_shape)):
+                raise ValueError(f"grid_shape must be two integers (rows, cols), got {grid_shape!r:.60}")
             grid_shape = tuple(int(n) for n in grid_shape)
-            if len(grid_shape) != 2 or grid_shape[0] * grid_shape[1] != S:
+            if grid_shape[0] < 1 or grid_shape[0] * grid_shape[1] != S:
                 raise ValueError(f"grid_shape {grid_shape} does not hold {S} states")
 
         self.R = R
@@ -207,6 +210,8 @@ class FiniteMDP:
 def _float_array(name: str, x) -> np.ndarray:
     """``x`` as a float array, or ValueError naming it (text, None, ragged lists, integers beyond float range)."""
     try:
+        if np.iscomplexobj(x) and np.any(np.imag(x) != 0):    # float() would drop the imaginary part, with a warning
+            raise TypeError("complex numbers")
         return np.asarray(x, dtype=float)
     except (TypeError, ValueError, OverflowError) as exc:
         raise ValueError(f"{name} must be an array of numbers ({type(exc).__name__}: {str(exc)[:80]})") from None
