@@ -26,7 +26,7 @@ def sig(x: float) -> float:
     return float(f"{x:.4g}")
 
 
-KEYS = ("success_rate", "frechet", "dtw", "final_distance", "path_length", "jerk", "steps", "return")
+KEYS = ("success_rate", "frechet", "dtw", "final_distance", "path_length", "jerk", "steps")
 
 
 def main(argv: list[str] | None = None) -> None:

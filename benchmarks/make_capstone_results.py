@@ -8,7 +8,7 @@ The trials go to ``outputs/capstone_trials.jsonl`` (resumable: a rerun skips fin
 written to ``irl_course/data/capstone_results.json`` (per-trial measures without the per-episode lists, one
 row per method x N x mu source with means and 95 % bootstrap intervals over seeds, the human reference, the
 machine and the command) and ``irl_course/data/capstone_results.md`` (the table). Measured on the 2-core
-machine of this course, with other work running beside it: the grid took about 40 minutes with 2 workers.
+machine of this course; the summed wall-clock of the trials is in the JSON (`meta.wall_s_total`).
 """
 
 from __future__ import annotations

@@ -235,12 +235,13 @@ def run_bc(viapoints=2, seed: int = 0, *, epochs: int = 200, hidden=(64, 64), n_
     return out
 
 
-def run_promp(viapoints=2, seed: int = 0, *, n_eval: int = N_EVAL) -> dict:
-    """The ProMP baseline (:mod:`~irl_course.robot.movement_primitives`), conditioned on start and hook."""
+def run_promp(viapoints=2, seed: int = 0, *, n_eval: int = N_EVAL, **fit_kwargs) -> dict:
+    """The ProMP baseline (:mod:`~irl_course.robot.movement_primitives`), conditioned on start and hook;
+    ``fit_kwargs`` go to ``fit_promp`` (``n_basis``, ``ridge``, ``cov_reg``)."""
     from irl_course.robot.movement_primitives import ProMPPolicy, fit_promp
 
     t0 = time.perf_counter()
-    promp = fit_promp(expert_paths())
+    promp = fit_promp(expert_paths(), **fit_kwargs)
     seconds = time.perf_counter() - t0
     env_goal = MeatHookTask(viapoints).goal
     policy = ProMPPolicy(promp, env_goal)

@@ -67,7 +67,7 @@ from typing import Sequence
 import numpy as np
 
 from irl_course.robot import trajectory_metrics as tm
-from irl_course.robot.envs.meat_hook import GOAL, MAX_STEPS, STEP_SIZE, TCPMeatHookEnv, expert_paths
+from irl_course.robot.envs.meat_hook import GOAL, MAX_STEPS, STEP_SIZE, expert_paths
 
 N_BASIS = 40            # basis functions per coordinate (the 5 cm vertical descent is ~5% of the phase)
 RIDGE = 1e-6            # lambda of the per-demonstration ridge regression
@@ -75,7 +75,6 @@ COV_REG = 1e-4          # epsilon added to the weight covariance (m^2: 1 cm stan
 SIGMA_Y = 1e-4          # observation noise of a conditioned point (m): 0.1 mm, i.e. "pass through it"
 PHASE_GRID = 400        # phases at which the conditioned mean is evaluated before resampling by arc length
 BASIS_MARGIN = 0.1      # basis centres span [-0.1, 1.1] in phase (see the module docstring)
-EVAL_SEEDS_FROM = 10_000    # evaluation start i of seed s: env.reset(seed=10_000 + 1000 s + i)
 
 
 @dataclass(frozen=True)
@@ -276,55 +275,23 @@ class ProMPPolicy:
 
 # -- the chapter-11 measurement ----------------------------------------------------------------------------
 def evaluate_promp(seed: int = 0, n_eval: int = 20, viapoints=2, *, n_basis: int = N_BASIS, ridge: float = RIDGE,
-                   cov_reg: float = COV_REG, dt: float = 1.0) -> dict:
-    """Fit a ProMP to the 10 shipped demonstrations and run it in ``TCPMeatHookEnv(viapoints=viapoints)``
-    from ``n_eval`` unseen starts, drawn by the env's own start sampler with ``env.reset(seed=10_000 +
-    1000 seed + i)`` (seed 0 gives DDPG's evaluation starts, ``irl_course.deep.ddpg.EVAL_SEED + i``).
+                   cov_reg: float = COV_REG) -> dict:
+    """Fit a ProMP to the 10 shipped demonstrations and measure it the way chapter 11 measures every method
+    (:func:`irl_course.robot.capstone.run_promp`): ``n_eval`` unseen starts drawn by the env's own sampler,
+    ``env.reset(seed=10_000 + 1000 seed + i)``, then success, Fréchet / DTW to the nearest demonstration,
+    final distance, path length, jerk (per step) and steps; plus the demonstrations' own spread
+    (:func:`~irl_course.robot.capstone.human_reference`: ``human_spread_frechet``, ``human_nearest_frechet``,
+    ``human_spread_dtw``, ``human_jerk``).
 
     The fit has no randomness: ``seed`` only picks the starts. ``viapoints`` (2, 4, 100) sets the env's
-    observation and reward (the return reported is the baseline reward's, w = -1); the ProMP itself is
-    conditioned on the start and the hook only, so its paths do not depend on N.
+    observation and reward; the ProMP itself is conditioned on the start and the hook only. An episode ends at
+    the success step, so ``final_distance`` is where the env declared success, not where the path would stop."""
+    from irl_course.robot import capstone      # capstone imports this module: import it when called
 
-    Returns a dict of means over the episodes (and the per-episode arrays as lists): ``success_rate``,
-    ``frechet`` / ``dtw`` (to the nearest demonstration; DTW summed, as :func:`human_spread` sums it),
-    ``human_spread_frechet`` / ``human_spread_dtw`` (the median over pairs of demonstrations),
-    ``human_nearest_frechet`` (a demonstration's Fréchet distance to its nearest other one, mean),
-    ``final_distance`` (m), ``path_length`` (m), ``jerk`` (mean squared jerk with ``dt`` seconds a step;
-    1.0: per step; ``human_jerk`` the demonstrations'), ``steps``, ``return``. Paths are the env's positions
-    P_0 .. P_end; an episode ends at the success step, so ``final_distance`` is where the env declared
-    success (within 2 cm of the tip, on the way down), not where the path would have stopped."""
-    demos = expert_paths()
-    promp = fit_promp(demos, n_basis=n_basis, ridge=ridge, cov_reg=cov_reg)
-    env = TCPMeatHookEnv(viapoints=viapoints)
-    policy = ProMPPolicy(promp, env.goal, max_steps=env.task.max_steps)
-    rows = {k: [] for k in ("success", "frechet", "dtw", "final_distance", "path_length", "jerk", "steps", "return")}
-    for i in range(int(n_eval)):
-        obs, info = env.reset(seed=EVAL_SEEDS_FROM + 1000 * int(seed) + i)
-        path, ret, done, trunc = [obs[:3].astype(float)], 0.0, False, False
-        while not (done or trunc):
-            obs, r, done, trunc, info = env.step(policy(obs))
-            path.append(env.tcp.copy())
-            ret += r
-        path = np.stack(path)
-        rows["success"].append(bool(info["is_success"]))
-        rows["frechet"].append(tm.nearest_demo(path, demos, "frechet").distance)
-        rows["dtw"].append(tm.nearest_demo(path, demos, "dtw").distance)
-        rows["final_distance"].append(tm.final_distance(path, env.goal))
-        rows["path_length"].append(tm.path_length(path))
-        rows["jerk"].append(tm.mean_squared_jerk(path, dt))
-        rows["steps"].append(len(path) - 1)
-        rows["return"].append(ret)
-    pairs = np.triu_indices(len(demos), k=1)
-    frechet_spread = tm.human_spread(demos, "frechet")
-    out = {"method": "promp", "seed": int(seed), "viapoints": viapoints if np.isscalar(viapoints) else "custom",
-           "n_eval": int(n_eval), "n_basis": int(n_basis), "cov_reg": float(cov_reg),
-           "success_rate": float(np.mean(rows["success"]))}
-    out.update({k: float(np.mean(v)) for k, v in rows.items() if k != "success"})
-    out["human_spread_frechet"] = float(np.median(frechet_spread.matrix[pairs]))
-    out["human_nearest_frechet"] = float(frechet_spread.nearest.mean())
-    out["human_spread_dtw"] = float(np.median(tm.human_spread(demos, "dtw").matrix[pairs]))
-    out["human_jerk"] = float(np.mean([tm.mean_squared_jerk(d, dt) for d in demos]))
-    out["episodes"] = {k: [float(x) for x in v] for k, v in rows.items()}
+    out = capstone.run_promp(viapoints, seed, n_eval=n_eval, n_basis=n_basis, ridge=ridge, cov_reg=cov_reg)
+    out.update(capstone.human_reference(), method="promp", seed=int(seed), n_eval=int(n_eval),
+               n_basis=int(n_basis), cov_reg=float(cov_reg),
+               viapoints=viapoints if np.isscalar(viapoints) else "custom")
     return out
 
 
