@@ -80,7 +80,10 @@ def test_experts_padded_to_the_horizon():
     padded = cg.expert_for("discrete", n_actions=27)
     assert np.all(padded.lengths == MAX_STEPS)
     stay = cg.DiscreteTCPActions(TCPMeatHookEnv(), 27).stay
-    assert padded.actions[int(disc.lengths[1]) + MAX_STEPS] == stay if disc.terminated[1] else True
+    done = np.flatnonzero(disc.terminated)          # a demo that reached the hook is padded with "stay"
+    assert done.size
+    i = int(done[0])
+    assert padded.actions[i * MAX_STEPS + int(disc.lengths[i])] == stay
 
 
 @pytest.mark.parametrize("variant", ["continuous", "discrete"])
