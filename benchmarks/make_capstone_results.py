@@ -28,7 +28,7 @@ from irl_course.sweep import load_records, sweep  # noqa: E402
 from irl_course.utils.atomic import atomic_write  # noqa: E402
 
 SPEC = ROOT / "benchmarks" / "capstone_grid.json"
-KEEP = ("method", "viapoints", "seed", "mu_source", "network", "variant", "n_actions", "stage", "weights", "weights_history", "mu_expert",
+KEEP = ("method", "viapoints", "seed", "mu_source", "network", "variant", "n_actions", "planner", "stage", "weights", "weights_history", "mu_expert",
         "mu_history") + cap.SUMMARY_METRICS + ("steps", "train_env_steps")
 
 
@@ -44,12 +44,25 @@ def main(argv=None) -> int:
     ap.add_argument("--spec", default=str(SPEC))
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--no-run", action="store_true", help="only summarise the trials file")
+    ap.add_argument("--legacy-planner", nargs="*", default=[], metavar="FILE",
+                    help="trial files run with the first planner (straight-line start only): their planner-based "
+                         "cells are kept as separate rows marked 'planner v1' where the current planner has none")
     ap.add_argument("--out", default=str(cap.RESULTS_PATH))
     args = ap.parse_args(argv)
     Path(args.trials[0]).parent.mkdir(parents=True, exist_ok=True)
     if not args.no_run:
         sweep(args.spec, out=args.trials[0], workers=args.workers)
     records = [r for path in args.trials for r in load_records(path)]
+    planner_based = {"rl_planner", "lp_irl", "projection", "max_margin"}
+    current = {(r["result"]["method"], str(r["result"]["viapoints"]), r["result"].get("mu_source", ""),
+                r["result"].get("stage", "tcp")) for r in records if r["status"] == "ok"}
+    for path in args.legacy_planner:
+        for r in load_records(path):
+            res = r["result"] or {}
+            key = (res.get("method"), str(res.get("viapoints")), res.get("mu_source", ""), res.get("stage", "tcp"))
+            if r["status"] == "ok" and res.get("method") in planner_based and key not in current:
+                res["planner"] = "planner v1"
+                records.append(r)
     trials = compact(records)
     failed = [r for r in records if r["status"] != "ok"]
     out = {"trials": trials, "summary": cap.summarise(trials), "human": cap.human_reference(),

@@ -373,11 +373,11 @@ SUMMARY_METRICS = ("success_rate", "frechet", "dtw", "final_distance", "path_len
 
 
 def summarise(records: Sequence[dict], metrics: Sequence[str] = SUMMARY_METRICS) -> list[dict]:
-    """One row per (method, mu_source, setting (DDPG's network or GAIL's variant), stage, viapoints): n seeds and, per metric, mean with a 95 %
+    """One row per (method, mu_source, setting (DDPG's network, GAIL's variant or an older planner), stage, viapoints): n seeds and, per metric, mean with a 95 %
     bootstrap interval over the seeds (NaNs where a record lacks the metric, e.g. UR5 measures of a TCP run)."""
     groups: dict[tuple, list[dict]] = {}
     for r in records:
-        setting = r.get("network") or r.get("variant") or ""      # DDPG's network, GAIL's variant
+        setting = r.get("network") or r.get("variant") or r.get("planner") or ""  # DDPG's net, GAIL's variant
         key = (str(r["viapoints"]), r["method"], r.get("mu_source", ""), setting, r.get("stage", "tcp"))
         groups.setdefault(key, []).append(r)
     rows = []

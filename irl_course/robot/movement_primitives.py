@@ -51,8 +51,9 @@ locally, by the bumps near z = 0: with 1e-6 / 1e-5 / 1e-4 / 1e-3 the mean Fréch
 demonstration on the evaluation starts was 3.7 / 2.9 / 2.5 / 2.3 cm, all 100 episodes succeeded each time,
 and the 15 cm-off start took 105 / 86 / 66 / 62 steps. The default, 1e-4 (1 cm, the order of the
 demonstrations' own spread), keeps their correlations in play without letting them run away; 1e-3 is
-nearly an isotropic prior, "the mean path with the start offset blended out". (Chosen on these starts, so
-the margin between 1e-4 and 1e-3 is not a held-out result; the ranking held for every seed.)
+nearly an isotropic prior, "the mean path with the start offset blended out". Those starts are the ones
+chapter 11's grid evaluates on, so the choice was checked afterwards on held-out starts (seeds 100-102, 60
+starts): 4.3 / 3.2 / 2.8 / 2.4 cm for 1e-6 / 1e-5 / 1e-4 / 1e-3, every episode a success, the same ranking.
 
 What it is not: a ProMP knows nothing of rewards, viapoints or obstacles. Asked for a new goal it bends the
 demonstrations' shape towards it; asked to avoid something the demonstrations never avoided, it cannot. That
