@@ -11,13 +11,13 @@ A time limit (``truncated``) is not a terminal state: there the target still boo
 
 Five improvements, each switched on independently (Rainbow without the distributional head):
 
-==============  ====================================================================  ============
-``double``      online net picks a' = argmax Q(s', . | theta), target net values it   Eq. 3.4
-``dueling``     Q = V + A - mean(A)                                                   Fig. 3.3
-``n_step``      sum n rewards before bootstrapping with gamma^n                       Eq. 3.5
-``prioritized`` replay transitions in proportion to |TD error|^alpha, IS-weighted     Schaul 2016
-``noisy``       learnable parameter noise instead of epsilon-greedy exploration       Eq. 3.6
-==============  ====================================================================  ============
+===============  ====================================================================  ============
+``double``       online net picks a' = argmax Q(s', . | theta), target net values it   Eq. 3.4
+``dueling``      Q = V + A - mean(A)                                                   Fig. 3.3
+``n_step``       sum n rewards before bootstrapping with gamma^n                       Eq. 3.5
+``prioritized``  replay transitions in proportion to |TD error|^alpha, IS-weighted     Schaul 2016
+``noisy``        learnable parameter noise instead of epsilon-greedy exploration       Eq. 3.6
+===============  ====================================================================  ============
 
 The default hyper-parameters are RL Baselines3 Zoo's tuned DQN for CartPole-v1 (Raffin 2020): note
 the bursty schedule, 128 gradient steps every 256 environment steps, and a target network copied

@@ -18,7 +18,7 @@ ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU, "gelu": nn.GELU}
 
 def mlp(in_dim: int, out_dim: int, hidden: Sequence[int] = (64, 64), *, activation: str = "relu",
         output_activation: str | None = None) -> nn.Sequential:
-    """A multilayer perceptron ``in_dim -> hidden[0] -> ... -> out_dim`` with ``activation`` between layers.
+    """A multilayer perceptron ``in_dim -> *hidden -> out_dim`` with ``activation`` between layers.
 
     >>> mlp(4, 2, (64, 64))
     Sequential(

@@ -156,7 +156,7 @@ def gradient_penalty(discriminator: nn.Module, x_expert: torch.Tensor, x_policy:
 
 
 def reward_from_logits(logits: torch.Tensor | np.ndarray, kind: str = "gail") -> torch.Tensor:
-    """The policy's reward from D = sigmoid(logits): see the module docstring for the three ``kind``s."""
+    """The policy's reward from D = sigmoid(logits): see the module docstring for the three values of ``kind``."""
     logits = torch.as_tensor(logits, dtype=torch.float32)
     if kind == "gail":
         return nn.functional.softplus(logits)       # -log(1 - sigmoid(l)) = log(1 + e^l)

@@ -27,14 +27,15 @@ DEFAULT_MAX_EPISODE_STEPS = 10_000
 class TabularResult:
     """What a tabular control method learned and how its training went.
 
-    ==================  ==============  =================================================
-    ``q``               (S, A)          the learned action values
-    ``episode_returns`` (episodes,)     undiscounted return of each training episode, as
-                                        the behaviour (epsilon-greedy) policy earned it
-    ``episode_lengths`` (episodes,)     steps in each training episode
-    ``q_snapshots``     (K, S, A)       copies of ``q`` after the episodes in
-    ``snapshot_episodes`` (K,)          ``snapshot_episodes`` (only with ``snapshot_every``)
-    ==================  ==============  =================================================
+    =====================  ==============  =================================================
+    ``q``                  (S, A)          the learned action values
+    ``episode_returns``    (episodes,)     undiscounted return of each training episode, as
+                                           the behaviour (epsilon-greedy) policy earned it
+    ``episode_lengths``    (episodes,)     steps in each training episode
+    ``q_snapshots``        (K, S, A)       copies of ``q`` after the episodes in
+                                           ``snapshot_episodes`` (only with ``snapshot_every``)
+    ``snapshot_episodes``  (K,)            episodes completed when each snapshot was taken
+    =====================  ==============  =================================================
     """
 
     q: np.ndarray

@@ -220,7 +220,7 @@ def meat_hook_feature_map(n_viapoints: int) -> Callable[[np.ndarray], np.ndarray
 
 def meat_hook_feature_expectations(trajectories, n_viapoints: int, gamma: float) -> np.ndarray:
     """mu = 1/m sum_i sum_{t=1}^{T_i} gamma^(t-1) phi(s_t^(i)), shape (N + 1,), float64: the feature
-    expectations whose ``w . mu`` is the meat-hook env's discounted return under the reward ``w . phi``.
+    expectations whose ``w @ mu`` is the meat-hook env's discounted return under the reward ``w @ phi``.
 
     The env pays ``r_t = w . phi(s_{t+1})`` for the state *entered* (module docstring), so the return
     G_0 = sum_{t=0}^{T-1} gamma^t r_t sums phi(s_1) .. phi(s_T) - s_0 not at all and the last state s_T
