@@ -8,7 +8,8 @@ TORCH_SPEC ?= torch==2.13.0
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.irl_course-installed
 
-.PHONY: setup demo test test-portable pass-rates exercises check-exercise check-exercise-strict jupyter bench clean
+.PHONY: setup demo test test-portable pass-rates fuzz exercises check-exercise check-exercise-strict jupyter bench clean \
+	book book-quick book-test book-setup
 
 setup: $(STAMP)
 
@@ -39,6 +40,11 @@ test-portable: $(STAMP)
 pass-rates: $(STAMP)
 	$(PY) -m benchmarks.learning_pass_rates $(ARGS)
 
+# The readers' property-based tests (Hypothesis) at the long profile: FUZZ examples per test (make test runs 25).
+FUZZ ?= 2000
+fuzz: $(STAMP)
+	IRL_COURSE_FUZZ=$(FUZZ) $(PY) -m pytest tests/test_fuzz_readers.py -q -p no:cacheprovider
+
 # Regenerate the learner notebooks in exercises/ from the solution notebooks.
 exercises: $(STAMP)
 	$(PY) -m irl_course.exercises build
@@ -58,5 +64,26 @@ jupyter: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m benchmarks
 
+# The course website (Sphinx + myst-nb; needs the [book] extra: make book-setup). `make book` executes every
+# chapter at its full budget; executed notebooks are cached per budget under _build/.jupyter_cache, so an
+# unchanged chapter is not rerun. `make book-quick` is the same at quick budget (CI). Serve the result with
+# `python -m http.server -d _build/html`. `make book-test` checks it in headless Chromium (tests/browser).
+BOOK_BUILD = env -u MPLBACKEND IRL_COURSE_PROGRESS=0 IRL_COURSE_OUTPUTS=$(CURDIR)/_build/outputs \
+	$(PY) -m sphinx -b html -d _build/doctrees --keep-going -q book _build/html
+BOOK_STAMP := $(VENV)/.irl_course-book-installed
+book-setup: $(BOOK_STAMP)
+$(BOOK_STAMP): $(STAMP) pyproject.toml
+	$(PY) -m pip install --quiet --disable-pip-version-check -e ".[book]"
+	touch $(BOOK_STAMP)
+
+book: book-setup
+	IRL_COURSE_QUICK=0 $(BOOK_BUILD)
+
+book-quick: book-setup
+	IRL_COURSE_QUICK=1 $(BOOK_BUILD)
+
+book-test: book-setup
+	IRL_COURSE_BOOK_TEST=1 $(PY) -m pytest tests/browser -p no:cacheprovider -q
+
 clean:
-	rm -rf $(VENV) outputs .pytest_cache
+	rm -rf $(VENV) outputs .pytest_cache _build book/api/generated
