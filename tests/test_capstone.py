@@ -57,7 +57,8 @@ def test_planner_moves_within_its_speed(speed):
 def test_planner_does_at_least_as_well_as_the_expert_on_the_experts_starts():
     """An optimal agent earns at least the expert's return under any reward the expert is scored by. From each
     demonstration's own start, under the hand-made reward (N = 2), the plan's discounted return is at least the
-    demonstration's. Measured (seeds 0, 1): the plan beats every demonstration by 1.4-1.6 or more. (Review found
+    demonstration's. Measured (seeds 0-3, 1000, 2001; also with one BLAS/OpenMP thread): the plan beats
+    every demonstration by at least 1.0-1.6. (Review found
     the search from the straight line alone settling beside the tip; the second starting guess fixed it.)"""
     task, w = MeatHookTask(2), baseline_weights(2)
     demos = expert_paths()
