@@ -44,7 +44,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from irl_course.robot import trajectory_metrics as tm
-from irl_course.robot.envs.meat_hook import (MeatHookTask, TCPMeatHookEnv, baseline_weights,
+from irl_course.robot.envs.meat_hook import (MAX_STEPS, MeatHookTask, TCPMeatHookEnv, baseline_weights,
                                              demonstrations_to_trajectories, expert_paths,
                                              meat_hook_feature_expectations)
 from irl_course.robot.path_planner import Plan, plan_paths
@@ -175,13 +175,14 @@ def run_rl_planner(viapoints=2, seed: int = 0, *, n_eval: int = N_EVAL, weights=
 
 
 def _model_steps(plan_kwargs: dict, n_starts: int) -> int:
-    """Model steps one plan_paths call may take (population x iterations x T per start, an upper bound)."""
+    """Model steps one plan_paths call may take (starting guesses x population x iterations x T per start, an
+    upper bound: episodes that succeed stop early)."""
     import inspect
 
     defaults = {k: v.default for k, v in inspect.signature(plan_paths).parameters.items()
                 if v.default is not inspect.Parameter.empty}
     kw = {**defaults, **plan_kwargs}
-    return int(kw["population"] * kw["iterations"] * 75 * n_starts)
+    return int(len(kw["inits"]) * kw["population"] * kw["iterations"] * MAX_STEPS * n_starts)
 
 
 def run_irl(method: str = "lp_irl", viapoints=2, seed: int = 0, *, mu_source: str = "demos", irl_iterations: int = 8,
