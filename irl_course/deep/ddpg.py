@@ -39,7 +39,7 @@ from irl_course.deep.actor_critic_nets import (
     freeze,
 )
 from irl_course.deep.buffers import ReplayBuffer
-from irl_course.deep.nets import polyak_update
+from irl_course.deep.nets import make_adam, polyak_update
 from irl_course.deep.noise import make_noise
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import make_env
@@ -221,17 +221,6 @@ def check_box_env(env: gym.Env, name: str) -> tuple[int, int, np.ndarray, np.nda
         raise ValueError(f"{name} needs a flat Box observation space, got {env.observation_space}")
     low, high = box_bounds(env.action_space)
     return env.observation_space.shape[0], env.action_space.shape[0], low, high
-
-
-def make_adam(params, lr: float) -> torch.optim.Adam:
-    # fused=True: one kernel for all parameters; on a CPU it is ~2.5x faster than the default and the
-    # foreach implementations at 256x256 (measured by ``python -m benchmarks ac adam``). Older torch
-    # releases have no fused CPU kernel: fall back to the default then.
-    params = list(params)
-    try:
-        return torch.optim.Adam(params, lr=lr, fused=True)
-    except (RuntimeError, TypeError, ValueError):
-        return torch.optim.Adam(params, lr=lr)
 
 
 def to_tensors(batch, device) -> tuple[torch.Tensor, ...]:

@@ -40,7 +40,7 @@ from torch import nn
 
 from irl_course.deep.buffers import ReplayBuffer
 from irl_course.deep.n_step import NStepCollector
-from irl_course.deep.nets import polyak_update
+from irl_course.deep.nets import make_adam, polyak_update
 from irl_course.deep.prioritized_replay import PrioritizedReplayBuffer
 from irl_course.deep.q_networks import QNetwork, double_dqn_next_values, td_targets
 from irl_course.utils.device import resolve_device
@@ -205,7 +205,7 @@ def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy,
     target = copy.deepcopy(q)
     for p in target.parameters():
         p.requires_grad_(False)
-    optimizer = _adam(q.parameters(), learning_rate, device)
+    optimizer = make_adam(q.parameters(), learning_rate)
     buffer_args = dict(obs_shape=(obs_dim,), obs_dtype=np.float32, action_shape=(), action_dtype=np.int64)
     buffer = (PrioritizedReplayBuffer(buffer_size, **buffer_args, alpha=per_alpha) if prioritized
               else ReplayBuffer(buffer_size, **buffer_args))
@@ -312,15 +312,6 @@ def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy,
         losses=np.array(losses, dtype=np.float32), eval_steps=np.array(eval_steps, dtype=np.int64),
         eval_returns=np.array(eval_returns, dtype=float).reshape(len(eval_steps), eval_episodes if eval_every else 0))
     return DQNResult(q, target, act, history, config, train_seconds, eval_seconds)
-
-
-def _adam(params, lr: float, device: torch.device) -> torch.optim.Adam:
-    """Adam with the fused kernel (one pass over all parameters; ~4x faster than foreach for these
-    small networks on a CPU, see benchmarks/bench_dqn.py), or the foreach one where fused is unavailable."""
-    try:
-        return torch.optim.Adam(params, lr=lr, fused=True)
-    except (RuntimeError, TypeError, ValueError):
-        return torch.optim.Adam(params, lr=lr, foreach=True)
 
 
 def _eval_envs(env: gym.Env, eval_env, episodes: int) -> list[gym.Env]:

@@ -57,3 +57,18 @@ def polyak_update(target: nn.Module, source: nn.Module, tau: float) -> None:
         t.lerp_(s, tau)
     for t, s in zip(target.buffers(), source.buffers()):
         t.copy_(s)
+
+
+def make_adam(params, lr: float, *, eps: float = 1e-8) -> torch.optim.Adam:
+    """Adam with torch's fused kernel: one pass over all parameters, ~2.5-4x faster on a CPU than the default
+    (foreach) implementation for the course's small networks (``python -m benchmarks ac adam``,
+    ``benchmarks/bench_dqn.py``). Torch builds without a fused kernel fall back to the default.
+
+    The one Adam of the course: DQN, DDPG, TD3 and SAC use eps = 1e-8 (torch's default); the policy-gradient
+    trainers pass eps = 1e-5, as in the PPO reference code.
+    """
+    params = list(params)
+    try:
+        return torch.optim.Adam(params, lr=lr, eps=eps, fused=True)
+    except (RuntimeError, TypeError, ValueError):
+        return torch.optim.Adam(params, lr=lr, eps=eps)

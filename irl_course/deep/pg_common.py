@@ -18,6 +18,7 @@ from gymnasium import spaces
 from torch import nn
 
 from irl_course.deep.distributions import check_spaces
+from irl_course.deep.nets import make_adam as _make_adam
 from irl_course.deep.normalization import ObsNormalizer, RewardScaler
 from irl_course.deep.rollout_buffer import RolloutBuffer
 from irl_course.utils.envs import evaluate, make_env
@@ -232,12 +233,8 @@ def fit_value_function(critic: nn.Module, optimizer: torch.optim.Optimizer, obs:
 
 
 def make_adam(params, lr: float) -> torch.optim.Optimizer:
-    """Adam with eps 1e-5 (as in the PPO reference code); the fused kernel where torch has one (faster)."""
-    params = list(params)
-    try:
-        return torch.optim.Adam(params, lr=lr, eps=1e-5, fused=True)
-    except (RuntimeError, TypeError, ValueError):
-        return torch.optim.Adam(params, lr=lr, eps=1e-5)
+    """Adam with eps 1e-5 (as in the PPO reference code): :func:`irl_course.deep.nets.make_adam`."""
+    return _make_adam(params, lr, eps=1e-5)
 
 
 def check_positive(**kwargs) -> None:
