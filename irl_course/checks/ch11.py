@@ -41,6 +41,7 @@ then w = (mu_E - mu_bar) / |mu_E - mu_bar|_2:
 * mu_E = (3, 1), policies (0, 0), (1, 0): alpha = 3 is clipped to 1, mu_bar = (1, 0), w = (2, 1)/sqrt 5. Unclipped,
   mu_bar = (3, 0) and w = (0, 1). With mu_E = (0, 2) and policies (1, 1), (2, 1), alpha = -1 is clipped to 0;
 * the same mu twice (the solver found nothing new): the segment has length 0, mu_bar stays, nothing is NaN.
+
 The meat-hook cases use mu_E of the 10 demonstrations and scripted paths from their starts; on them alpha is
 2.19 and -1.19 (N = 2) and 1.10 (N = 4) at some steps, so the clipping is exercised on the real features too.
 
