@@ -186,24 +186,36 @@ def _model_steps(plan_kwargs: dict, n_starts: int) -> int:
 
 
 def run_irl(method: str = "lp_irl", viapoints=2, seed: int = 0, *, mu_source: str = "demos", irl_iterations: int = 8,
-            n_eval: int = N_EVAL, progress: bool | None = False, **plan_kwargs) -> dict:
+            n_eval: int = N_EVAL, progress: bool | None = False, solver: str = "planner", ddpg_steps: int = 30_000,
+            network: str = "thesis", **plan_kwargs) -> dict:
     """LP IRL (Algorithm 4) or apprenticeship learning (Algorithm 5, ``"projection"`` / ``"max_margin"``)
-    with the planner in the loop, then the final reward's optimal behaviour measured on unseen starts.
+    with a solver in the loop, then the final reward's behaviour measured on unseen starts.
+    ``solver="planner"``: the trajectory optimiser (what an optimal agent does under each reward);
+    ``"ddpg"``: a DDPG agent trained ``ddpg_steps`` steps per reward with the ``network`` of
+    :data:`DDPG_NETWORKS` (the thesis's Algorithm 7), and the final policy is one more DDPG run.
     Adds the learned weights per iteration (``weights_history``) and the final ``weights`` (unit length)."""
     from irl_course.irl.apprenticeship import apprenticeship
     from irl_course.irl.lp_irl import lp_irl_sampled
 
     if method not in ("lp_irl", "projection", "max_margin"):
         raise ValueError(f"method must be 'lp_irl', 'projection' or 'max_margin', got {method!r}")
+    if solver not in ("planner", "ddpg"):
+        raise ValueError(f"solver must be 'planner' or 'ddpg', got {solver!r}")
+    if solver == "ddpg" and plan_kwargs:
+        raise ValueError(f"planner settings {sorted(plan_kwargs)} make no sense with solver='ddpg'")
     mu_E = expert_feature_expectations(viapoints, source=mu_source)
-    solver = planner_solver(viapoints, seed=seed, **plan_kwargs)
+    if solver == "planner":
+        solve, evaluate = planner_solver(viapoints, seed=seed, **plan_kwargs), plan_feature_expectations
+    else:
+        solve = ddpg_solver(viapoints, seed=seed, total_steps=ddpg_steps, network=network)
+        evaluate = lambda policy: policy_feature_expectations(policy, viapoints)  # noqa: E731
     t0 = time.perf_counter()
     if method == "lp_irl":
-        res = lp_irl_sampled(None, None, mu_E, solver=solver, evaluate=plan_feature_expectations,
+        res = lp_irl_sampled(None, None, mu_E, solver=solve, evaluate=evaluate,
                              iterations=irl_iterations, gamma=GAMMA, seed=seed, progress=progress)
         w, history, mus = res.w, res.history["w"], res.history["mu"]
     else:
-        res = apprenticeship(None, None, mu_E, solver=solver, evaluate=plan_feature_expectations, method=method,
+        res = apprenticeship(None, None, mu_E, solver=solve, evaluate=evaluate, method=method,
                              iterations=irl_iterations, gamma=GAMMA, seed=seed, progress=progress)
         # Abbeel & Ng return a mixture of policies; we run the one the mixture weighs most, under the
         # reward it was solved for (pi_0's is the random unit w the loop starts from)
@@ -212,13 +224,19 @@ def run_irl(method: str = "lp_irl", viapoints=2, seed: int = 0, *, mu_source: st
     seconds = time.perf_counter() - t0
     w = np.asarray(w, dtype=float)
     w_unit = w / max(np.linalg.norm(w), 1e-12)
-    out = run_rl_planner(viapoints, seed, n_eval=n_eval, weights=w_unit, **plan_kwargs)
     solves = len(history) + 1
+    if solver == "planner":
+        out = run_rl_planner(viapoints, seed, n_eval=n_eval, weights=w_unit, **plan_kwargs)
+        steps_per_solve = _model_steps(plan_kwargs, len(training_starts()))
+    else:
+        out = run_rl_ddpg(viapoints, seed, total_steps=ddpg_steps, network=network, n_eval=n_eval, weights=w_unit)
+        out["network"] = f"DDPG {network} in the loop"
+        steps_per_solve = ddpg_steps
     out.update(method=method, mu_source=mu_source, weights=w_unit.tolist(),
                weights_history=np.asarray(history).tolist(), mu_expert=mu_E.tolist(),
                mu_history=np.asarray(mus).tolist(),
                train_seconds=seconds + out["train_seconds"],
-               train_env_steps=solves * _model_steps(plan_kwargs, len(training_starts())) + out["train_env_steps"])
+               train_env_steps=solves * steps_per_solve + out["train_env_steps"])
     return out
 
 
@@ -278,18 +296,21 @@ def run_cell(method: str, viapoints=2, seed: int = 0, stage: str = "tcp", **kwar
     return out
 
 
-def run_rl_ddpg(viapoints=2, seed: int = 0, *, total_steps: int = 40_000, network: str = "thesis",
-                n_eval: int = N_EVAL, weights=None, progress: bool | None = False) -> dict:
-    """DDPG (thesis §8.2, Algorithm 3) on the hand-made reward. ``network="thesis"``: actor 3 x 16 ReLU with a
-    tanh output scaled to 0.02 m, critic 3 x 32 ReLU with a linear output; ``"large"``: 256 x 256 both."""
+DDPG_NETWORKS = {"thesis": ((16, 16, 16), (32, 32, 32)), "large": ((256, 256), (256, 256))}
+
+
+def train_ddpg_policy(viapoints=2, seed: int = 0, *, total_steps: int = 40_000, network: str = "thesis",
+                      weights=None, progress: bool | None = False) -> tuple[Callable, float]:
+    """DDPG (Algorithm 3) on the reward ``weights . phi`` (default: the hand-made one) in ``TCPMeatHookEnv``:
+    the greedy actor as an ``obs -> action`` function, and the training seconds. The thesis's settings
+    (§8.2): OU exploration noise, gamma = 0.99; networks from :data:`DDPG_NETWORKS`."""
     import torch
 
     from irl_course.deep.ddpg import ddpg
 
-    hidden = {"thesis": ((16, 16, 16), (32, 32, 32)), "large": ((256, 256), (256, 256))}
-    if network not in hidden:
-        raise ValueError(f"network must be 'thesis' or 'large', got {network!r}")
-    actor_hidden, critic_hidden = hidden[network]
+    if network not in DDPG_NETWORKS:
+        raise ValueError(f"network must be one of {sorted(DDPG_NETWORKS)}, got {network!r}")
+    actor_hidden, critic_hidden = DDPG_NETWORKS[network]
     env = TCPMeatHookEnv(viapoints=viapoints, weights=weights)
     t0 = time.perf_counter()
     res = ddpg(env, total_steps=total_steps, seed=seed, actor_hidden=actor_hidden, critic_hidden=critic_hidden,
@@ -301,11 +322,52 @@ def run_rl_ddpg(viapoints=2, seed: int = 0, *, total_steps: int = 40_000, networ
     def policy(obs):
         with torch.no_grad():
             return actor(torch.as_tensor(obs, dtype=torch.float32)[None]).numpy()[0]
+    return policy, seconds
 
+
+def run_rl_ddpg(viapoints=2, seed: int = 0, *, total_steps: int = 40_000, network: str = "thesis",
+                n_eval: int = N_EVAL, weights=None, progress: bool | None = False) -> dict:
+    """DDPG (thesis §8.2, Algorithm 3) on the hand-made reward. ``network="thesis"``: actor 3 x 16 ReLU with a
+    tanh output scaled to 0.02 m, critic 3 x 32 ReLU with a linear output; ``"large"``: 256 x 256 both."""
+    policy, seconds = train_ddpg_policy(viapoints, seed, total_steps=total_steps, network=network, weights=weights,
+                                        progress=progress)
     paths, success = rollout_policy(policy, evaluation_starts(seed, n_eval, viapoints), viapoints)
     out = evaluate_paths(paths, success)
     out.update(method="rl_ddpg", network=network, train_seconds=seconds, train_env_steps=int(total_steps))
     return out
+
+
+# -- DDPG as the IRL solver (thesis Algorithm 7) -----------------------------------------------------------
+def ddpg_solver(viapoints=2, *, seed: int = 0, total_steps: int = 30_000, network: str = "thesis",
+                progress: bool | None = False) -> Callable[[np.ndarray], Callable]:
+    """``solver(w) -> policy`` for the IRL loops as the thesis ran them (Algorithm 7): a fresh DDPG agent
+    trained on the reward w . phi for ``total_steps`` env steps; each call uses a new seed."""
+    calls = [0]
+
+    def solver(w):
+        calls[0] += 1
+        policy, _ = train_ddpg_policy(viapoints, seed + 7919 * calls[0], total_steps=total_steps, network=network,
+                                      weights=np.asarray(w, dtype=float), progress=progress)
+        return policy
+    return solver
+
+
+def policy_feature_expectations(policy: Callable, viapoints=2, starts=None, *, gamma: float = GAMMA) -> np.ndarray:
+    """mu of an ``obs -> action`` policy: the mean over ``starts`` (default: :func:`training_starts`) of
+    sum_t gamma^t phi(s_{t+1}) along its episode in ``TCPMeatHookEnv`` (Eq. 3.29 with one rollout per start:
+    the env and the policy are deterministic), the convention :func:`plan_feature_expectations` uses."""
+    env = TCPMeatHookEnv(viapoints=viapoints)
+    starts = training_starts() if starts is None else np.asarray(starts, dtype=float)
+    mus = []
+    for start in starts:
+        obs, _ = env.reset(options={"start": start})
+        mu, t, done, trunc = 0.0, 0, False, False
+        while not (done or trunc):
+            obs, _, done, trunc, _ = env.step(np.asarray(policy(obs)).reshape(3))   # the policy's own dtype
+            mu = mu + gamma**t * env.features(obs).astype(float)
+            t += 1
+        mus.append(mu)
+    return np.mean(mus, axis=0)
 
 
 # -- from the TCP simulation to the PyBullet UR5 (thesis §7.4) -------------------------------------------
@@ -518,5 +580,6 @@ def load_results(path=RESULTS_PATH) -> dict:
 
 __all__ = ["main", "load_results", "RESULTS_PATH", "GAMMA", "METHODS", "MU_SOURCES", "VIAPOINT_SETS", "evaluation_starts", "training_starts",
            "expert_feature_expectations", "planner_solver", "plan_feature_expectations", "rollout_policy",
+           "DDPG_NETWORKS", "train_ddpg_policy", "ddpg_solver", "policy_feature_expectations",
            "human_reference", "evaluate_paths", "run_rl_planner", "run_irl", "run_bc", "run_promp", "run_rl_ddpg",
            "run_cell", "ur5_replay", "run_transfer", "bootstrap_ci", "summarise", "markdown_table"]

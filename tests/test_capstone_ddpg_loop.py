@@ -1,0 +1,41 @@
+"""DDPG as the solver inside the IRL loop (the thesis's Algorithm 7): the rollout feature expectations agree
+with the planner's model, and a tiny run goes through end to end with its bookkeeping right."""
+
+import numpy as np
+import pytest
+
+from irl_course.robot import capstone as cap
+from irl_course.robot.envs.meat_hook import MeatHookTask, baseline_weights
+from irl_course.robot.path_planner import plan_paths
+
+
+def test_policy_feature_expectations_match_the_planners_mu():
+    """A policy that replays a plan's actions in the env has the plan's mu: the two conventions
+    (sum_t gamma^t phi(s_{t+1}), the success step included, nothing after it) are the same."""
+    task = MeatHookTask(2)
+    starts = cap.training_starts()[:3]
+    plan = plan_paths(task, starts, baseline_weights(2), seed=0, population=32, iterations=6)
+    for i, start in enumerate(starts):
+        actions = iter(plan.actions[i])
+        mu = cap.policy_feature_expectations(lambda obs: next(actions), 2, [start])
+        # float32 observations: distances agree to ~1e-6 m per step
+        np.testing.assert_allclose(mu, plan.mu[i], rtol=1e-5, atol=1e-5)
+
+
+def test_irl_with_ddpg_in_the_loop_runs_and_counts_its_steps():
+    rec = cap.run_cell("lp_irl", 2, 0, solver="ddpg", ddpg_steps=300, irl_iterations=2, n_eval=2)
+    assert rec["network"] == "DDPG thesis in the loop" and len(rec["weights_history"]) == 2
+    # two solves in the loop, LP IRL's own final solve, and the evaluated DDPG run
+    assert rec["train_env_steps"] == 4 * 300
+    assert np.linalg.norm(rec["weights"]) == pytest.approx(1.0) and len(rec["episodes"]["success"]) == 2
+    assert "DDPG thesis in the loop" in cap.markdown_table(cap.summarise([rec]))
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(solver="sac"), "solver must be"),
+    (dict(solver="ddpg", population=8), "make no sense"),
+    (dict(solver="ddpg", network="huge"), "network must be one of"),
+])
+def test_irl_solver_refuses_bad_input(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        cap.run_irl("lp_irl", 2, 0, irl_iterations=1, n_eval=1, ddpg_steps=100, **kwargs)
