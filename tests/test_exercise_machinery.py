@@ -82,3 +82,69 @@ def test_sync_check_notices_an_edited_learner_notebook(tmp_path):
     learner.cells[0].source += "\n# edited"
     nbformat.write(learner, tmp_path / "exercises" / "99_x.ipynb")
     assert "differs" in exercises.out_of_sync(tmp_path)[0]
+
+
+# -- every failure names its exercise ----------------------------------------------------------
+def _checks_used_by_the_notebooks():
+    """(module, check name) for every ``check.NAME(...)`` in the solution notebooks of chapters 01-10."""
+    import importlib
+    import re
+
+    found = []
+    for path in SOLUTIONS:
+        if path.name.startswith("11_"):
+            continue
+        nb = nbformat.read(path, as_version=4)
+        source = "\n".join(c.source for c in nb.cells if c.cell_type == "code")
+        module = re.search(r"from irl_course\.checks import (ch\d\d) as check", source)
+        assert module, f"{path.name} does not import its check module as `check`"
+        mod = importlib.import_module(f"irl_course.checks.{module.group(1)}")
+        for name in sorted(set(re.findall(r"^\s*check\.(\w+)\(", source, re.M))):
+            found.append((mod, name))
+    return found
+
+
+CHECKS_USED = _checks_used_by_the_notebooks()
+
+
+def test_every_check_knows_its_exercise():
+    assert len(CHECKS_USED) > 30
+    labels = [getattr(mod, name).exercise for mod, name in CHECKS_USED]   # AttributeError: not decorated
+    assert len(set(labels)) == len(labels), "two checks carry the same exercise label"
+
+
+@pytest.mark.parametrize("mod,name", CHECKS_USED, ids=lambda x: getattr(x, "__name__", str(x)).split(".")[-1])
+def test_failures_start_with_the_exercise_number_and_title(mod, name):
+    from irl_course.checks import ExerciseCheckFailed
+
+    check = getattr(mod, name)
+
+    def stub(*args, **kwargs):
+        raise NotImplementedError
+
+    class Odd:  # a return value no check can use: the check's own code trips over it
+        def __getattr__(self, attr):
+            raise RuntimeError("odd object")
+
+    def odd(*args, **kwargs):
+        return Odd()
+
+    for learner in (stub, odd):
+        with pytest.raises(ExerciseCheckFailed) as info:
+            check(learner)
+        message = str(info.value)
+        assert message.startswith(check.exercise + ": "), message
+        assert message.count("Exercise ") == 1, f"the label is repeated: {message}"
+
+
+def test_the_decorator_labels_a_failure_raised_without_the_label():
+    from irl_course.checks import ExerciseCheckFailed, exercise
+
+    @exercise("Exercise 9.9 (demo)")
+    def check(fn):
+        raise ExerciseCheckFailed("bare message")
+
+    with pytest.raises(ExerciseCheckFailed, match=r"^Exercise 9\.9 \(demo\): bare message$"):
+        check(None)
+    with pytest.raises(ValueError, match="label"):
+        exercise("5.5 soft target")

@@ -8,14 +8,22 @@ Rules every check follows:
 
 * an untouched stub (``raise NotImplementedError``) gives "not implemented yet", not a traceback;
 * type, shape and dtype are checked before values, so broadcasting cannot let a wrong shape pass;
-* each check is tested in ``tests/`` against at least one planted classic bug.
+* each check is tested in ``tests/`` against at least one planted classic bug;
+* every failure message starts with the exercise's number and title ("Exercise 5.5 (SAC soft target): ..."),
+  because nbval names a failing cell only by its position among the code cells, which Jupyter does not show.
+  The :func:`exercise` decorator guarantees it, also when the check itself trips over an odd return value.
 """
 
 from __future__ import annotations
 
+import functools
+import re
 from typing import Any, Callable
 
 import numpy as np
+
+_RETURNS = [0]   # how many times a learner's function, called through call(), has returned
+_LABEL = re.compile(r"^Exercise \d+\.\d+ \(.+\)$")
 
 
 class ExerciseCheckFailed(AssertionError):
@@ -25,11 +33,48 @@ class ExerciseCheckFailed(AssertionError):
         return [f"\u2718 {self}"]
 
 
+def exercise(label: str) -> Callable[[Callable], Callable]:
+    """Mark a check function as the check of exercise ``label`` ("Exercise 5.5 (SAC soft target)").
+
+    Whatever goes wrong inside the check, the learner sees an :class:`ExerciseCheckFailed` whose message starts
+    with ``label``: a failure raised without it gets it prepended, and an unexpected error in the check's own code
+    (the learner's function returned something the check could not even compare) becomes such a failure too, once
+    the learner's function has returned at least once; an error before that is the course's own and propagates.
+    The label is kept as ``check.exercise``."""
+    if not _LABEL.match(label):
+        raise ValueError(f"an exercise label looks like 'Exercise 5.5 (SAC soft target)', not {label!r}")
+
+    def decorate(check: Callable) -> Callable:
+        @functools.wraps(check)
+        def run(*args: Any, **kwargs: Any) -> Any:
+            returns_before = _RETURNS[0]
+            try:
+                return check(*args, **kwargs)
+            except ExerciseCheckFailed as exc:
+                if str(exc).startswith(label):
+                    raise
+                raise ExerciseCheckFailed(f"{label}: {exc}") from exc
+            except Exception as exc:
+                if _RETURNS[0] == returns_before:     # the learner's code never ran to the end: not its fault
+                    raise
+                raise ExerciseCheckFailed(
+                    f"{label}: the check could not use what your function returned ({type(exc).__name__}: {exc}). "
+                    "Compare its type and shape with what the exercise asks for."
+                ) from exc
+
+        run.exercise = label
+        return run
+
+    return decorate
+
+
 def call(exercise: str, fn: Callable, *args: Any, **kwargs: Any) -> Any:
     """Call the learner's ``fn``; turn the stub's NotImplementedError and crashes into clear failures."""
     name = getattr(fn, "__name__", "your function")
     try:
-        return fn(*args, **kwargs)
+        result = fn(*args, **kwargs)
+        _RETURNS[0] += 1
+        return result
     except NotImplementedError:
         raise ExerciseCheckFailed(
             f"{exercise}: {name} is not implemented yet. Replace `raise NotImplementedError` with your code, "

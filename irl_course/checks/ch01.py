@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from irl_course.checks import call, expect_array, expect_scalar, fail, passed
+from irl_course.checks import call, exercise, expect_array, expect_scalar, fail, passed
 
 
 def stay_or_go(gamma: float = 0.9):
@@ -35,6 +35,7 @@ def three_state_mdp():
     return P, R
 
 
+@exercise("Exercise 1.1 (discounted return)")
 def discounted_return(fn) -> None:
     """Exercise 1.1: ``fn(rewards, gamma)`` returns G_0 = sum_t gamma^t R_{t+1} (thesis Eq. 2.3-2.4)."""
     ex = "Exercise 1.1 (discounted return)"
@@ -53,6 +54,7 @@ def discounted_return(fn) -> None:
     passed(ex, len(cases))
 
 
+@exercise("Exercise 1.2 (Bellman backup)")
 def bellman_backup(fn) -> None:
     """Exercise 1.2: ``fn(P, R, gamma, V)`` returns Q(s, a) = R(s, a) + gamma sum_s' P(s'|s, a) V(s')."""
     ex = "Exercise 1.2 (Bellman backup)"
@@ -73,6 +75,7 @@ def bellman_backup(fn) -> None:
     passed(ex, 3)
 
 
+@exercise("Exercise 1.3 (value iteration)")
 def value_iteration(fn) -> None:
     """Exercise 1.3: ``fn(P, R, gamma, tol)`` returns (V*, greedy policy as an int array)."""
     ex = "Exercise 1.3 (value iteration)"

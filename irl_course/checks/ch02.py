@@ -12,10 +12,11 @@ import numbers
 
 import numpy as np
 
-from irl_course.checks import call, expect_array, expect_scalar, fail, passed
+from irl_course.checks import call, exercise, expect_array, expect_scalar, fail, passed
 
 
 # -- Exercise 2.1 -------------------------------------------------------------------------------
+@exercise("Exercise 2.1 (TD target)")
 def td_target(fn) -> None:
     """Exercise 2.1: ``fn(reward, next_q_value, gamma, terminated)`` returns the one-step TD target:
     ``reward`` after a terminal transition, else ``reward + gamma * next_q_value`` (thesis Eq. 2.8)."""
@@ -57,6 +58,7 @@ def q_table() -> np.ndarray:
     ])
 
 
+@exercise("Exercise 2.2 (Q-learning update)")
 def q_learning_update(fn) -> None:
     """Exercise 2.2: ``fn(q, s, a, r, s_next, terminated, alpha, gamma)`` applies one Q-learning
     update (thesis Eq. 2.10-2.11) to ``q[s, a]`` in place; every other entry stays as it was."""
@@ -114,6 +116,7 @@ def _diagnose_q_update(ex, what, got, answer, s, a, r, s_next, terminated, alpha
 
 
 # -- Exercise 2.3 -------------------------------------------------------------------------------
+@exercise("Exercise 2.3 (first-visit mask)")
 def first_visit_mask(fn) -> None:
     """Exercise 2.3: ``fn(states, actions)`` returns a bool array, True at the first occurrence of
     each (state, action) pair in the episode (Algorithm 1, line 6)."""
@@ -166,6 +169,7 @@ def _first_state_only(states: np.ndarray) -> np.ndarray:
 N_DRAWS = 10_000
 
 
+@exercise("Exercise 2.4 (epsilon-greedy with ties)")
 def epsilon_greedy(fn) -> None:
     """Exercise 2.4: ``fn(q_row, epsilon, rng)`` returns an int action: with probability epsilon a
     uniformly random one, else a greedy one with ties broken uniformly at random."""

@@ -14,7 +14,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from irl_course.checks import call, expect_array, fail, passed
+from irl_course.checks import call, exercise, expect_array, fail, passed
 
 
 def linear_net(weight, bias=None) -> nn.Linear:
@@ -55,6 +55,7 @@ def _batch():
 
 
 # -- Exercise 3.1 -------------------------------------------------------------------------------
+@exercise("Exercise 3.1 (TD target)")
 def td_target(fn) -> None:
     """Exercise 3.1: ``fn(target_net, rewards, next_obs, terminated, truncated, gamma)`` returns the DQN
     target ``r + gamma * max_a' Q(s', a' | theta')``, without the bootstrap where ``terminated`` (Eq. 3.2)."""
@@ -101,6 +102,7 @@ def _diagnose_masks(ex, what, values, expected, rewards, bootstrap) -> None:
 
 
 # -- Exercise 3.2 -------------------------------------------------------------------------------
+@exercise("Exercise 3.2 (Double DQN target)")
 def double_dqn_target(fn) -> None:
     """Exercise 3.2: ``fn(online_net, target_net, rewards, next_obs, terminated, gamma)`` returns the
     Double DQN target: the online net picks ``a* = argmax_a' Q(s', a' | theta)``, the target net values
@@ -159,6 +161,7 @@ def tree_of(priorities) -> np.ndarray:
     return tree
 
 
+@exercise("Exercise 3.3 (sum-tree update)")
 def sum_tree_update(fn) -> None:
     """Exercise 3.3: ``fn(tree, n_leaves, index, priority)`` sets slot ``index``'s priority to
     ``priority`` in place and repairs every sum above it."""
@@ -205,6 +208,7 @@ def sum_tree_update(fn) -> None:
 
 
 # -- Exercise 3.4 -------------------------------------------------------------------------------
+@exercise("Exercise 3.4 (sum-tree sampling)")
 def sum_tree_find(fn) -> None:
     """Exercise 3.4: ``fn(tree, n_leaves, u)`` returns the slot whose cumulative-priority interval
     holds ``u`` (0 <= u < total): walk down, going right (and subtracting the left sum) when

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from irl_course.checks import call, expect_array, expect_scalar, fail, passed
+from irl_course.checks import call, exercise, expect_array, expect_scalar, fail, passed
 
 
 def _gae_loop(rewards, values, next_values, terminated, truncated, gamma, lam):
@@ -33,6 +33,7 @@ def _gae_loop(rewards, values, next_values, terminated, truncated, gamma, lam):
     return out
 
 
+@exercise("Exercise 4.1 (reward-to-go)")
 def reward_to_go(fn) -> None:
     """Exercise 4.1: ``fn(rewards, gamma)`` returns R_t = sum_{t' >= t} gamma^(t'-t) r_t' for one episode."""
     ex = "Exercise 4.1 (reward-to-go)"
@@ -49,6 +50,7 @@ def reward_to_go(fn) -> None:
     passed(ex, len(cases))
 
 
+@exercise("Exercise 4.2 (GAE)")
 def gae(fn) -> None:
     """Exercise 4.2: ``fn(rewards, values, next_values, terminated, truncated, gamma, lam)`` returns A (T,)."""
     ex = "Exercise 4.2 (GAE)"
@@ -78,6 +80,7 @@ def gae(fn) -> None:
     passed(ex, n_cases)
 
 
+@exercise("Exercise 4.3 (PPO clipped objective)")
 def ppo_clip_loss(fn) -> None:
     """Exercise 4.3: ``fn(log_probs, old_log_probs, advantages, clip)`` returns the loss -E[min(rA, clip(r)A)]."""
     import torch
@@ -114,6 +117,7 @@ def ppo_clip_loss(fn) -> None:
     passed(ex, 3)
 
 
+@exercise("Exercise 4.4 (conjugate gradient)")
 def conjugate_gradient(fn) -> None:
     """Exercise 4.4: ``fn(A_times, b, iters)`` solves A x = b for SPD A, using only v -> A v."""
     ex = "Exercise 4.4 (conjugate gradient)"

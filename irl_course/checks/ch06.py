@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from irl_course.checks import call, expect_array, fail, passed
+from irl_course.checks import call, exercise, expect_array, fail, passed
 
 
 # -- Exercise 6.1 -------------------------------------------------------------------------------
+@exercise("Exercise 6.1 (feature expectations)")
 def feature_expectations(fn) -> None:
     """Exercise 6.1: ``fn(episodes, gamma)`` with ``episodes`` a list of (T_i + 1, k) feature arrays
     (phi(s_0) .. phi(s_T) of each episode) returns mu = mean over episodes of sum_t gamma^t phi(s_t)."""
@@ -44,6 +45,7 @@ def _chain():
     return P
 
 
+@exercise("Exercise 6.2 (LP IRL constraint rows)")
 def lp_constraint_rows(fn) -> None:
     """Exercise 6.2: ``fn(P, gamma, expert_policy, s)`` returns the rows (A - 1, S)
     (P[s, pi(s)] - P[s, a]) (I - gamma P_pi)^{-1} for the actions a != pi(s), in increasing order of a."""
@@ -80,6 +82,7 @@ def lp_constraint_rows(fn) -> None:
 
 
 # -- Exercise 6.3 -------------------------------------------------------------------------------
+@exercise("Exercise 6.3 (projection step)")
 def projection_step(fn) -> None:
     """Exercise 6.3: ``fn(mu_E, mu_bar, mu_new)`` returns the point of the segment [mu_bar, mu_new]
     nearest mu_E (Abbeel and Ng's projection step, clipped to the segment)."""
@@ -105,6 +108,7 @@ def projection_step(fn) -> None:
 
 
 # -- Exercise 6.4 -------------------------------------------------------------------------------
+@exercise("Exercise 6.4 (soft Bellman backup)")
 def soft_bellman_backup(fn) -> None:
     """Exercise 6.4: ``fn(P, reward, V_next)`` returns (Q (S, A), V (S,)) of one soft Bellman backup:
     Q = reward[s] + sum_s' P[s, a, s'] V_next[s'], V = log sum_a exp Q."""

@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from irl_course.checks import call, expect_array, expect_scalar, fail, passed
+from irl_course.checks import call, exercise, expect_array, expect_scalar, fail, passed
 
 
+@exercise("Exercise 7.1 (discriminator loss)")
 def discriminator_loss(fn) -> None:
     """Exercise 7.1: ``fn(d_expert, d_policy)`` = -mean(log D(expert)) - mean(log(1 - D(policy)))."""
     ex = "Exercise 7.1 (discriminator loss)"
@@ -31,6 +32,7 @@ def discriminator_loss(fn) -> None:
     passed(ex, len(cases) + 1)
 
 
+@exercise("Exercise 7.2 (GAIL reward)")
 def gail_reward(fn) -> None:
     """Exercise 7.2: ``fn(d)`` = -log(1 - d), elementwise, an array of d's shape."""
     ex = "Exercise 7.2 (GAIL reward)"
@@ -42,6 +44,7 @@ def gail_reward(fn) -> None:
     passed(ex, 1)
 
 
+@exercise("Exercise 7.3 (behaviour-cloning loss)")
 def bc_loss(fn) -> None:
     """Exercise 7.3: ``fn(logits, actions)`` = mean over rows of -log softmax(logits)[a] (the cross-entropy)."""
     ex = "Exercise 7.3 (behaviour-cloning loss)"

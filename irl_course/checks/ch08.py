@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from irl_course.checks import call, expect_scalar, fail, passed
+from irl_course.checks import call, exercise, expect_scalar, fail, passed
 
 
 def _thesis_cases() -> list[tuple[str, np.ndarray, np.ndarray]]:
@@ -21,6 +21,7 @@ def _thesis_cases() -> list[tuple[str, np.ndarray, np.ndarray]]:
     return [(c.name, c.x.astype(int), c.w.copy()) for c in rlc.thesis_use_cases()]
 
 
+@exercise("Exercise 8.1 (RLC score)")
 def rlc_score(fn) -> None:
     """Exercise 8.1: ``fn(x, w)`` returns S = w . x / sum(w) (thesis Eq. 4.2) as one number."""
     ex = "Exercise 8.1 (RLC score)"
@@ -42,6 +43,7 @@ def rlc_score(fn) -> None:
     passed(ex, len(cases))
 
 
+@exercise("Exercise 8.2 (not-achievable rule)")
 def is_achievable(fn) -> None:
     """Exercise 8.2: ``fn(x)`` is False when any general variable is scored 5, else True."""
     ex = "Exercise 8.2 (not-achievable rule)"
@@ -65,6 +67,7 @@ def is_achievable(fn) -> None:
     passed(ex, len(cases))
 
 
+@exercise("Exercise 8.3 (ranking)")
 def rank_use_cases(fn) -> None:
     """Exercise 8.3: ``fn(cases)`` takes (name, x, w) triples and returns the names of the achievable
     ones from the lowest to the highest RLC score (thesis Table 4.9 without its last row)."""

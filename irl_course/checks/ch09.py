@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from irl_course.checks import call, expect_array, fail, passed
+from irl_course.checks import call, exercise, expect_array, fail, passed
 from irl_course.robot import se3
 
 RZ90 = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
@@ -40,6 +40,7 @@ def _expect_transform(ex: str, what: str, got, expected) -> None:
     expect_array(ex, what, got, expected, atol=1e-9)
 
 
+@exercise("Exercise 9.1 (one motion pair)")
 def motion_pair(fn) -> None:
     """Exercise 9.1: ``fn(T_base_tool_i, T_base_tool_j, T_world_tracker_i, T_world_tracker_j)`` returns (A_ij, B_ij)."""
     ex = "Exercise 9.1 (one motion pair)"
@@ -75,6 +76,7 @@ def motion_pair(fn) -> None:
     passed(ex, len(cases))
 
 
+@exercise("Exercise 9.2 (projection onto SO(3))")
 def project_to_so3(fn) -> None:
     """Exercise 9.2: ``fn(M)`` returns the rotation nearest to the 3 x 3 matrix M."""
     ex = "Exercise 9.2 (projection onto SO(3))"
@@ -105,6 +107,7 @@ def project_to_so3(fn) -> None:
     passed(ex, len(cases))
 
 
+@exercise("Exercise 9.3 (mapping points into the base frame)")
 def to_base(fn) -> None:
     """Exercise 9.3: ``fn(points_world, T_world_base)`` maps points (n, 3) into the base frame (Eq. 6.1)."""
     ex = "Exercise 9.3 (mapping points into the base frame)"

@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from irl_course.checks import call, expect_array, expect_scalar, fail, passed
+from irl_course.checks import call, exercise, expect_array, expect_scalar, fail, passed
 from irl_course.robot.envs import ur5_kinematics as kin
 
 _MOVES = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=float)
 
 
+@exercise("Exercise 10.1 (DH link transform)")
 def dh_transform(fn) -> None:
     """Exercise 10.1: ``fn(theta, d, a, alpha)`` returns the 4 x 4 DH link transform."""
     ex = "Exercise 10.1 (DH link transform)"
@@ -40,6 +41,7 @@ def dh_transform(fn) -> None:
     passed(ex, len(hand) + len(cases))
 
 
+@exercise("Exercise 10.2 (UR5 forward kinematics)")
 def forward_kinematics(fn) -> None:
     """Exercise 10.2: ``fn(q)`` returns the UR5's flange pose T_0_6 (4 x 4) for joint angles q (6,) in rad."""
     ex = "Exercise 10.2 (UR5 forward kinematics)"
@@ -56,6 +58,7 @@ def forward_kinematics(fn) -> None:
     passed(ex, 2 + len(qs))
 
 
+@exercise("Exercise 10.3 (reach reward)")
 def reach_reward(fn) -> None:
     """Exercise 10.3: ``fn(tcp, goal)`` returns -||goal - tcp|| (metres): a float for points (3,), and an
     array (n,) for stacks (n, 3)."""
@@ -76,6 +79,7 @@ def reach_reward(fn) -> None:
     passed(ex, len(cases) + 1)
 
 
+@exercise("Exercise 10.4 (TCP simulation step)")
 def tcp_step(fn) -> None:
     """Exercise 10.4: ``fn(tcp, goal, action, step_size=0.02, tolerance=0.02)`` returns
     ``(new_tcp, reward, terminated)`` for one TCP-simulation step with a discrete action (0..5 = +x, -x, +y,
