@@ -46,6 +46,64 @@ def ppo_clip_loss(log_probs: torch.Tensor, old_log_probs: torch.Tensor, advantag
     return loss, clip_fraction
 
 
+def ppo_update(actor: nn.Module, critic: nn.Module, optimizer: torch.optim.Optimizer, data: dict[str, torch.Tensor],
+               *, n_epochs: int, batch_size: int, clip: float, vf_coef: float = 0.5, ent_coef: float = 0.0,
+               max_grad_norm: float = 0.5, target_kl: float | None = None, normalize_advantages: bool = True,
+               generator: torch.Generator | None = None) -> dict[str, float]:
+    """Steps 3-4 of the module docstring on one finished rollout: the whole PPO update of actor and critic.
+
+    ``data`` is :meth:`RolloutBuffer.tensors` after :meth:`RolloutBuffer.finish` (keys ``obs``,
+    ``actions``, ``log_probs`` of pi_old, ``advantages``, ``returns``). Each of ``n_epochs`` passes
+    shuffles the rollout (with ``generator``) and takes one Adam step per minibatch of ``batch_size`` on
+    the clipped surrogate + ``vf_coef`` x value loss - ``ent_coef`` x entropy, with the gradient norm of
+    actor and critic together clipped to ``max_grad_norm``. Advantages are standardised per minibatch.
+    With ``target_kl``, the passes stop before the first minibatch step whose starting policy is already
+    more than 1.5 ``target_kl`` away from pi_old.
+
+    Returns the minibatch means of ``policy_loss``, ``value_loss``, ``entropy``, ``approx_kl`` and
+    ``clip_fraction``, and ``epochs``, the number of passes completed in full.
+    """
+    # Schulman et al. 2017, Algorithm 1 (inner loop) with the loss of Eq. 9 + value and entropy terms
+    params = [*actor.parameters(), *critic.parameters()]
+    n = data["obs"].shape[0]
+    stats, stop = [], False
+    for epoch in range(n_epochs):
+        order = torch.randperm(n, generator=generator).to(data["obs"].device)
+        for lo in range(0, n, batch_size):
+            idx = order[lo:lo + batch_size]
+            adv = data["advantages"][idx]
+            if normalize_advantages and len(idx) > 1:
+                adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+            dist = actor(data["obs"][idx])
+            log_probs = dist.log_prob(data["actions"][idx])
+            with torch.no_grad():  # approx KL(pi_old || pi_theta) = E[(r - 1) - log r] (low-variance form)
+                log_ratio = log_probs - data["log_probs"][idx]
+                approx_kl = ((log_ratio.exp() - 1) - log_ratio).mean()
+            if target_kl is not None and approx_kl.item() > 1.5 * target_kl:  # step 4: early stop
+                stop = True
+                break
+            policy_loss, clip_fraction = ppo_clip_loss(log_probs, data["log_probs"][idx], adv, clip)
+            value_loss = ((critic(data["obs"][idx]).squeeze(-1) - data["returns"][idx]) ** 2).mean()
+            loss = policy_loss + vf_coef * value_loss
+            if ent_coef:  # the entropy bonus keeps exploration up; skip its graph when unused
+                entropy = dist.entropy().mean()
+                loss = loss - ent_coef * entropy
+            else:
+                with torch.no_grad():
+                    entropy = dist.entropy().mean()
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            nn.utils.clip_grad_norm_(params, max_grad_norm)
+            optimizer.step()
+            stats.append(torch.stack([policy_loss.detach(), value_loss.detach(), entropy.detach(),
+                                      approx_kl, clip_fraction]))
+        if stop:
+            break
+    keys = ("policy_loss", "value_loss", "entropy", "approx_kl", "clip_fraction")
+    means = torch.stack(stats).mean(0).tolist() if stats else [float("nan")] * len(keys)
+    return {**dict(zip(keys, means)), "epochs": epoch + (0 if stop else 1)}
+
+
 def ppo(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int = 32, batch_size: int = 256,
         n_epochs: int = 20, gamma: float = 0.98, gae_lambda: float = 0.8, clip: float = 0.2,
         clip_anneal: bool = True, lr: float = 1e-3, lr_anneal: bool = True, vf_coef: float = 0.5,
@@ -74,8 +132,7 @@ def ppo(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
     actor = make_policy(envs.single_observation_space, envs.single_action_space, hidden, activation=activation,
                         log_std_init=log_std_init, algorithm="ppo").to(device)
     critic = make_critic(envs.single_observation_space.shape[0], hidden, activation=activation).to(device)
-    params = [*actor.parameters(), *critic.parameters()]
-    optimizer = make_adam(params, lr)
+    optimizer = make_adam([*actor.parameters(), *critic.parameters()], lr)
     collector = Collector(envs, n_steps, seed=seed, device=device, normalize_obs=normalize_obs,
                           normalize_reward=normalize_reward, gamma=gamma)
     policy = make_policy_fn(actor, collector.obs_normalizer, device)
@@ -95,47 +152,12 @@ def ppo(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
         buf = collector.collect(actor, critic)                             # step 1: rollout with pi_old
         buf.finish(collector.last_values, gamma=gamma, lam=gae_lambda)     # step 2: GAE(lambda)
         data = buf.tensors(device)
-        n = data["obs"].shape[0]
-
-        stats, stop = [], False
-        for epoch in range(n_epochs):                                      # step 3: minibatch epochs
-            order = torch.randperm(n, generator=generator).to(device)
-            for lo in range(0, n, batch_size):
-                idx = order[lo:lo + batch_size]
-                adv = data["advantages"][idx]
-                if normalize_advantages and len(idx) > 1:
-                    adv = (adv - adv.mean()) / (adv.std() + 1e-8)
-                dist = actor(data["obs"][idx])
-                log_probs = dist.log_prob(data["actions"][idx])
-                with torch.no_grad():  # approx KL(pi_old || pi_theta) = E[(r - 1) - log r] (low-variance form)
-                    log_ratio = log_probs - data["log_probs"][idx]
-                    approx_kl = ((log_ratio.exp() - 1) - log_ratio).mean()
-                if target_kl is not None and approx_kl.item() > 1.5 * target_kl:  # step 4: early stop
-                    stop = True
-                    break
-                policy_loss, clip_fraction = ppo_clip_loss(log_probs, data["log_probs"][idx], adv, clip_now)
-                value_loss = ((critic(data["obs"][idx]).squeeze(-1) - data["returns"][idx]) ** 2).mean()
-                loss = policy_loss + vf_coef * value_loss
-                if ent_coef:  # the entropy bonus keeps exploration up; skip its graph when unused
-                    entropy = dist.entropy().mean()
-                    loss = loss - ent_coef * entropy
-                else:
-                    with torch.no_grad():
-                        entropy = dist.entropy().mean()
-                optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                nn.utils.clip_grad_norm_(params, max_grad_norm)
-                optimizer.step()
-                stats.append(torch.stack([policy_loss.detach(), value_loss.detach(), entropy.detach(),
-                                          approx_kl, clip_fraction]))
-            if stop:
-                break
-
-        mean = torch.stack(stats).mean(0).tolist()
-        for key, value in zip(("policy_loss", "value_loss", "entropy", "approx_kl", "clip_fraction"), mean):
-            logs[key].append(value)
+        info = ppo_update(actor, critic, optimizer, data, n_epochs=n_epochs, batch_size=batch_size,  # steps 3-4
+                          clip=clip_now, vf_coef=vf_coef, ent_coef=ent_coef, max_grad_norm=max_grad_norm,
+                          target_kl=target_kl, normalize_advantages=normalize_advantages, generator=generator)
+        for key in ("policy_loss", "value_loss", "entropy", "approx_kl", "clip_fraction", "epochs"):
+            logs[key].append(info[key])
         logs["steps"].append(collector.total_steps)
-        logs["epochs"].append(epoch + (0 if stop else 1))  # full epochs completed
         logs["lr"].append(lr_now)
         logs["clip"].append(clip_now)
         evaluator.maybe(collector.total_steps, policy)

@@ -108,6 +108,28 @@ def trpo_step(actor: nn.Module, obs: torch.Tensor, actions: torch.Tensor, advant
     return {"kl": 0.0, "improvement": 0.0, "expected_improvement": expected, "accepted": 0.0, "step_fraction": 0.0}
 
 
+def trpo_update(actor: nn.Module, critic: nn.Module, vf_optimizer: torch.optim.Optimizer,
+                data: dict[str, torch.Tensor], *, max_kl: float, cg_iters: int = 10, damping: float = 0.1,
+                backtrack_iters: int = 10, vf_epochs: int = 20, vf_batch_size: int = 128,
+                normalize_advantages: bool = True, generator: torch.Generator | None = None) -> dict[str, float]:
+    """One TRPO iteration on a finished rollout ``data`` (:meth:`RolloutBuffer.tensors`): a :func:`trpo_step`
+    on the (standardised) advantages, then ``vf_epochs`` passes of minibatch Adam fitting the critic to the
+    GAE returns. Returns ``policy_loss`` (minus the surrogate's gain), ``value_loss``, ``entropy`` (of the
+    new policy), ``approx_kl`` (measured KL of the step), ``improvement`` and ``step_fraction``."""
+    # Schulman et al. 2015, the practical algorithm of Section 6 (one step, then the value fit)
+    adv = data["advantages"]
+    if normalize_advantages:
+        adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+    info = trpo_step(actor, data["obs"], data["actions"], adv, data["log_probs"], max_kl=max_kl,
+                     cg_iters=cg_iters, damping=damping, backtrack_iters=backtrack_iters)
+    value_loss = fit_value_function(critic, vf_optimizer, data["obs"], data["returns"],  # to the TD(lambda) returns
+                                    epochs=vf_epochs, batch_size=vf_batch_size, generator=generator)
+    with torch.no_grad():
+        entropy = float(actor(data["obs"]).entropy().mean())
+    return {"policy_loss": -info["improvement"], "value_loss": value_loss, "entropy": entropy,
+            "approx_kl": info["kl"], "improvement": info["improvement"], "step_fraction": info["step_fraction"]}
+
+
 def trpo(env, *, total_steps: int, seed: int = 0, n_envs: int = 2, n_steps: int = 512, gamma: float = 0.99,
          gae_lambda: float = 0.98, max_kl: float = 0.01, cg_iters: int = 10, damping: float = 0.1,
          backtrack_iters: int = 10, vf_lr: float = 1e-3, vf_epochs: int = 20, vf_batch_size: int = 128,
@@ -145,22 +167,12 @@ def trpo(env, *, total_steps: int, seed: int = 0, n_envs: int = 2, n_steps: int 
         buf = collector.collect(actor, critic)
         buf.finish(collector.last_values, gamma=gamma, lam=gae_lambda)
         data = buf.tensors(device)
-        adv = data["advantages"]
-        if normalize_advantages:
-            adv = (adv - adv.mean()) / (adv.std() + 1e-8)
-        info = trpo_step(actor, data["obs"], data["actions"], adv, data["log_probs"], max_kl=max_kl,
-                         cg_iters=cg_iters, damping=damping, backtrack_iters=backtrack_iters)
-        value_loss = fit_value_function(critic, vf_optimizer, data["obs"], data["returns"],  # to the TD(lambda) returns
-                                        epochs=vf_epochs, batch_size=vf_batch_size, generator=generator)
-        with torch.no_grad():
-            entropy = float(actor(data["obs"]).entropy().mean())
+        info = trpo_update(actor, critic, vf_optimizer, data, max_kl=max_kl, cg_iters=cg_iters, damping=damping,
+                           backtrack_iters=backtrack_iters, vf_epochs=vf_epochs, vf_batch_size=vf_batch_size,
+                           normalize_advantages=normalize_advantages, generator=generator)
         logs["steps"].append(collector.total_steps)
-        logs["policy_loss"].append(-info["improvement"])
-        logs["value_loss"].append(value_loss)
-        logs["entropy"].append(entropy)
-        logs["approx_kl"].append(info["kl"])
-        logs["improvement"].append(info["improvement"])
-        logs["step_fraction"].append(info["step_fraction"])
+        for key in ("policy_loss", "value_loss", "entropy", "approx_kl", "improvement", "step_fraction"):
+            logs[key].append(info[key])
         evaluator.maybe(collector.total_steps, policy)
     train_seconds = time.perf_counter() - start - evaluator.seconds  # evaluation time is not training time
     evaluator.maybe(collector.total_steps, policy, force=True)  # always judge the final policy too

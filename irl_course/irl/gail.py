@@ -58,13 +58,12 @@ from irl_course.deep.pg_common import (
     Evaluator,
     check_positive,
     finish_history,
-    fit_value_function,
     make_adam,
     make_policy_fn,
     make_vector_env,
 )
-from irl_course.deep.ppo import ppo_clip_loss
-from irl_course.deep.trpo import trpo_step
+from irl_course.deep.ppo import ppo_clip_loss, ppo_update  # noqa: F401 (ppo_clip_loss: old imports)
+from irl_course.deep.trpo import trpo_step, trpo_update  # noqa: F401 (trpo_step: old imports)
 from irl_course.irl.bc import check_spaces, state_action_pairs
 from irl_course.irl.demonstrations import Trajectories
 from irl_course.utils.device import resolve_device
@@ -292,16 +291,13 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
         buf.finish(collector.last_values, gamma=gamma, lam=gae_lambda)
         data = buf.tensors(device)
         if policy_optimizer == "ppo":
-            policy_loss, value_loss = ppo_update(actor, critic, optimizer, params, data, n_epochs=n_epochs,
-                                                 batch_size=batch_size, clip=clip, vf_coef=vf_coef,
-                                                 ent_coef=ent_coef, max_grad_norm=max_grad_norm, generator=generator)
+            info = ppo_update(actor, critic, optimizer, data, n_epochs=n_epochs, batch_size=batch_size, clip=clip,
+                              vf_coef=vf_coef, ent_coef=ent_coef, max_grad_norm=max_grad_norm, generator=generator)
+            policy_loss, value_loss = info["policy_loss"], info["value_loss"]
         else:                                                                     # TRPO (Eq. 3.17-3.18)
-            adv = data["advantages"]
-            adv = (adv - adv.mean()) / (adv.std() + 1e-8)
-            info = trpo_step(actor, data["obs"], data["actions"], adv, data["log_probs"], max_kl=max_kl)
-            policy_loss = -info["improvement"]
-            value_loss = fit_value_function(critic, optimizer, data["obs"], data["returns"], epochs=vf_epochs,
-                                            batch_size=batch_size, generator=generator)
+            info = trpo_update(actor, critic, optimizer, data, max_kl=max_kl, vf_epochs=vf_epochs,
+                               vf_batch_size=batch_size, generator=generator)
+            policy_loss, value_loss = info["policy_loss"], info["value_loss"]
 
         finished = collector.ep_returns[n_episodes_before:]
         logs["steps"].append(collector.total_steps)
@@ -322,31 +318,6 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
     return GAILResult(policy=policy, actor=actor, critic=critic, discriminator=discriminator,
                       obs_normalizer=collector.obs_normalizer, history=finish_history(logs, collector, evaluator),
                       train_seconds=train_seconds, cpu_seconds=cpu_seconds, env_steps=collector.total_steps)
-
-
-def ppo_update(actor, critic, optimizer, params, data, *, n_epochs: int, batch_size: int, clip: float,
-               vf_coef: float, ent_coef: float, max_grad_norm: float, generator: torch.Generator):
-    """``n_epochs`` passes of minibatch Adam on the PPO-clip loss (Eq. 3.19) + value loss - entropy bonus."""
-    n = data["obs"].shape[0]
-    stats = []
-    for _ in range(n_epochs):
-        order = torch.randperm(n, generator=generator).to(data["obs"].device)
-        for lo in range(0, n, batch_size):
-            i = order[lo:lo + batch_size]
-            adv = data["advantages"][i]
-            adv = (adv - adv.mean()) / (adv.std() + 1e-8) if len(i) > 1 else adv
-            dist = actor(data["obs"][i])
-            policy_loss, _ = ppo_clip_loss(dist.log_prob(data["actions"][i]), data["log_probs"][i], adv, clip)
-            value_loss = ((critic(data["obs"][i]).squeeze(-1) - data["returns"][i]) ** 2).mean()
-            loss = policy_loss + vf_coef * value_loss
-            if ent_coef:
-                loss = loss - ent_coef * dist.entropy().mean()
-            optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            nn.utils.clip_grad_norm_(params, max_grad_norm)
-            optimizer.step()
-            stats.append((policy_loss.item(), value_loss.item()))
-    return tuple(np.mean(stats, axis=0))
 
 
 def demo_step(seed: int) -> None:
