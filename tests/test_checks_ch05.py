@@ -91,3 +91,59 @@ def test_temperature_loss_in_alpha_form_is_rejected_only_by_value():
     # -alpha * mean(...) is another convention (same sign of the gradient); the exercise asks for log alpha
     with pytest.raises(ExerciseCheckFailed, match="expected"):
         ch05.temperature_loss(make_temperature(use_alpha=True))
+
+
+# -- Exercise 5.5: SAC soft target (torch) ---------------------------------------------------
+def make_soft_target(*, pick="min", entropy=1.0, detach=True, mask=True, discount=True, calls=1, use_alpha=True):
+    import torch
+
+    def sac_soft_target(rewards, next_obs, terminated, gamma, alpha, policy, q1_targ, q2_targ):
+        with torch.no_grad() if detach else torch.enable_grad():
+            for _ in range(calls):
+                a2, logp = policy(next_obs)
+            q1, q2 = q1_targ(next_obs, a2), q2_targ(next_obs, a2)
+            q = {"min": torch.min, "max": torch.max, "mean": lambda a, b: (a + b) / 2, "q1": lambda a, b: a}[pick](q1, q2)
+            not_done = (~terminated).float() if mask else 1.0
+            return rewards + (gamma if discount else 1.0) * not_done * (q - entropy * (alpha if use_alpha else 1.0) * logp)
+    return sac_soft_target
+
+
+def sac_target_with_buffer_sample_reused(rewards, next_obs, terminated, gamma, alpha, policy, q1_targ, q2_targ):
+    """The policy is called, but its a' is thrown away and a fixed action (as if from the buffer) is used."""
+    import torch
+
+    with torch.no_grad():
+        a2, logp = policy(next_obs)
+        a_old = torch.zeros_like(a2)
+        q = torch.min(q1_targ(next_obs, a_old), q2_targ(next_obs, a_old))
+        return rewards + gamma * (~terminated).float() * (q - alpha * logp)
+
+
+SOFT_BUGS = [
+    (make_soft_target(pick="max"), "max"),
+    (make_soft_target(pick="mean"), "averages"),
+    (make_soft_target(pick="q1"), "only Q1"),
+    (make_soft_target(entropy=0.0), "entropy term is missing"),
+    (make_soft_target(entropy=-1.0), "wrong sign"),
+    (make_soft_target(use_alpha=False), "alpha is missing"),
+    (make_soft_target(detach=False), "requires a gradient"),
+    (make_soft_target(mask=False), "terminal"),
+    (make_soft_target(discount=False), "gamma is missing"),
+    (make_soft_target(calls=2), "called 2 times"),
+    (sac_target_with_buffer_sample_reused, "expected"),
+]
+
+
+def test_sac_soft_target_passes_the_solution_and_rejects_the_stub(capsys):
+    ch05.sac_soft_target(make_soft_target())
+    assert "\u2714 Exercise 5.5 (SAC soft target)" in capsys.readouterr().out
+    with pytest.raises(ExerciseCheckFailed, match=r"^Exercise 5\.5 \(SAC soft target\): .*not implemented yet"):
+        ch05.sac_soft_target(stub)
+
+
+@pytest.mark.parametrize("bug,diagnosis", SOFT_BUGS, ids=[d for _, d in SOFT_BUGS])
+def test_sac_soft_target_names_each_planted_bug(bug, diagnosis):
+    with pytest.raises(ExerciseCheckFailed, match=r"^Exercise 5\.5 \(SAC soft target\): ") as info:
+        ch05.sac_soft_target(bug)
+    assert diagnosis in str(info.value)
+

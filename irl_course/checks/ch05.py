@@ -10,7 +10,9 @@ Hand-worked cases:
 * tanh-Gaussian log-density at u = 0, mean 0, log_std 0: log N(0; 0, 1) - log(1 - tanh(0)^2) =
   -0.5 log(2 pi) - 0 = -0.918939; at u = 1 the correction is -log(1 - tanh(1)^2) = +0.867562;
 * temperature loss, log alpha = log 2, log pi = [-1, -3] (mean -2), target entropy -1:
-  -log 2 * (-2 + (-1)) = 3 log 2 = 2.079442.
+  -log 2 * (-2 + (-1)) = 3 log 2 = 2.079442;
+* SAC soft target (Exercise 5.5, torch): worked out in the comments of :func:`sac_soft_target`. Its random case
+  uses a stand-in policy that records the sample it hands out, so the answer is computed from the learner's own a'.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import math
 
 import numpy as np
 
-from irl_course.checks import call, expect_array, expect_scalar, fail, passed
+from irl_course.checks import call, exercise, expect_array, expect_scalar, fail, passed
 
 
 def _nets(scale: float):
@@ -27,6 +29,7 @@ def _nets(scale: float):
     return (lambda s: scale * s), (lambda s, a: (1.0 if scale > 0 else 10.0) * s[:, 0] + a[:, 0])
 
 
+@exercise("Exercise 5.1 (critic target y_i)")
 def critic_target(fn) -> None:
     """Exercise 5.1: ``fn(rewards, next_obs, terminated, gamma, actor, critic, actor_targ, critic_targ)``
     returns y (N,) = r + gamma (1 - terminated) Q'(s', mu'(s'))."""
@@ -55,6 +58,7 @@ def critic_target(fn) -> None:
     passed(ex, 2)
 
 
+@exercise("Exercise 5.2 (Polyak update)")
 def polyak_update(fn) -> None:
     """Exercise 5.2: ``fn(target_params, source_params, tau)`` returns the new target parameters
     (a list of arrays): (1 - tau) target + tau source, element by element."""
@@ -84,6 +88,7 @@ def _reference_log_prob(u, mean, log_std):
     return (log_n - np.log1p(-np.tanh(u) ** 2)).sum(-1)
 
 
+@exercise("Exercise 5.3 (tanh-Gaussian log-probability)")
 def tanh_gaussian_log_prob(fn) -> None:
     """Exercise 5.3: ``fn(u, mean, log_std)`` (arrays (N, d)) returns log pi(tanh(u)) (N,), summed over d."""
     ex = "Exercise 5.3 (tanh-Gaussian log-probability)"
@@ -109,6 +114,7 @@ def tanh_gaussian_log_prob(fn) -> None:
     passed(ex, 3)
 
 
+@exercise("Exercise 5.4 (temperature loss)")
 def temperature_loss(fn) -> None:
     """Exercise 5.4: ``fn(log_alpha, log_probs, target_entropy)`` returns the scalar
     -log_alpha * mean(log_probs + target_entropy)."""
@@ -126,3 +132,128 @@ def temperature_loss(fn) -> None:
     if not float(hi) > float(lo):
         fail(ex, "when the entropy is above the target, the loss should grow with log alpha (so alpha shrinks)")
     passed(ex, 2)
+
+
+# -- Exercise 5.5 -------------------------------------------------------------------------------
+class _RecordingPolicy:
+    """A stand-in for SAC's actor: ``policy(next_obs) -> (a', log pi(a'|s'))``, sampled afresh on every call.
+
+    Its outputs depend on a parameter that requires a gradient, as a real actor's do, and it remembers every
+    sample it handed out, so the check can compute the right target from the very sample the learner drew.
+    ``fixed`` (a pair of arrays) replaces the sampling with given values, for the hand-worked case."""
+
+    def __init__(self, act_dim: int, seed: int, fixed=None):
+        import torch
+
+        self.weight = torch.nn.Parameter(torch.zeros(()))
+        self.generator = torch.Generator().manual_seed(seed)
+        self.act_dim, self.fixed, self.samples = act_dim, fixed, []
+
+    def __call__(self, obs):
+        import torch
+
+        if self.fixed is not None:
+            a = torch.tensor(self.fixed[0], dtype=torch.float32)
+            logp = torch.tensor(self.fixed[1], dtype=torch.float32)
+        else:
+            mean = torch.tanh(obs[:, :1]).expand(-1, self.act_dim)
+            u = mean + 0.5 * torch.randn(mean.shape, generator=self.generator)
+            a = torch.tanh(u)
+            logp = (-0.5 * ((u - mean) / 0.5) ** 2 - math.log(0.5) - 0.5 * math.log(2 * math.pi)
+                    - torch.log(1 - a ** 2 + 1e-6)).sum(-1)
+        a, logp = a + self.weight, logp + self.weight      # the outputs carry the actor's gradient
+        self.samples.append((a.detach().numpy().astype(float), logp.detach().numpy().astype(float)))
+        return a, logp
+
+
+def _linear_q(weight, bias: float = 0.0):
+    """Q(s, a) = w . [s, a] + b as a torch module with trainable parameters, returning shape (N,)."""
+    import torch
+
+    layer = torch.nn.Linear(len(weight), 1)
+    with torch.no_grad():
+        layer.weight.copy_(torch.tensor([weight], dtype=torch.float32))
+        layer.bias.fill_(bias)
+    return lambda obs, act: layer(torch.cat([obs, act], dim=-1)).squeeze(-1)
+
+
+def _soft_targets(r, s2, a2, logp, term, gamma, alpha, w1, w2, *, pick=np.minimum, entropy=1.0, mask=True,
+                  discount=True, no_alpha=False):
+    """The target, and its classic wrong versions, in NumPy from one recorded sample."""
+    x = np.concatenate([s2, a2], axis=1)
+    q = pick(x @ np.asarray(w1), x @ np.asarray(w2))
+    not_done = (1.0 - term) if mask else 1.0
+    return r + (gamma if discount else 1.0) * not_done * (q - entropy * (1.0 if no_alpha else alpha) * logp)
+
+
+_SOFT_BUGS = [
+    (dict(pick=np.maximum), "this is the *max* of the two target critics. SAC takes the minimum, "
+                            "min(Q1'(s', a'), Q2'(s', a')): the smaller estimate counters the max's overestimation"),
+    (dict(pick=lambda a, b: 0.5 * (a + b)), "this averages the two target critics; SAC takes their minimum"),
+    (dict(pick=lambda a, b: a), "only Q1' was used; SAC takes the minimum of both target critics"),
+    (dict(pick=lambda a, b: b), "only Q2' was used; SAC takes the minimum of both target critics"),
+    (dict(entropy=0.0), "the entropy term is missing: the soft value of s' is min Q'(s', a') - alpha log pi(a'|s')"),
+    (dict(entropy=-1.0), "the entropy term has the wrong sign: it is - alpha log pi(a'|s') (the entropy is -log pi, "
+                         "a bonus for randomness), not + alpha log pi"),
+    (dict(no_alpha=True), "alpha is missing: the entropy term is - alpha * log pi(a'|s')"),
+    (dict(mask=False), "the terminal transition was bootstrapped: multiply the bootstrap by (1 - terminated), "
+                       "after a terminal state there is no future"),
+    (dict(discount=False), "gamma is missing: the bootstrap is discounted, y = r + gamma (1 - d) (...)"),
+]
+
+
+@exercise("Exercise 5.5 (SAC soft target)")
+def sac_soft_target(fn) -> None:
+    """Exercise 5.5: ``fn(rewards, next_obs, terminated, gamma, alpha, policy, q1_targ, q2_targ)`` returns the
+    tensor y (N,) = r + gamma (1 - d) (min(Q1', Q2')(s', a') - alpha log pi(a'|s')), a' ~ pi(.|s'), no gradient."""
+    import torch
+
+    ex = "Exercise 5.5 (SAC soft target)"
+    # Hand-worked: Q1'(s, a) = s + a, Q2'(s, a) = 2 s - a, gamma = 0.5, alpha = 0.2; the sample (a', log pi) is fixed.
+    #   s' = 1,  a' = 0,    log pi = -1:  Q' = (1, 2),    min 1,    V = 1 + 0.2 = 1.2,     y = 1 + 0.5 * 1.2 = 1.6
+    #   s' = 2,  a' = -0.5, log pi = 0.5: Q' = (1.5, 4.5), min 1.5, V = 1.5 - 0.1 = 1.4,  y = 0 + 0.7 = 0.7
+    #   s' = -1, a' = 1,    log pi = -2:  Q' = (0, -3),   min -3,   V = -3 + 0.4 = -2.6,  y = 2 - 1.3 = 0.7
+    #   s' = 3,  a' = 0,    log pi = 0:   terminal,                                      y = -1
+    w1, w2 = [1.0, 1.0], [2.0, -1.0]
+    r = np.array([1.0, 0.0, 2.0, -1.0])
+    s2 = np.array([[1.0], [2.0], [-1.0], [3.0]])
+    a2, logp = np.array([[0.0], [-0.5], [1.0], [0.0]]), np.array([-1.0, 0.5, -2.0, 0.0])
+    term = np.array([False, False, False, True])
+    cases = [("the hand-worked case (gamma = 0.5, alpha = 0.2, last transition terminal)",
+              r, s2, term, 0.5, 0.2, w1, w2, _RecordingPolicy(1, 0, fixed=(a2, logp)),
+              np.array([1.6, 0.7, 0.7, -1.0]))]
+    rng = np.random.default_rng(55)
+    n, obs_dim, act_dim = 16, 3, 2
+    w1r, w2r = rng.normal(size=obs_dim + act_dim).tolist(), rng.normal(size=obs_dim + act_dim).tolist()
+    cases.append((f"{n} random transitions (obs_dim 3, act_dim 2, gamma = 0.9, alpha = 0.3), with a' sampled by "
+                  "the policy", rng.normal(size=n), rng.normal(size=(n, obs_dim)), rng.random(n) < 0.25, 0.9, 0.3,
+                  w1r, w2r, _RecordingPolicy(act_dim, 7), None))
+    for what, r, s2, term, gamma, alpha, w1, w2, policy, answer in cases:
+        got = call(ex, fn, torch.tensor(r, dtype=torch.float32), torch.tensor(s2, dtype=torch.float32),
+                   torch.tensor(term), gamma, alpha, policy, _linear_q(w1), _linear_q(w2))
+        if not isinstance(got, torch.Tensor):
+            fail(ex, f"y should be a torch.Tensor of shape ({len(r)},), but it is {type(got).__name__}")
+        if tuple(got.shape) != (len(r),):
+            fail(ex, f"y should have shape ({len(r)},) (one target per transition), but it has shape "
+                     f"{tuple(got.shape)}. Do the critics' outputs broadcast against (N, 1) somewhere?")
+        if got.requires_grad:
+            fail(ex, "y still requires a gradient, so the critic loss would also move the target critics and the "
+                     "actor. The target is a label: compute it inside `with torch.no_grad():` (or .detach() it).")
+        if not policy.samples:
+            fail(ex, "the policy was never called: a' must be sampled from the *current* policy at s', "
+                     "a', log_pi = policy(next_obs)")
+        if len(policy.samples) > 1:
+            fail(ex, f"the policy was called {len(policy.samples)} times; call it once, so that a' and log pi(a'|s') "
+                     "belong to the same sample")
+        a2, logp = policy.samples[0]
+        values = got.numpy().astype(float)
+        right = _soft_targets(r, s2, a2, logp, term, gamma, alpha, w1, w2)
+        if answer is not None:
+            assert np.allclose(right, answer), "the hand-worked answer disagrees with the formula"
+        if not np.allclose(values, right, atol=1e-4):
+            for bug, diagnosis in _SOFT_BUGS:
+                wrong = _soft_targets(r, s2, a2, logp, term, gamma, alpha, w1, w2, **bug)
+                if not np.allclose(wrong, right, atol=1e-4) and np.allclose(values, wrong, atol=1e-4):
+                    fail(ex, f"{what}: got {np.round(values, 4).tolist()}: {diagnosis}.")
+        expect_array(ex, f"y for {what}", values, right, atol=1e-4)
+    passed(ex, len(cases))
