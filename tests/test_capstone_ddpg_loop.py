@@ -39,3 +39,16 @@ def test_irl_with_ddpg_in_the_loop_runs_and_counts_its_steps():
 def test_irl_solver_refuses_bad_input(kwargs, message):
     with pytest.raises(ValueError, match=message):
         cap.run_irl("lp_irl", 2, 0, irl_iterations=1, n_eval=1, ddpg_steps=100, **kwargs)
+
+
+def test_lp_irl_can_return_the_iterate_nearest_the_expert():
+    rec = cap.run_cell("lp_irl", 2, 0, lp_pick="nearest", irl_iterations=3, n_eval=2, population=32, iterations=6)
+    W = np.asarray(rec["weights_history"])
+    W = W / np.linalg.norm(W, axis=1, keepdims=True)
+    assert np.min(np.linalg.norm(W - np.asarray(rec["weights"]), axis=1)) < 1e-9     # one of the LP's iterates
+    assert rec["variant"] == "nearest iterate"
+    assert "(nearest iterate)" in cap.markdown_table(cap.summarise([rec]))
+    with pytest.raises(ValueError, match="lp_pick must be"):
+        cap.run_irl("lp_irl", 2, 0, lp_pick="best", irl_iterations=1, n_eval=1)
+    with pytest.raises(ValueError, match="LP IRL only"):
+        cap.run_irl("projection", 2, 0, lp_pick="nearest", irl_iterations=1, n_eval=1)

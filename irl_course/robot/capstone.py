@@ -187,12 +187,17 @@ def _model_steps(plan_kwargs: dict, n_starts: int) -> int:
 
 def run_irl(method: str = "lp_irl", viapoints=2, seed: int = 0, *, mu_source: str = "demos", irl_iterations: int = 8,
             n_eval: int = N_EVAL, progress: bool | None = False, solver: str = "planner", ddpg_steps: int = 30_000,
-            network: str = "thesis", **plan_kwargs) -> dict:
+            network: str = "thesis", lp_pick: str = "last", **plan_kwargs) -> dict:
     """LP IRL (Algorithm 4) or apprenticeship learning (Algorithm 5, ``"projection"`` / ``"max_margin"``)
     with a solver in the loop, then the final reward's behaviour measured on unseen starts.
     ``solver="planner"``: the trajectory optimiser (what an optimal agent does under each reward);
     ``"ddpg"``: a DDPG agent trained ``ddpg_steps`` steps per reward with the ``network`` of
     :data:`DDPG_NETWORKS` (the thesis's Algorithm 7), and the final policy is one more DDPG run.
+    ``lp_pick`` (LP IRL only): ``"last"`` returns the last LP iterate, as Algorithm 4 does; ``"nearest"``
+    returns the iterate whose solved policy came closest to the expert, min_i ||mu(pi_{w_i}) - mu_E||
+    (the rule apprenticeship learning uses to pick its policy; it costs one more evaluation, of the last
+    iterate's policy). Seen in the grid: once every policy in the LP's set is near the expert, an LP step can
+    flip the goal weight positive for one iteration, and with "last" a run that ends there fails.
     Adds the learned weights per iteration (``weights_history``) and the final ``weights`` (unit length)."""
     from irl_course.irl.apprenticeship import apprenticeship
     from irl_course.irl.lp_irl import lp_irl_sampled
@@ -201,6 +206,10 @@ def run_irl(method: str = "lp_irl", viapoints=2, seed: int = 0, *, mu_source: st
         raise ValueError(f"method must be 'lp_irl', 'projection' or 'max_margin', got {method!r}")
     if solver not in ("planner", "ddpg"):
         raise ValueError(f"solver must be 'planner' or 'ddpg', got {solver!r}")
+    if lp_pick not in ("last", "nearest"):
+        raise ValueError(f"lp_pick must be 'last' or 'nearest', got {lp_pick!r}")
+    if lp_pick != "last" and method != "lp_irl":
+        raise ValueError("lp_pick applies to LP IRL only (apprenticeship learning picks its own policy)")
     if solver == "ddpg" and plan_kwargs:
         raise ValueError(f"planner settings {sorted(plan_kwargs)} make no sense with solver='ddpg'")
     mu_E = expert_feature_expectations(viapoints, source=mu_source)
@@ -214,6 +223,11 @@ def run_irl(method: str = "lp_irl", viapoints=2, seed: int = 0, *, mu_source: st
         res = lp_irl_sampled(None, None, mu_E, solver=solve, evaluate=evaluate,
                              iterations=irl_iterations, gamma=GAMMA, seed=seed, progress=progress)
         w, history, mus = res.w, res.history["w"], res.history["mu"]
+        if lp_pick == "nearest":
+            # candidates: w_i and the mu of the policy solved for it (mus[i + 1]); the last iterate's policy
+            # is LP IRL's returned one, evaluated here
+            cand_mu = np.vstack([mus[1:], np.asarray(evaluate(res.policy), dtype=float)[None]])
+            w = history[int(np.argmin(np.linalg.norm(cand_mu - mu_E, axis=1)))]
     else:
         res = apprenticeship(None, None, mu_E, solver=solve, evaluate=evaluate, method=method,
                              iterations=irl_iterations, gamma=GAMMA, seed=seed, progress=progress)
@@ -232,6 +246,8 @@ def run_irl(method: str = "lp_irl", viapoints=2, seed: int = 0, *, mu_source: st
         out = run_rl_ddpg(viapoints, seed, total_steps=ddpg_steps, network=network, n_eval=n_eval, weights=w_unit)
         out["network"] = f"DDPG {network} in the loop"
         steps_per_solve = ddpg_steps
+    if lp_pick != "last":
+        out["variant"] = f"{lp_pick} iterate"
     out.update(method=method, mu_source=mu_source, weights=w_unit.tolist(),
                weights_history=np.asarray(history).tolist(), mu_expert=mu_E.tolist(),
                mu_history=np.asarray(mus).tolist(),
