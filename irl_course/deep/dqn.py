@@ -138,12 +138,44 @@ def linear_schedule(start: float, end: float, duration: float, t: float) -> floa
     return start + (end - start) * min(1.0, t / duration)
 
 
+def dqn_loss(q: nn.Module, target: nn.Module, obs: torch.Tensor, actions: torch.Tensor, rewards: torch.Tensor,
+             next_obs: torch.Tensor, terminated: torch.Tensor, discounts: torch.Tensor, *, double: bool = False,
+             loss: str = "huber", weights: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """The TD loss of one minibatch, as :func:`dqn` minimises it; returns ``(loss, td_error)``.
+
+    ``discounts`` holds gamma^n for each transition (n = its number of summed rewards, 1 without n-step
+    returns), ``terminated`` is a bool tensor (a truncated transition is not terminated, so it bootstraps).
+    ``double`` picks the next action with ``q`` and values it with ``target``; ``loss`` is ``"huber"``
+    (the smooth L1 loss, quadratic within 1 of the target) or ``"mse"``; ``weights`` are prioritized
+    replay's importance-sampling weights. ``td_error = y - Q(s, a)`` is detached, for new priorities.
+    """
+    # Eq. 3.1-3.5: y = r + gamma^n (1 - terminated) max_a' Q'(s', a'), regressed by Q(s, a)
+    with torch.no_grad():                          # the target y is a label: no gradient through it
+        next_target_q = target(next_obs)
+        if double:                                 # Eq. 3.4
+            next_values = double_dqn_next_values(q(next_obs), next_target_q)
+        else:                                      # Eq. 3.2-3.3
+            next_values = next_target_q.max(dim=1).values
+        y = td_targets(rewards, terminated, discounts, next_values)  # Eq. 3.2 / 3.5
+    q_sa = q(obs).gather(1, actions.unsqueeze(1)).squeeze(1)
+    if loss == "huber":
+        per_sample = nn.functional.smooth_l1_loss(q_sa, y, reduction="none")
+    elif loss == "mse":
+        per_sample = nn.functional.mse_loss(q_sa, y, reduction="none")
+    else:
+        raise ValueError(f"loss must be 'huber' or 'mse', got {loss!r}")
+    mean_loss = per_sample.mean() if weights is None else (weights * per_sample).mean()
+    return mean_loss, (y - q_sa).detach()
+
+
 def dqn(env, *, total_steps: int = 50_000, seed: int = 0,
         double: bool = False, dueling: bool = False, n_step: int = 1, prioritized: bool = False, noisy: bool = False,
-        learning_rate: float = 2.3e-3, batch_size: int = 64, buffer_size: int = 100_000, learning_starts: int = 1000,
+        learning_rate: float = 2.3e-3, learning_rate_final: float | None = None, batch_size: int = 64,
+        buffer_size: int = 100_000, learning_starts: int = 1000,
         gamma: float = 0.99, target_update_interval: int = 10, tau: float = 1.0, train_freq: int = 256,
         gradient_steps: int = 128, exploration_initial_eps: float = 1.0, exploration_fraction: float = 0.16,
-        exploration_final_eps: float = 0.04, hidden: Sequence[int] = (256, 256), max_grad_norm: float | None = 10.0,
+        exploration_final_eps: float = 0.04, hidden: Sequence[int] = (256, 256), loss: str = "huber",
+        max_grad_norm: float | None = 10.0,
         per_alpha: float = 0.6, per_beta0: float = 0.4, noisy_sigma0: float = 0.5,
         eval_every: int | None = None, eval_episodes: int = 10, eval_env=None,
         torch_threads: int | None = 1, device="auto", progress: bool | None = None) -> DQNResult:
@@ -158,6 +190,9 @@ def dqn(env, *, total_steps: int = 50_000, seed: int = 0,
         With ``noisy=True`` the epsilon-greedy exploration is switched off (epsilon = 0 once
         ``learning_starts`` steps of random play have filled the buffer), and the acting noise is
         drawn afresh at every step.
+    learning_rate, learning_rate_final:
+        Adam's step size; with ``learning_rate_final`` set, it falls linearly from ``learning_rate`` at
+        the first gradient step to ``learning_rate_final`` at ``total_steps``.
     train_freq, gradient_steps:
         Every ``train_freq`` env steps (once ``learning_starts`` have passed), take ``gradient_steps``
         minibatch steps of size ``batch_size``.
@@ -166,6 +201,9 @@ def dqn(env, *, total_steps: int = 50_000, seed: int = 0,
     exploration_*:
         epsilon goes linearly from ``exploration_initial_eps`` to ``exploration_final_eps`` over the
         first ``exploration_fraction * total_steps`` steps.
+    loss, max_grad_norm:
+        ``"huber"`` or ``"mse"`` (:func:`dqn_loss`); the gradient is clipped to norm ``max_grad_norm``
+        (None: no clipping).
     per_alpha, per_beta0:
         Prioritized replay's exponent alpha and initial importance-sampling exponent beta (annealed
         linearly to 1 at ``total_steps``).
@@ -180,15 +218,24 @@ def dqn(env, *, total_steps: int = 50_000, seed: int = 0,
     if torch_threads is not None:
         torch.set_num_threads(torch_threads)
     try:
-        return _dqn(**{k: v for k, v in locals().items() if k not in {"torch_threads", "previous_threads"}})
+        return _dqn(
+            env, total_steps=total_steps, seed=seed, double=double, dueling=dueling, n_step=n_step,
+            prioritized=prioritized, noisy=noisy, learning_rate=learning_rate,
+            learning_rate_final=learning_rate_final, batch_size=batch_size, buffer_size=buffer_size,
+            learning_starts=learning_starts, gamma=gamma, target_update_interval=target_update_interval, tau=tau,
+            train_freq=train_freq, gradient_steps=gradient_steps, exploration_initial_eps=exploration_initial_eps,
+            exploration_fraction=exploration_fraction, exploration_final_eps=exploration_final_eps, hidden=hidden,
+            loss=loss, max_grad_norm=max_grad_norm, per_alpha=per_alpha, per_beta0=per_beta0,
+            noisy_sigma0=noisy_sigma0, eval_every=eval_every, eval_episodes=eval_episodes, eval_env=eval_env,
+            device=device, progress=progress)
     finally:
         torch.set_num_threads(previous_threads)
 
 
-def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy, learning_rate, batch_size,
-         buffer_size, learning_starts, gamma, target_update_interval, tau, train_freq, gradient_steps,
-         exploration_initial_eps, exploration_fraction, exploration_final_eps, hidden, max_grad_norm, per_alpha,
-         per_beta0, noisy_sigma0, eval_every, eval_episodes, eval_env, device, progress) -> DQNResult:
+def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy, learning_rate, learning_rate_final,
+         batch_size, buffer_size, learning_starts, gamma, target_update_interval, tau, train_freq, gradient_steps,
+         exploration_initial_eps, exploration_fraction, exploration_final_eps, hidden, loss, max_grad_norm,
+         per_alpha, per_beta0, noisy_sigma0, eval_every, eval_episodes, eval_env, device, progress) -> DQNResult:
     env = make_env(env)
     obs_dim, n_actions = check_dqn_env(env)
     check_positive_int(total_steps=total_steps, batch_size=batch_size, buffer_size=buffer_size, train_freq=train_freq,
@@ -196,7 +243,19 @@ def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy,
     check_nonneg_int(learning_starts=learning_starts), check_gamma(gamma), check_positive(learning_rate=learning_rate)
     check_probability(tau=tau, exploration_initial_eps=exploration_initial_eps, exploration_fraction=exploration_fraction,
                       exploration_final_eps=exploration_final_eps)
-    config = {k: v for k, v in locals().items() if k not in {"env", "eval_env", "obs_dim", "n_actions"}}
+    if learning_rate_final is not None and not 0 <= learning_rate_final <= learning_rate:
+        raise ValueError(f"learning_rate_final must lie in [0, learning_rate], got {learning_rate_final}")
+    if loss not in ("huber", "mse"):
+        raise ValueError(f"loss must be 'huber' or 'mse', got {loss!r}")
+    config = dict(
+        total_steps=total_steps, seed=seed, double=double, dueling=dueling, n_step=n_step, prioritized=prioritized,
+        noisy=noisy, learning_rate=learning_rate, learning_rate_final=learning_rate_final, batch_size=batch_size,
+        buffer_size=buffer_size, learning_starts=learning_starts, gamma=gamma,
+        target_update_interval=target_update_interval, tau=tau, train_freq=train_freq, gradient_steps=gradient_steps,
+        exploration_initial_eps=exploration_initial_eps, exploration_fraction=exploration_fraction,
+        exploration_final_eps=exploration_final_eps, hidden=hidden, loss=loss, max_grad_norm=max_grad_norm,
+        per_alpha=per_alpha, per_beta0=per_beta0, noisy_sigma0=noisy_sigma0, eval_every=eval_every,
+        eval_episodes=eval_episodes, device=device, progress=progress)
     device = resolve_device(device)
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
@@ -220,38 +279,23 @@ def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy,
         if prioritized:
             batch, indices, weights = buffer.sample(batch_size, rng, beta)
         else:
-            batch = buffer.sample(batch_size, rng)
-        obs_b = torch.from_numpy(batch.obs).to(device)
-        next_b = torch.from_numpy(batch.next_obs).to(device)
-        actions = torch.from_numpy(batch.actions).to(device)
-        rewards = torch.from_numpy(batch.rewards).to(device)
-        terminated = torch.from_numpy(batch.terminated).to(device)
-        discounts = discount_of[torch.from_numpy(batch.n_steps).to(device).long()]
+            batch, weights = buffer.sample(batch_size, rng), None
         if noisy:                                      # fresh noise for every minibatch
             q.reset_noise()
             target.reset_noise()
-        with torch.no_grad():                          # the target y is a label: no gradient through it
-            next_target_q = target(next_b)
-            if double:                                 # Eq. 3.4
-                next_values = double_dqn_next_values(q(next_b), next_target_q)
-            else:                                      # Eq. 3.2-3.3
-                next_values = next_target_q.max(dim=1).values
-            y = td_targets(rewards, terminated, discounts, next_values)  # Eq. 3.2 / 3.5
-        q_sa = q(obs_b).gather(1, actions.unsqueeze(1)).squeeze(1)
-        td_error = y - q_sa
-        per_sample = nn.functional.smooth_l1_loss(q_sa, y, reduction="none")   # Huber loss on Eq. 3.1
-        if prioritized:
-            loss = (torch.from_numpy(weights).to(device) * per_sample).mean()
-        else:
-            loss = per_sample.mean()
+        batch_loss, td_error = dqn_loss(
+            q, target, torch.from_numpy(batch.obs).to(device), torch.from_numpy(batch.actions).to(device),
+            torch.from_numpy(batch.rewards).to(device), torch.from_numpy(batch.next_obs).to(device),
+            torch.from_numpy(batch.terminated).to(device), discount_of[torch.from_numpy(batch.n_steps).to(device).long()],
+            double=double, loss=loss, weights=None if weights is None else torch.from_numpy(weights).to(device))
         optimizer.zero_grad(set_to_none=True)
-        loss.backward()
+        batch_loss.backward()
         if max_grad_norm is not None:
             nn.utils.clip_grad_norm_(q.parameters(), max_grad_norm, foreach=True)
         optimizer.step()
         if prioritized:
-            buffer.update_priorities(indices, td_error.detach().cpu().numpy())
-        return loss.item()
+            buffer.update_priorities(indices, td_error.cpu().numpy())
+        return batch_loss.item()
 
     obs, _ = env.reset(seed=seed)
     env.action_space.seed(seed)
@@ -291,6 +335,10 @@ def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy,
         # Learn: a burst of gradient steps every train_freq steps.
         if step >= learning_starts and step % train_freq == 0 and len(buffer) >= batch_size:
             beta = linear_schedule(per_beta0, 1.0, total_steps, step)
+            if learning_rate_final is not None:
+                for group in optimizer.param_groups:
+                    group["lr"] = linear_schedule(learning_rate, learning_rate_final, total_steps - learning_starts,
+                                                  step - learning_starts)
             for _ in range(gradient_steps):
                 losses.append(gradient_step(beta))
         if step % target_update_interval == 0:

@@ -106,19 +106,13 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
         opt.step()
 
     def actor_and_alpha(o):
-        """Eq. 3.24 (both variants): minimise E[alpha log pi(a~|s) - min_k Q_k(s, a~)]; then alpha."""
-        a_pi, logp = actor(o)
-        freeze(critic)
-        q_pi = critic(o, a_pi).min(0).values
-        freeze(critic, False)
-        alpha_now = log_alpha.exp().detach()
-        actor_loss = (alpha_now * logp - q_pi).mean()
+        """Eq. 3.24 (both variants), then the temperature."""
+        actor_loss, logp, q_pi = sac_actor_loss(actor, critic, o, alpha=log_alpha.exp().detach())
         step(actor_opt, actor_loss)
-        if learn_alpha:   # temperature loss: raise alpha when the entropy -log pi is below the target
-            alpha_loss = -(log_alpha * (logp.detach() + target_entropy)).mean()
-            step(alpha_opt, alpha_loss)
-        last["alpha"], last["entropy"] = log_alpha.detach(), logp.detach()
-        return actor_loss, a_pi.detach(), logp.detach(), q_pi.detach()
+        if learn_alpha:
+            step(alpha_opt, sac_alpha_loss(log_alpha, logp, target_entropy))
+        last["alpha"], last["entropy"] = log_alpha.detach(), logp
+        return actor_loss, logp, q_pi
 
     if variant == "v2":
         critic_targ = copy.deepcopy(critic)
@@ -126,14 +120,11 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
         extra["critic_target"] = critic_targ
 
         def update():
-            o, a, r, o2, not_done = to_tensors(buffer.sample(batch_size, rng), device)
-            with torch.no_grad():   # soft TD target from the twin target critics
-                a2, logp2 = actor(o2)
-                soft_q = critic_targ(o2, a2).min(0).values - log_alpha.exp() * logp2
-                y = r + gamma * not_done * soft_q
-            critic_loss = ((critic(o, a) - y) ** 2).mean(1).sum()   # sum over the critics of their MSE
+            batch = to_tensors(buffer.sample(batch_size, rng), device)
+            critic_loss = sac_critic_loss(critic, critic_targ, actor, batch, alpha=log_alpha.exp().detach(),
+                                          gamma=gamma)
             step(critic_opt, critic_loss)
-            actor_loss, *_ = actor_and_alpha(o)
+            actor_loss, *_ = actor_and_alpha(batch[0])
             polyak_update(critic_targ, critic, tau)
             return critic_loss.detach(), actor_loss.detach()
     else:
@@ -144,15 +135,11 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
         extra.update(value=value, value_target=value_targ)
 
         def update():
-            o, a, r, o2, not_done = to_tensors(buffer.sample(batch_size, rng), device)
-            with torch.no_grad():                                   # Eq. 3.23 target
-                y = r + gamma * not_done * value_targ(o2)
-            critic_loss = ((critic(o, a) - y) ** 2).mean(1).sum()
+            batch = to_tensors(buffer.sample(batch_size, rng), device)
+            critic_loss = sac_v1_critic_loss(critic, value_targ, batch, gamma=gamma)
             step(critic_opt, critic_loss)
-            actor_loss, _, logp, q_pi = actor_and_alpha(o)
-            v_target = q_pi - log_alpha.exp().detach() * logp       # Eq. 3.22 target
-            value_loss = ((value(o) - v_target) ** 2).mean()
-            step(value_opt, value_loss)
+            actor_loss, logp, q_pi = actor_and_alpha(batch[0])
+            step(value_opt, sac_value_loss(value, batch[0], q_pi, logp, alpha=log_alpha.exp().detach()))
             polyak_update(value_targ, value, tau)
             return critic_loss.detach(), actor_loss.detach()
 
@@ -175,6 +162,64 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
                     batch_size=batch_size, learning_starts=learning_starts, alpha=alpha,
                     target_entropy=target_entropy, n_critics=n_critics, updates_per_step=1),
         extra=extra)
+
+
+# ----------------------------------------------------------------------------------------------------
+# The losses of one update, on a minibatch ``(obs, actions, rewards, next_obs, 1 - terminated)``
+# ----------------------------------------------------------------------------------------------------
+
+def sac_critic_loss(critic: EnsembleQ, critic_targ: EnsembleQ, actor: SquashedGaussianActor, batch, *,
+                    alpha: torch.Tensor | float, gamma: float) -> torch.Tensor:
+    """SAC v2's critic loss: each critic's mean squared error against the soft TD target, summed over critics.
+
+    The target is computed without gradients from the twin *target* critics and a fresh next action
+    ``a' ~ pi(.|s')``; ``alpha`` is the current temperature (a number or a detached tensor).
+    """
+    o, a, r, o2, not_done = batch
+    # y = r + gamma (1 - terminated) (min_k Q'_k(s', a') - alpha log pi(a'|s'))   (Haarnoja et al. 2018b, Eq. 3 and 5)
+    with torch.no_grad():
+        a2, logp2 = actor(o2)
+        soft_q = critic_targ(o2, a2).min(0).values - alpha * logp2
+        y = r + gamma * not_done * soft_q
+    return ((critic(o, a) - y) ** 2).mean(1).sum()
+
+
+def sac_v1_critic_loss(critic: EnsembleQ, value_targ: ValueNet, batch, *, gamma: float) -> torch.Tensor:
+    """SAC v1's critic loss: the critics regress on ``r + gamma (1 - terminated) V'(s')`` (Eq. 3.23, corrected)."""
+    o, a, r, o2, not_done = batch
+    with torch.no_grad():
+        y = r + gamma * not_done * value_targ(o2)
+    return ((critic(o, a) - y) ** 2).mean(1).sum()
+
+
+def sac_value_loss(value: ValueNet, obs: torch.Tensor, q_pi: torch.Tensor, logp: torch.Tensor, *,
+                   alpha: torch.Tensor | float) -> torch.Tensor:
+    """SAC v1's state-value loss (Eq. 3.22): ``V(s)`` regresses on ``min_k Q_k(s, a~) - alpha log pi(a~|s)``,
+    with ``a~`` the fresh action of the actor update (``q_pi`` and ``logp`` detached)."""
+    return ((value(obs) - (q_pi - alpha * logp)) ** 2).mean()
+
+
+def sac_actor_loss(actor: SquashedGaussianActor, critic: EnsembleQ, obs: torch.Tensor, *,
+                   alpha: torch.Tensor | float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The policy loss of both variants and what the other updates reuse: ``(loss, log pi, min_k Q)``.
+
+    A reparameterised action ``a~ = tanh(mu + sigma eps)`` keeps the gradient flowing from the critic into
+    the actor; the critic's own weights get no gradient. The last two outputs are detached.
+    """
+    # Eq. 3.24: minimise E[alpha log pi(a~|s) - min_k Q_k(s, a~)]
+    a_pi, logp = actor(obs)
+    freeze(critic)
+    q_pi = critic(obs, a_pi).min(0).values
+    freeze(critic, False)
+    loss = (alpha * logp - q_pi).mean()
+    return loss, logp.detach(), q_pi.detach()
+
+
+def sac_alpha_loss(log_alpha: torch.Tensor, logp: torch.Tensor, target_entropy: float) -> torch.Tensor:
+    """The temperature's loss, ``-log(alpha) (log pi(a~|s) + target_entropy)`` averaged (Haarnoja et al. 2018b,
+    Eq. 18 with log alpha as the parameter): its gradient raises alpha while the entropy ``-log pi`` is below
+    the target, and lowers it while above. ``logp`` must be detached."""
+    return -(log_alpha * (logp + target_entropy)).mean()
 
 
 def demo_step(seed: int = 0) -> None:

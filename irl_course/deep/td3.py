@@ -64,27 +64,15 @@ def td3(env, *, total_steps: int = 15_000, seed: int = 0, hidden: Sequence[int] 
     state = {"updates": 0, "actor_loss": torch.zeros(())}
 
     def update():
-        o, a, r, o2, not_done = to_tensors(buffer.sample(batch_size, rng), device)
-        with torch.no_grad():
-            eps = (torch.randn_like(a) * target_noise).clamp(-target_noise_clip, target_noise_clip)
-            a2 = torch.max(torch.min(actor_targ(o2) + half_t * eps, high_t), low_t)      # fix 2
-            y = r + gamma * not_done * critic_targ(o2, a2).min(0).values               # fix 1
-        critic_loss = ((critic(o, a) - y) ** 2).mean(1).sum()
-        critic_opt.zero_grad(set_to_none=True)
-        critic_loss.backward()
-        critic_opt.step()
+        batch = to_tensors(buffer.sample(batch_size, rng), device)
         state["updates"] += 1
-        if state["updates"] % policy_delay == 0:                                          # fix 3
-            freeze(critic)
-            actor_loss = -critic(o, actor(o))[0].mean()
-            actor_opt.zero_grad(set_to_none=True)
-            actor_loss.backward()
-            actor_opt.step()
-            freeze(critic, False)
-            polyak_update(critic_targ, critic, tau)
-            polyak_update(actor_targ, actor, tau)
-            state["actor_loss"] = actor_loss.detach()
-        return critic_loss.detach(), state["actor_loss"]
+        critic_loss, actor_loss = td3_update(
+            actor, critic, actor_targ, critic_targ, actor_opt, critic_opt, batch, gamma=gamma, tau=tau,
+            target_noise=target_noise, target_noise_clip=target_noise_clip, half=half_t, low=low_t, high=high_t,
+            update_actor=state["updates"] % policy_delay == 0)
+        if actor_loss is not None:
+            state["actor_loss"] = actor_loss
+        return critic_loss, state["actor_loss"]
 
     @torch.no_grad()
     def act(obs: np.ndarray) -> np.ndarray:
@@ -101,3 +89,37 @@ def td3(env, *, total_steps: int = 15_000, seed: int = 0, hidden: Sequence[int] 
                     learning_starts=learning_starts, noise=noise, noise_sigma=noise_sigma, target_noise=target_noise,
                     target_noise_clip=target_noise_clip, policy_delay=policy_delay, updates_per_step=1),
         extra={"actor_target": actor_targ, "critic_target": critic_targ})
+
+
+def td3_update(actor, critic, actor_targ, critic_targ, actor_opt, critic_opt, batch, *, gamma: float, tau: float,
+               target_noise: float, target_noise_clip: float, half: torch.Tensor, low: torch.Tensor,
+               high: torch.Tensor, update_actor: bool) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """One TD3 update on a minibatch ``(obs, actions, rewards, next_obs, 1 - terminated)``.
+
+    The twin critics always take a step; with ``update_actor`` (every ``policy_delay``-th call in
+    :func:`td3`) the actor follows ``Q_1`` and all target networks move towards the online ones.
+    ``half``, ``low`` and ``high`` describe the action box as tensors; ``target_noise`` and
+    ``target_noise_clip`` are in half-widths. Returns the detached critic loss and actor loss
+    (None when the actor was not updated).
+    """
+    o, a, r, o2, not_done = batch
+    # Fujimoto et al. 2018, Algorithm 1: y = r + gamma (1 - terminated) min_k Q'_k(s', clip(mu'(s') + eps))
+    with torch.no_grad():
+        eps = (torch.randn_like(a) * target_noise).clamp(-target_noise_clip, target_noise_clip)
+        a2 = torch.max(torch.min(actor_targ(o2) + half * eps, high), low)                  # fix 2
+        y = r + gamma * not_done * critic_targ(o2, a2).min(0).values                       # fix 1
+    critic_loss = ((critic(o, a) - y) ** 2).mean(1).sum()
+    critic_opt.zero_grad(set_to_none=True)
+    critic_loss.backward()
+    critic_opt.step()
+    if not update_actor:                                                                    # fix 3
+        return critic_loss.detach(), None
+    freeze(critic)
+    actor_loss = -critic(o, actor(o))[0].mean()
+    actor_opt.zero_grad(set_to_none=True)
+    actor_loss.backward()
+    actor_opt.step()
+    freeze(critic, False)
+    polyak_update(critic_targ, critic, tau)
+    polyak_update(actor_targ, actor, tau)
+    return critic_loss.detach(), actor_loss.detach()
