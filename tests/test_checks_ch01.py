@@ -63,7 +63,7 @@ def test_return_bugs_are_caught(bug, message):
 @pytest.mark.parametrize("bug, message", [
     (lambda P, R, gamma, V: R + gamma * V[: R.shape[1]], "expected"),       # no expectation over s' (broadcasts!)
     (lambda P, R, gamma, V: R + gamma * (P @ V).max(axis=1), "shape"),      # wrong shape after a max
-    (lambda P, R, gamma, V: R + (P @ V), "expected"),                       # forgets gamma
+    (lambda P, R, gamma, V: R + (P @ V), "gamma is forgotten"),             # forgets gamma
     (lambda P, R, gamma, V: (R + gamma * (P @ V)).tolist(), "numpy array"),  # a list, not an array
 ])
 def test_backup_bugs_are_caught(bug, message):

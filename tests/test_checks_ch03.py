@@ -133,7 +133,7 @@ def bug_numpy(net, r, s2, term, trunc, gamma):
     (bug_ignores_terminated, "bootstraps after the terminal"),
     (bug_masks_truncated, "time limit is not a terminal state"),
     (bug_uses_truncated, "uses `truncated` where it should use `terminated`"),
-    (bug_mean_not_max, "expected"),
+    (bug_mean_not_max, r"the \*mean\*"),
     (bug_keepdim, "shape"),
     (bug_numpy, "torch.Tensor"),
 ])

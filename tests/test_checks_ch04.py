@@ -17,15 +17,17 @@ def good_rtg(rewards, gamma):
     return out
 
 
-def make_gae(*, bootstrap_truncated=True, cut=True, sign=1.0, use_lam=True):
+def make_gae(*, bootstrap_truncated=True, cut=True, sign=1.0, use_lam=True, gamma_in_trace=True,
+             gamma_in_delta=True):
     def gae(rewards, values, next_values, terminated, truncated, gamma, lam):
         lam = lam if use_lam else 1.0
         out, running = np.zeros(len(rewards)), 0.0
         for t in reversed(range(len(rewards))):
             stop = terminated[t] or (truncated[t] and not bootstrap_truncated)
-            delta = rewards[t] + gamma * (0.0 if stop else next_values[t]) - sign * values[t]
+            bootstrap = (gamma if gamma_in_delta else 1.0) * (0.0 if stop else next_values[t])
+            delta = rewards[t] + bootstrap - sign * values[t]
             ended = terminated[t] or truncated[t]
-            running = delta + gamma * lam * (0.0 if (ended and cut) else running)
+            running = delta + (gamma if gamma_in_trace else 1.0) * lam * (0.0 if (ended and cut) else running)
             out[t] = running
         return out
     return gae
@@ -84,8 +86,8 @@ def test_stub_says_not_implemented(check):
 
 # -- planted bugs -----------------------------------------------------------------------------
 @pytest.mark.parametrize("bug, message", [
-    (lambda rewards, gamma: np.full(len(rewards), good_rtg(rewards, gamma)[0]), "expected"),  # whole-episode return
-    (lambda rewards, gamma: np.cumsum(rewards[::-1])[::-1], "expected"),                       # forgets gamma
+    (lambda rewards, gamma: np.full(len(rewards), good_rtg(rewards, gamma)[0]), "whole episode's return"),
+    (lambda rewards, gamma: np.cumsum(rewards[::-1])[::-1], "gamma is forgotten"),
     (lambda rewards, gamma: np.cumsum(rewards * gamma ** np.arange(len(rewards))), "expected"),  # from the start
     (lambda rewards, gamma: list(good_rtg(rewards, gamma)), "numpy array"),
 ])
@@ -95,13 +97,15 @@ def test_reward_to_go_bugs_are_caught(bug, message):
 
 
 @pytest.mark.parametrize("bug, message", [
-    (make_gae(bootstrap_truncated=False), r"expected \[12"),   # treats a time limit as a terminal state
-    (make_gae(cut=False), "expected"),                          # lets advantages leak across episodes
+    (make_gae(bootstrap_truncated=False), "treats truncation as termination"),
+    (make_gae(cut=False), "across episode boundaries"),
+    (make_gae(gamma_in_trace=False), "gamma is forgotten in the backward recursion"),
+    (make_gae(gamma_in_delta=False), "forgets gamma in the TD error"),
     (make_gae(sign=-1.0), "expected"),                          # wrong sign of V(s_t) in the TD error
     (make_gae(use_lam=False), "lambda = 0"),                    # ignores lambda
 ])
 def test_gae_bugs_are_caught(bug, message):
-    with pytest.raises(ExerciseCheckFailed, match=message):
+    with pytest.raises(ExerciseCheckFailed, match=r"^Exercise 4\.2 \(GAE\): .*" + message):
         ch04.gae(bug)
 
 

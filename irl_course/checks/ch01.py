@@ -35,6 +35,17 @@ def three_state_mdp():
     return P, R
 
 
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_))
+
+
+def _uniform_policy_values(P, R, gamma) -> np.ndarray:
+    """V of the uniformly random policy: what value iteration gives with a mean in place of the max."""
+    n = R.shape[0]
+    P_pi, R_pi = P.mean(axis=1), R.mean(axis=1)
+    return np.linalg.solve(np.eye(n) - gamma * P_pi, R_pi)
+
+
 @exercise("Exercise 1.1 (discounted return)")
 def discounted_return(fn) -> None:
     """Exercise 1.1: ``fn(rewards, gamma)`` returns G_0 = sum_t gamma^t R_{t+1} (thesis Eq. 2.3-2.4)."""
@@ -50,7 +61,11 @@ def discounted_return(fn) -> None:
     ]
     for rewards, gamma, answer in cases:
         got = call(ex, fn, list(rewards), gamma)
-        expect_scalar(ex, f"discounted_return({rewards}, gamma={gamma})", got, answer)
+        what = f"discounted_return({rewards}, gamma={gamma})"
+        if _is_number(got) and not np.isclose(float(got), answer) and np.isclose(float(got), sum(rewards)):
+            fail(ex, f"{what}: expected {answer:.6g}, got {float(got):.6g}, the plain sum of the rewards: gamma is "
+                     "forgotten. The reward R_(t+1) is discounted by gamma^t.")
+        expect_scalar(ex, what, got, answer)
     passed(ex, len(cases))
 
 
@@ -66,6 +81,9 @@ def bellman_backup(fn) -> None:
     #   Q(2,0) = 0 + 0.5 * 3 = 1.5                   Q(2,1) = 0.5 + 0.5 (0.3 + 0.6 + 1.2) = 1.55
     expected = np.array([[1.75, 1.5], [-0.5, 3.4], [1.5, 1.55]])
     got = call(ex, fn, P.copy(), R.copy(), 0.5, V.copy())
+    if isinstance(got, np.ndarray) and got.shape == expected.shape and np.allclose(got, R + P @ V):
+        fail(ex, "Q for the 3-state MDP with gamma = 0.5: got R + sum_s' P V, gamma is forgotten. The next state's "
+                 "value is discounted: Q(s, a) = R(s, a) + gamma * sum_s' P(s'|s, a) V(s')")
     expect_array(ex, "Q for the 3-state MDP with gamma = 0.5", got, expected)
     got = call(ex, fn, P.copy(), R.copy(), 0.0, V.copy())
     expect_array(ex, "Q with gamma = 0 (only the immediate reward counts)", got, R)
@@ -84,6 +102,10 @@ def value_iteration(fn) -> None:
     if not (isinstance(result, tuple) and len(result) == 2):
         fail(ex, f"value_iteration should return a pair (V, policy), got {type(result).__name__}")
     V, policy = result
+    if isinstance(V, np.ndarray) and V.shape == (2,) and np.allclose(V, _uniform_policy_values(P, R, gamma), atol=1e-4):
+        fail(ex, f"V of stay-or-go (gamma = 0.9): got {np.round(V, 4).tolist()}, the values of the policy that picks "
+                 "actions uniformly at random: the backup takes the *mean* over actions. Value iteration takes the "
+                 "max, V(s) = max_a Q(s, a), expected [18, 20]")
     expect_array(ex, "V* of stay-or-go (gamma = 0.9)", V, np.array([18.0, 20.0]), atol=1e-6)
     expect_array(ex, "the greedy policy of stay-or-go", policy, np.array([1, 0]), kind="i")
 

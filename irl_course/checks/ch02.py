@@ -36,6 +36,11 @@ def td_target(fn) -> None:
         what = f"td_target(reward={reward}, next_q_value={next_q}, gamma={gamma}, terminated={bool(terminated)})"
         if terminated:
             _expect_terminal(ex, what, got, answer, bootstrapped=reward + gamma * next_q)
+        elif gamma != 1.0 and isinstance(got, (int, float, np.integer, np.floating)) \
+                and not isinstance(got, (bool, np.bool_)) and np.isclose(float(got), reward + next_q) \
+                and not np.isclose(float(got), answer):
+            fail(ex, f"{what}: expected {answer:.6g}, got {float(got):.6g} = reward + next_q_value: gamma is "
+                     "forgotten. The next state's value is discounted: reward + gamma * next_q_value.")
         expect_scalar(ex, what, got, answer)
     passed(ex, len(cases))
 
@@ -107,6 +112,14 @@ def _diagnose_q_update(ex, what, got, answer, s, a, r, s_next, terminated, alpha
     old = q[s, a]
     sarsa_like = old + alpha * (r + (0.0 if terminated else gamma * q[s_next, a]) - old)
     bootstrapped = old + alpha * (r + gamma * q[s_next].max() - old)
+    mean_like = old + alpha * (r + (0.0 if terminated else gamma * q[s_next].mean()) - old)
+    undiscounted = old + alpha * (r + (0.0 if terminated else q[s_next].max()) - old)
+    if not terminated and np.isclose(got, mean_like) and not np.isclose(mean_like, answer):
+        fail(ex, f"{what}: expected {answer:.6g}, got {got:.6g}, which uses the *mean* over a' of q[s_next, a']. "
+                 "Q-learning bootstraps from the best next action: the max over a' (Eq. 2.10).")
+    if not terminated and gamma != 1.0 and np.isclose(got, undiscounted) and not np.isclose(undiscounted, answer):
+        fail(ex, f"{what}: expected {answer:.6g}, got {got:.6g}: gamma is forgotten. The target is "
+                 "r + gamma * max_a' q[s_next, a'].")
     if terminated and np.isclose(got, bootstrapped):
         fail(ex, f"{what}: expected {answer:.6g}, got {got:.6g}, which bootstraps from the next state. After a "
                  "terminal transition the target is just r.")

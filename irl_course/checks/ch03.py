@@ -81,8 +81,23 @@ def td_target(fn) -> None:
         values = _expect_target_tensor(ex, what, got, expected)
         if gamma > 0:
             _diagnose_masks(ex, what, values, expected, rewards.numpy(), gamma * np.array([3.0, 3.0, 0.0, 4.0]))
+            _diagnose_backup(ex, what, values, expected, rewards.numpy(), gamma)
         expect_array(ex, what, values, expected, atol=1e-5)
     passed(ex, len(cases))
+
+
+def _diagnose_backup(ex, what, values, expected, rewards, gamma) -> None:
+    """Name a mean over actions in place of the max, and a forgotten gamma."""
+    if np.allclose(values, expected, atol=1e-5):
+        return
+    not_term = ~np.array(TERMINATED)
+    means = np.array([2.0, 4.0 / 3.0, 0.0, 8.0 / 3.0])      # mean_a' Q(s', a') of the four next states
+    if np.allclose(values, rewards + gamma * means * not_term, atol=1e-5):
+        fail(ex, f"{what}: got {values.round(4).tolist()}, which bootstraps from the *mean* of Q(s', .) over the "
+                 "actions. DQN's target takes the best next action: max over a' (`.max(dim=1).values`).")
+    if gamma != 1.0 and np.allclose(values, rewards + np.array([3.0, 3.0, 0.0, 4.0]) * not_term, atol=1e-5):
+        fail(ex, f"{what}: got {values.round(4).tolist()}: gamma is forgotten. The bootstrap is discounted, "
+                 "r + gamma * max_a' Q(s', a').")
 
 
 def _diagnose_masks(ex, what, values, expected, rewards, bootstrap) -> None:

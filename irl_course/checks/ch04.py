@@ -19,18 +19,47 @@ import numpy as np
 from irl_course.checks import call, exercise, expect_array, expect_scalar, fail, passed
 
 
-def _gae_loop(rewards, values, next_values, terminated, truncated, gamma, lam):
-    """Slow reference: A_t = sum_l (gamma lambda)^l delta_{t+l}, summed until the episode ends."""
+def _gae_loop(rewards, values, next_values, terminated, truncated, gamma, lam, *, truncation_ends=False,
+              cut=True, gamma_in_trace=True, gamma_in_delta=True):
+    """Slow reference: A_t = sum_l (gamma lambda)^l delta_{t+l}, summed until the episode ends.
+
+    The keyword arguments plant the classic bugs, so a check can name them: ``truncation_ends`` treats a time
+    limit as a terminal state, ``cut=False`` sums on across episode boundaries, ``gamma_in_trace=False`` decays
+    by lambda alone, ``gamma_in_delta=False`` bootstraps r + V(s') without gamma."""
     T = len(rewards)
     out = np.zeros(T)
     for t in range(T):
         for k in range(t, T):
-            future = 0.0 if terminated[k] else next_values[k]
-            delta = rewards[k] + gamma * future - values[k]
-            out[t] += (gamma * lam) ** (k - t) * delta
-            if terminated[k] or truncated[k]:
+            stop = terminated[k] or (truncation_ends and truncated[k])
+            future = 0.0 if stop else next_values[k]
+            delta = rewards[k] + (gamma if gamma_in_delta else 1.0) * future - values[k]
+            out[t] += ((gamma if gamma_in_trace else 1.0) * lam) ** (k - t) * delta
+            if cut and (terminated[k] or truncated[k]):
                 break
     return out
+
+
+_GAE_BUGS = [
+    (dict(truncation_ends=True), "treats truncation as termination: where `truncated` is True the episode was cut "
+                                 "off by a time limit, s' still has a value, so delta bootstraps from next_values "
+                                 "there; only `terminated` zeroes V(s')"),
+    (dict(cut=False), "runs on across episode boundaries: the sum must restart after every step where the episode "
+                      "ended (terminated or truncated), since the next row belongs to a new episode"),
+    (dict(gamma_in_trace=False), "decays the sum by lambda alone: the factor is (gamma * lambda)^l, so gamma is "
+                                 "forgotten in the backward recursion A_t = delta_t + gamma * lambda * A_{t+1}"),
+    (dict(gamma_in_delta=False), "forgets gamma in the TD error: delta_t = r_t + gamma * V(s_{t+1}) - V(s_t)"),
+]
+
+
+def _diagnose_gae(ex, what, got, expected, args) -> None:
+    """Name the classic GAE bug whose numbers the learner's are, before the bare comparison."""
+    if not isinstance(got, np.ndarray) or got.shape != expected.shape or got.dtype.kind not in "fiu" \
+            or np.allclose(got, expected, atol=1e-8):
+        return
+    for bug, diagnosis in _GAE_BUGS:
+        wrong = _gae_loop(*args, **bug)
+        if not np.allclose(wrong, expected, atol=1e-8) and np.allclose(got, wrong, atol=1e-8):
+            fail(ex, f"{what}: got {np.round(got, 4).tolist()}. Your GAE {diagnosis}.")
 
 
 @exercise("Exercise 4.1 (reward-to-go)")
@@ -46,7 +75,17 @@ def reward_to_go(fn) -> None:
     ]
     for rewards, gamma, answer in cases:
         got = call(ex, fn, rewards.copy(), gamma)
-        expect_array(ex, f"reward_to_go({rewards.tolist()}, gamma={gamma})", got, answer)
+        what = f"reward_to_go({rewards.tolist()}, gamma={gamma})"
+        if isinstance(got, np.ndarray) and got.shape == answer.shape and got.dtype.kind in "fiu" \
+                and not np.allclose(got, answer):
+            undiscounted = np.cumsum(rewards[::-1])[::-1]
+            if np.allclose(got, undiscounted):
+                fail(ex, f"{what}: got {got.tolist()}, the undiscounted sums: gamma is forgotten. Each later reward "
+                         "is discounted by gamma^(t' - t), R_t = r_t + gamma * R_{t+1}")
+            if np.allclose(got, np.full(len(rewards), answer[0])):
+                fail(ex, f"{what}: got {got.tolist()}, the whole episode's return at every step. Reward-to-go starts "
+                         "at t: rewards before t cannot be credited to the action at t")
+        expect_array(ex, what, got, answer)
     passed(ex, len(cases))
 
 
@@ -59,9 +98,11 @@ def gae(fn) -> None:
     term = np.array([False, False, False, True])
     trunc = np.array([False, True, False, False])
     got = call(ex, fn, r.copy(), v.copy(), nv.copy(), term.copy(), trunc.copy(), 1.0, 1.0)
+    _diagnose_gae(ex, "A for the hand-worked case", got, np.array([12.0, 11.0, 2.0, 1.0]), (r, v, nv, term, trunc, 1.0, 1.0))
     expect_array(ex, "A for the hand-worked case (truncated then terminated, gamma = lambda = 1)", got,
                  np.array([12.0, 11.0, 2.0, 1.0]))
     got = call(ex, fn, r.copy(), v.copy(), nv.copy(), term.copy(), trunc.copy(), 1.0, 0.0)
+    _diagnose_gae(ex, "A with lambda = 0", got, np.array([1.0, 11.0, 1.0, 1.0]), (r, v, nv, term, trunc, 1.0, 0.0))
     expect_array(ex, "A with lambda = 0 (the one-step TD errors)", got, np.array([1.0, 11.0, 1.0, 1.0]))
 
     rng = np.random.default_rng(4)
@@ -74,6 +115,8 @@ def gae(fn) -> None:
         expected = _gae_loop(rewards, values, next_values, terminated, truncated, gamma, lam)
         got = call(ex, fn, rewards.copy(), values.copy(), next_values.copy(), terminated.copy(), truncated.copy(),
                    gamma, lam)
+        _diagnose_gae(ex, f"A for a random 30-step stretch (gamma={gamma}, lambda={lam})", got, expected,
+                      (rewards, values, next_values, terminated, truncated, gamma, lam))
         expect_array(ex, f"A for a random 30-step stretch with several episodes (gamma={gamma}, lambda={lam}), "
                          "compared with a slow loop", got, expected, atol=1e-8)
         n_cases += 1
