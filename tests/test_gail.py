@@ -124,7 +124,7 @@ def test_discrete_actions_wrapper_and_discretized_expert():
 def test_gail_trpo_normalisation_and_evaluation_options_run():
     expert = first_episodes(load_expert("cartpole"), 2)
     result = gail("CartPole-v1", expert, total_steps=2048, seed=0, policy_optimizer="trpo", n_envs=2,
-                  n_steps=512, normalize_obs=True, normalize_reward=True, grad_penalty=1.0, ent_coef=0.01,
+                  n_steps=512, normalize_obs=True, normalize_reward=True, grad_penalty=1.0, vf_batch_size=128,
                   eval_env="CartPole-v1", eval_every=1024, eval_episodes=2, progress=False)
     h = result.history
     assert h["eval_steps"].tolist() == [1024, 2048] and h["eval_returns"].shape == (2,)
@@ -140,6 +140,34 @@ def test_gail_same_seed_same_numbers():
             for _ in range(2)]
     for key in ("d_loss", "gail_reward", "policy_loss"):
         assert np.array_equal(runs[0].history[key], runs[1].history[key])
+
+
+def test_gail_policy_settings_are_ppos_and_trpos_own():
+    import inspect
+
+    from irl_course.deep.ppo import ppo
+    from irl_course.deep.trpo import trpo
+    from irl_course.irl.gail import POLICY_DEFAULTS, policy_settings
+
+    for name, trainer in (("ppo", ppo), ("trpo", trpo)):
+        settings = policy_settings(name)
+        defaults = {k: p.default for k, p in inspect.signature(trainer).parameters.items() if k in settings}
+        assert set(settings) == set(defaults) and "total_steps" not in settings and "seed" not in settings
+        assert settings == {**defaults, **POLICY_DEFAULTS[name]}   # gail's measured settings over the trainer's
+    assert policy_settings("ppo", lr=1e-3, target_kl=0.02)["target_kl"] == 0.02
+    expert = first_episodes(load_expert("cartpole"), 1)
+    with pytest.raises(TypeError, match="max_kl: not PPO settings"):  # a TRPO setting given to PPO is not ignored
+        gail("CartPole-v1", expert, total_steps=100, max_kl=0.02)
+    with pytest.raises(TypeError, match="ent_coef: not TRPO settings"):
+        gail("CartPole-v1", expert, total_steps=100, policy_optimizer="trpo", ent_coef=0.01)
+    with pytest.raises(TypeError, match="d_lrr"):
+        gail("CartPole-v1", expert, total_steps=100, d_lrr=1e-3)
+    with pytest.raises(ValueError, match="target_kl"):
+        gail("CartPole-v1", expert, total_steps=100, target_kl=-1.0)
+    # PPO's own options reach GAIL's policy step: clip annealing and the KL early stop
+    result = gail("CartPole-v1", expert, total_steps=1024, seed=0, n_envs=2, n_steps=256, clip_anneal=True,
+                  target_kl=1e-4, progress=False)
+    assert np.isfinite(result.history["approx_kl"]).all() and np.isfinite(result.history["policy_loss"]).all()
 
 
 def test_gail_rejects_empty_or_mismatched_expert_data():

@@ -7,6 +7,7 @@ rule; the loop that plays the current policy in ``n_envs`` environment copies an
 
 from __future__ import annotations
 
+import inspect
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -230,6 +231,21 @@ def fit_value_function(critic: nn.Module, optimizer: torch.optim.Optimizer, obs:
             optimizer.step()
             losses.append(loss.detach())
     return float(torch.stack(losses).mean())
+
+
+# keywords of ppo() / trpo() / vpg() that describe one run rather than the algorithm's settings
+RUN_KEYWORDS = ("env", "total_steps", "seed", "eval_env", "eval_every", "eval_episodes", "progress", "device")
+
+
+def trainer_settings(trainer: Callable, overrides: dict, *, name: str) -> dict:
+    """The settings of ``trainer`` (its keywords except :data:`RUN_KEYWORDS`, at the defaults of its own
+    signature) with ``overrides`` applied: how gail() reuses PPO's and TRPO's settings without repeating
+    them. A name ``trainer`` does not take raises ``TypeError`` listing those it does."""
+    defaults = {k: p.default for k, p in inspect.signature(trainer).parameters.items() if k not in RUN_KEYWORDS}
+    unknown = sorted(set(overrides) - set(defaults))
+    if unknown:
+        raise TypeError(f"{', '.join(unknown)}: not {name} settings; {name} takes {', '.join(sorted(defaults))}")
+    return {**defaults, **overrides}
 
 
 def make_adam(params, lr: float) -> torch.optim.Optimizer:

@@ -29,7 +29,7 @@ from torch import nn
 
 from irl_course.deep.distributions import make_critic, make_policy
 from irl_course.deep.pg_common import (Collector, Evaluator, PolicyGradientResult, check_positive, finish_history,
-                                       make_adam, make_policy_fn, make_vector_env)
+                                       make_adam, make_policy_fn, make_vector_env, trainer_settings)
 from irl_course.utils.device import resolve_device
 from irl_course.utils.progress import progress as progress_bar
 from irl_course.utils.validation import check_gamma, check_nonneg, check_positive_int, check_probability
@@ -120,12 +120,10 @@ def ppo(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
     ``eval_every > 0`` runs a deterministic ``eval_episodes`` evaluation every that many env steps
     (``eval_env`` defaults to a fresh copy of ``env``), recorded in ``history``.
     """
-    check_positive_int(total_steps=total_steps, n_envs=n_envs, n_steps=n_steps, batch_size=batch_size,
-                       n_epochs=n_epochs)
-    check_positive(lr=lr, clip=clip), check_gamma(gamma), check_probability(gae_lambda=gae_lambda)
-    check_nonneg(vf_coef=vf_coef, ent_coef=ent_coef, max_grad_norm=max_grad_norm)
-    if target_kl is not None:
-        check_positive(target_kl=target_kl)
+    check_positive_int(total_steps=total_steps)
+    check_ppo_settings(n_envs=n_envs, n_steps=n_steps, batch_size=batch_size, n_epochs=n_epochs, gamma=gamma,
+                       gae_lambda=gae_lambda, clip=clip, lr=lr, vf_coef=vf_coef, ent_coef=ent_coef,
+                       max_grad_norm=max_grad_norm, target_kl=target_kl)
     device = resolve_device(device)
     torch.manual_seed(seed)
     envs = make_vector_env(env, n_envs, algorithm="ppo")
@@ -167,6 +165,24 @@ def ppo(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
     return PolicyGradientResult(policy=policy, actor=actor, critic=critic, obs_normalizer=collector.obs_normalizer,
                                 history=finish_history(logs, collector, evaluator), train_seconds=train_seconds,
                                 env_steps=collector.total_steps)
+
+
+def check_ppo_settings(*, n_envs, n_steps, batch_size, n_epochs, gamma, gae_lambda, clip, lr, vf_coef, ent_coef,
+                       max_grad_norm, target_kl, **_other) -> None:
+    """The checks ppo() makes on its settings; a ``ValueError`` names the first bad one."""
+    check_positive_int(n_envs=n_envs, n_steps=n_steps, batch_size=batch_size, n_epochs=n_epochs)
+    check_positive(lr=lr, clip=clip), check_gamma(gamma), check_probability(gae_lambda=gae_lambda)
+    check_nonneg(vf_coef=vf_coef, ent_coef=ent_coef, max_grad_norm=max_grad_norm)
+    if target_kl is not None:
+        check_positive(target_kl=target_kl)
+
+
+def ppo_settings(**overrides) -> dict:
+    """ppo()'s settings (every keyword but the run's: env, total_steps, seed, evaluation, progress, device) at
+    ppo()'s defaults, with ``overrides`` applied and checked. gail() builds its PPO from these."""
+    settings = trainer_settings(ppo, overrides, name="PPO")
+    check_ppo_settings(**settings)
+    return settings
 
 
 def demo_step(seed: int) -> None:

@@ -25,7 +25,8 @@ from torch import nn
 
 from irl_course.deep.distributions import make_critic, make_policy
 from irl_course.deep.pg_common import (Collector, Evaluator, PolicyGradientResult, check_positive, finish_history,
-                                       fit_value_function, make_adam, make_policy_fn, make_vector_env)
+                                       fit_value_function, make_adam, make_policy_fn, make_vector_env,
+                                       trainer_settings)
 from irl_course.utils.device import resolve_device
 from irl_course.utils.progress import progress as progress_bar
 from irl_course.utils.validation import check_gamma, check_nonneg, check_positive_int, check_probability
@@ -142,10 +143,10 @@ def trpo(env, *, total_steps: int, seed: int = 0, n_envs: int = 2, n_steps: int 
     Per iteration: a rollout of ``n_envs * n_steps`` steps, GAE(lambda) advantages, one
     :func:`trpo_step` with KL bound ``max_kl``, then ``vf_epochs`` passes of Adam on the value loss.
     """
-    check_positive_int(total_steps=total_steps, n_envs=n_envs, n_steps=n_steps, cg_iters=cg_iters,
-                       vf_epochs=vf_epochs, vf_batch_size=vf_batch_size)
-    check_positive(max_kl=max_kl, vf_lr=vf_lr), check_gamma(gamma), check_probability(gae_lambda=gae_lambda)
-    check_nonneg(damping=damping)
+    check_positive_int(total_steps=total_steps)
+    check_trpo_settings(n_envs=n_envs, n_steps=n_steps, gamma=gamma, gae_lambda=gae_lambda, max_kl=max_kl,
+                        cg_iters=cg_iters, damping=damping, vf_lr=vf_lr, vf_epochs=vf_epochs,
+                        vf_batch_size=vf_batch_size)
     device = resolve_device(device)
     torch.manual_seed(seed)
     envs = make_vector_env(env, n_envs, algorithm="trpo")
@@ -180,3 +181,20 @@ def trpo(env, *, total_steps: int, seed: int = 0, n_envs: int = 2, n_steps: int 
     return PolicyGradientResult(policy=policy, actor=actor, critic=critic, obs_normalizer=collector.obs_normalizer,
                                 history=finish_history(logs, collector, evaluator), train_seconds=train_seconds,
                                 env_steps=collector.total_steps)
+
+
+def check_trpo_settings(*, n_envs, n_steps, gamma, gae_lambda, max_kl, cg_iters, damping, vf_lr, vf_epochs,
+                        vf_batch_size, **_other) -> None:
+    """The checks trpo() makes on its settings; a ``ValueError`` names the first bad one."""
+    check_positive_int(n_envs=n_envs, n_steps=n_steps, cg_iters=cg_iters, vf_epochs=vf_epochs,
+                       vf_batch_size=vf_batch_size)
+    check_positive(max_kl=max_kl, vf_lr=vf_lr), check_gamma(gamma), check_probability(gae_lambda=gae_lambda)
+    check_nonneg(damping=damping)
+
+
+def trpo_settings(**overrides) -> dict:
+    """trpo()'s settings (every keyword but the run's: env, total_steps, seed, evaluation, progress, device) at
+    trpo()'s defaults, with ``overrides`` applied and checked. gail(policy_optimizer="trpo") builds on these."""
+    settings = trainer_settings(trpo, overrides, name="TRPO")
+    check_trpo_settings(**settings)
+    return settings

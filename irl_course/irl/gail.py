@@ -62,12 +62,12 @@ from irl_course.deep.pg_common import (
     make_policy_fn,
     make_vector_env,
 )
-from irl_course.deep.ppo import ppo_clip_loss, ppo_update  # noqa: F401 (ppo_clip_loss: old imports)
-from irl_course.deep.trpo import trpo_step, trpo_update  # noqa: F401 (trpo_step: old imports)
+from irl_course.deep.ppo import ppo_clip_loss, ppo_settings, ppo_update  # noqa: F401 (ppo_clip_loss: old imports)
+from irl_course.deep.trpo import trpo_settings, trpo_step, trpo_update  # noqa: F401 (trpo_step: old imports)
 from irl_course.irl.bc import check_spaces, state_action_pairs
 from irl_course.irl.demonstrations import Trajectories
 from irl_course.utils.device import resolve_device
-from irl_course.utils.validation import check_gamma, check_nonneg, check_positive_int, check_probability
+from irl_course.utils.validation import check_nonneg, check_positive_int
 from irl_course.utils.envs import make_env
 from irl_course.utils.progress import progress as progress_bar
 
@@ -77,6 +77,14 @@ D_INPUTS = ("state_action", "state_next_state")
 # recorded with (irl_course.irl.experts.EXPERT_RESET_SEEDS), so a policy is never judged on the expert's own starts.
 EVAL_SEEDS_FROM = 50_000
 POLICY_OPTIMIZERS = ("ppo", "trpo")
+# gail()'s policy step where it departs from ppo()'s / trpo()'s defaults: the measured CartPole settings
+# (rollouts of 8 x 64 steps, gamma 0.99, GAE 0.95; PPO at a constant 3e-4 and clip 0.2, 10 epochs; TRPO's
+# critic fitted by 5 passes of minibatches of 256)
+POLICY_DEFAULTS = {
+    "ppo": dict(n_envs=8, n_steps=64, n_epochs=10, gamma=0.99, gae_lambda=0.95, lr=3e-4, lr_anneal=False,
+                clip_anneal=False),
+    "trpo": dict(n_envs=8, n_steps=64, gamma=0.99, gae_lambda=0.95, vf_epochs=5, vf_batch_size=256),
+}
 
 # Measured settings per env (see benchmarks/bench_gail.py): ``gail(env, expert, total_steps=...,
 # **HYPERPARAMETERS[env_id])``. CartPole's are gail()'s defaults; Pendulum's are chapter 04's PPO settings
@@ -166,46 +174,52 @@ def reward_from_logits(logits: torch.Tensor | np.ndarray, kind: str = "gail") ->
     raise ValueError(f"reward must be one of {REWARDS}, got {kind!r}")
 
 
+def policy_settings(policy_optimizer: str = "ppo", **overrides) -> dict:
+    """The settings of gail()'s policy step: ppo()'s (or trpo()'s) own defaults, then :data:`POLICY_DEFAULTS`,
+    then ``overrides``; checked as ppo() / trpo() check them."""
+    if policy_optimizer not in POLICY_OPTIMIZERS:
+        raise ValueError(f"policy_optimizer must be one of {POLICY_OPTIMIZERS}, got {policy_optimizer!r}")
+    make = ppo_settings if policy_optimizer == "ppo" else trpo_settings
+    return make(**{**POLICY_DEFAULTS[policy_optimizer], **overrides})
+
+
 def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_optimizer: str = "ppo",
          reward: str = "gail", train_discriminator: bool = True, d_input: str = "state_action",
-         d_hidden: Sequence[int] = (64, 64),
-         d_lr: float = 1e-3, d_steps: int = 5, d_batch_size: int = 256, grad_penalty: float = 0.0,
-         n_envs: int = 8, n_steps: int = 64, batch_size: int = 256, n_epochs: int = 10, gamma: float = 0.99,
-         gae_lambda: float = 0.95, clip: float = 0.2, lr: float = 3e-4, lr_anneal: bool = False,
-         vf_coef: float = 0.5, ent_coef: float = 0.0, max_grad_norm: float = 0.5, max_kl: float = 0.01,
-         vf_lr: float = 1e-3, vf_epochs: int = 5, normalize_obs: bool = False, normalize_reward: bool = False,
-         hidden: Sequence[int] = (64, 64), log_std_init: float = 0.0, eval_env=None, eval_every: int = 0,
-         eval_episodes: int = 10, progress: bool | None = None, device="auto") -> GAILResult:
+         d_hidden: Sequence[int] = (64, 64), d_lr: float = 1e-3, d_steps: int = 5, d_batch_size: int = 256,
+         grad_penalty: float = 0.0, eval_env=None, eval_every: int = 0, eval_episodes: int = 10,
+         progress: bool | None = None, device="auto", **policy_kwargs) -> GAILResult:
     """Imitate ``expert`` in ``env`` (an id or a zero-argument factory, e.g. ``fixed_horizon("CartPole-v1", 500)``).
 
-    The defaults are the measured CartPole settings; :data:`HYPERPARAMETERS` holds them per env.
+    The named keywords are GAIL's own; every other keyword is a setting of the policy step and means what it
+    means in :func:`~irl_course.deep.ppo.ppo` (``policy_optimizer="ppo"``, PPO-clip, Eq. 3.19) or
+    :func:`~irl_course.deep.trpo.trpo` (``"trpo"``, one natural-gradient step per iteration, Eq. 3.17-3.18, as in
+    Ho & Ermon), e.g. ``n_envs``, ``n_steps``, ``gamma``, ``lr``, ``clip``, ``target_kl`` or ``max_kl``,
+    ``vf_epochs``. Unset ones take :data:`POLICY_DEFAULTS` (the measured CartPole settings) over that trainer's
+    defaults (:func:`policy_settings` shows them); :data:`HYPERPARAMETERS` holds the measured ones per env.
+    Two settings act on GAIL's parts: ``normalize_obs`` standardises the observations of policy, critic *and*
+    discriminator by running statistics of the policy's rollouts (D sees the expert's and the policy's raw
+    observations through the same, current statistics); ``normalize_reward`` divides the reward from D (not
+    the env's) by a running std of its discounted return (:class:`RewardScaler`).
+
     ``d_input``: ``"state_action"`` (D(s, a)) or ``"state_next_state"`` (D(s, s'); see the module docstring).
-    ``policy_optimizer``: ``"ppo"`` (PPO-clip, ``n_epochs`` minibatch passes, Eq. 3.19) or ``"trpo"``
-    (one natural-gradient step with KL bound ``max_kl`` per iteration, Eq. 3.17-3.18, as in Ho & Ermon;
-    its critic is fitted by ``vf_epochs`` passes of Adam at ``vf_lr``). ``normalize_obs``: policy, critic
-    *and* discriminator see observations standardised by running statistics of the policy's rollouts; D sees
-    the expert's and the policy's raw observations through the same, current statistics. ``normalize_reward``:
-    the reward from D is divided by a running std of its discounted return before PPO sees it
-    (:class:`RewardScaler`). ``lr_anneal`` (PPO only): the learning rate falls linearly to 0.
     ``eval_every > 0``: a greedy evaluation of ``eval_episodes`` episodes (reset seeds ``EVAL_SEEDS_FROM + seed
-    + i``, never the expert's) on ``eval_env`` (default: a copy of ``env``) every that many env steps; its time is not counted in ``train_seconds``.
+    + i``, never the expert's) on ``eval_env`` (default: a copy of ``env``) every that many env steps; its time
+    is not counted in ``train_seconds``.
 
     ``history`` per iteration: ``steps``, ``true_return`` (mean env return of the episodes finished in the
     iteration, NaN if none), ``d_loss``, ``d_acc_expert``, ``d_acc_policy`` (fraction classified right,
-    measured before the update), ``gail_reward`` (mean reward from D), ``policy_loss``, ``value_loss``;
-    per evaluation ``eval_steps``, ``eval_returns``; per training episode ``episode_steps``, ``episode_returns``.
+    measured before the update), ``gail_reward`` (mean reward from D), ``policy_loss``, ``value_loss``,
+    ``entropy``, ``approx_kl``; per evaluation ``eval_steps``, ``eval_returns``; per training episode
+    ``episode_steps``, ``episode_returns``.
     """
-    if policy_optimizer not in POLICY_OPTIMIZERS:
-        raise ValueError(f"policy_optimizer must be one of {POLICY_OPTIMIZERS}, got {policy_optimizer!r}")
+    s = policy_settings(policy_optimizer, **policy_kwargs)
     if reward not in REWARDS:
         raise ValueError(f"reward must be one of {REWARDS}, got {reward!r}")
     if d_input not in D_INPUTS:
         raise ValueError(f"d_input must be one of {D_INPUTS}, got {d_input!r}")
-    check_positive_int(total_steps=total_steps, n_envs=n_envs, n_steps=n_steps, batch_size=batch_size,
-                       n_epochs=n_epochs, d_steps=d_steps, d_batch_size=d_batch_size, vf_epochs=vf_epochs)
-    check_positive(lr=lr, d_lr=d_lr, max_kl=max_kl, vf_lr=vf_lr, clip=clip)
-    check_gamma(gamma), check_probability(gae_lambda=gae_lambda)
-    check_nonneg(grad_penalty=grad_penalty, ent_coef=ent_coef, vf_coef=vf_coef, max_grad_norm=max_grad_norm)
+    check_positive_int(total_steps=total_steps, d_steps=d_steps, d_batch_size=d_batch_size)
+    check_positive(d_lr=d_lr), check_nonneg(grad_penalty=grad_penalty)
+    n_envs, n_steps, gamma, gae_lambda = s["n_envs"], s["n_steps"], s["gamma"], s["gae_lambda"]
     device = resolve_device(device)
     torch.manual_seed(seed)
     generator = torch.Generator().manual_seed(seed)
@@ -214,12 +228,13 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
     exp_obs, exp_act = state_action_pairs(expert)
     check_spaces(exp_obs, exp_act, envs.envs[0] if hasattr(envs, "envs") else make_env(env))
 
-    actor = make_policy(envs.single_observation_space, act_space, hidden, log_std_init=log_std_init,
-                        algorithm="gail").to(device)
-    critic = make_critic(envs.single_observation_space.shape[0], hidden).to(device)
-    params = [*actor.parameters(), *critic.parameters()]
-    optimizer = make_adam(params if policy_optimizer == "ppo" else critic.parameters(),
-                          lr if policy_optimizer == "ppo" else vf_lr)
+    actor = make_policy(envs.single_observation_space, act_space, s["hidden"], activation=s["activation"],
+                        log_std_init=s["log_std_init"], algorithm="gail").to(device)
+    critic = make_critic(envs.single_observation_space.shape[0], s["hidden"], activation=s["activation"]).to(device)
+    if policy_optimizer == "ppo":  # one Adam for actor and critic (PPO's joint loss)
+        optimizer = make_adam([*actor.parameters(), *critic.parameters()], s["lr"])
+    else:                          # TRPO steps the actor itself; Adam only fits the critic
+        optimizer = make_adam(critic.parameters(), s["vf_lr"])
     exp_next = expert_next_states(expert) if d_input == "state_next_state" else None
 
     def d_features(obs, actions, next_obs) -> torch.Tensor:   # x = [s, a] or [s, s']
@@ -230,23 +245,34 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
     d_in = d_features(exp_obs[:1], exp_act[:1], None if exp_next is None else exp_next[:1]).shape[1]
     discriminator = mlp(d_in, 1, d_hidden)  # outputs the logit of D(s, a) or D(s, s')
     d_optimizer = torch.optim.Adam(discriminator.parameters(), lr=d_lr)
-    collector = Collector(envs, n_steps, seed=seed, device=device, normalize_obs=normalize_obs, gamma=gamma)
-    reward_scaler = RewardScaler(n_envs, gamma) if normalize_reward else None
-    policy = make_policy_fn(actor, collector.obs_normalizer, device)
+    collector = Collector(envs, n_steps, seed=seed, device=device, normalize_obs=s["normalize_obs"], gamma=gamma)
+    reward_scaler = RewardScaler(n_envs, gamma) if s["normalize_reward"] else None
+    policy_fn = make_policy_fn(actor, collector.obs_normalizer, device)
     # evaluation resets use seeds EVAL_SEEDS_FROM + seed + i, never the shipped experts' 10_000 .. 10_024
     evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, EVAL_SEEDS_FROM - 10_000 + seed)
 
     def d_logits(x: torch.Tensor) -> torch.Tensor:
         return discriminator(x).squeeze(-1)
 
+    def policy_step(data: dict, it: int) -> dict:                   # chapter 04's update on D's rewards
+        if policy_optimizer == "trpo":                               # Eq. 3.17-3.18
+            return trpo_update(actor, critic, optimizer, data, max_kl=s["max_kl"], cg_iters=s["cg_iters"],
+                               damping=s["damping"], backtrack_iters=s["backtrack_iters"],
+                               vf_epochs=s["vf_epochs"], vf_batch_size=s["vf_batch_size"],
+                               normalize_advantages=s["normalize_advantages"], generator=generator)
+        frac = 1.0 - it / n_iters  # linear annealing, as in ppo()
+        for group in optimizer.param_groups:
+            group["lr"] = s["lr"] * (frac if s["lr_anneal"] else 1.0)
+        return ppo_update(actor, critic, optimizer, data, n_epochs=s["n_epochs"], batch_size=s["batch_size"],
+                          clip=s["clip"] * (frac if s["clip_anneal"] else 1.0), vf_coef=s["vf_coef"],
+                          ent_coef=s["ent_coef"], max_grad_norm=s["max_grad_norm"], target_kl=s["target_kl"],
+                          normalize_advantages=s["normalize_advantages"], generator=generator)   # Eq. 3.19
+
     n_iters = max(1, int(np.ceil(total_steps / (n_envs * n_steps))))
     logs = {k: [] for k in ("steps", "true_return", "d_loss", "d_acc_expert", "d_acc_policy", "gail_reward",
-                            "policy_loss", "value_loss")}
+                            "policy_loss", "value_loss", "entropy", "approx_kl")}
     start, cpu_start, eval_cpu = time.perf_counter(), time.process_time(), 0.0
     for it in progress_bar(range(n_iters), desc="GAIL", disable=None if progress is None else not progress):
-        if lr_anneal and policy_optimizer == "ppo":
-            for group in optimizer.param_groups:
-                group["lr"] = lr * (1.0 - it / n_iters)
         n_episodes_before = len(collector.ep_returns)
         buf = collector.collect(actor, critic)                                    # step 1: rollout
         valid = buf.valid.reshape(-1)
@@ -289,15 +315,7 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
             learn_r = r
         buf.rewards[:] = learn_r
         buf.finish(collector.last_values, gamma=gamma, lam=gae_lambda)
-        data = buf.tensors(device)
-        if policy_optimizer == "ppo":
-            info = ppo_update(actor, critic, optimizer, data, n_epochs=n_epochs, batch_size=batch_size, clip=clip,
-                              vf_coef=vf_coef, ent_coef=ent_coef, max_grad_norm=max_grad_norm, generator=generator)
-            policy_loss, value_loss = info["policy_loss"], info["value_loss"]
-        else:                                                                     # TRPO (Eq. 3.17-3.18)
-            info = trpo_update(actor, critic, optimizer, data, max_kl=max_kl, vf_epochs=vf_epochs,
-                               vf_batch_size=batch_size, generator=generator)
-            policy_loss, value_loss = info["policy_loss"], info["value_loss"]
+        info = policy_step(buf.tensors(device), it)
 
         finished = collector.ep_returns[n_episodes_before:]
         logs["steps"].append(collector.total_steps)
@@ -306,16 +324,16 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
         logs["d_acc_expert"].append(acc_e)
         logs["d_acc_policy"].append(acc_p)
         logs["gail_reward"].append(float(r[buf.valid].mean()))
-        logs["policy_loss"].append(float(policy_loss))
-        logs["value_loss"].append(float(value_loss))
+        for key in ("policy_loss", "value_loss", "entropy", "approx_kl"):
+            logs[key].append(float(info[key]))
         eval_cpu_start = time.process_time()
-        evaluator.maybe(collector.total_steps, policy)
+        evaluator.maybe(collector.total_steps, policy_fn)
         eval_cpu += time.process_time() - eval_cpu_start
     train_seconds = time.perf_counter() - start - evaluator.seconds  # evaluations are not training time
     cpu_seconds = time.process_time() - cpu_start - eval_cpu
-    evaluator.maybe(collector.total_steps, policy, force=True)  # always judge the final policy too
+    evaluator.maybe(collector.total_steps, policy_fn, force=True)  # always judge the final policy too
     envs.close()
-    return GAILResult(policy=policy, actor=actor, critic=critic, discriminator=discriminator,
+    return GAILResult(policy=policy_fn, actor=actor, critic=critic, discriminator=discriminator,
                       obs_normalizer=collector.obs_normalizer, history=finish_history(logs, collector, evaluator),
                       train_seconds=train_seconds, cpu_seconds=cpu_seconds, env_steps=collector.total_steps)
 
