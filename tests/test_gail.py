@@ -52,7 +52,9 @@ def test_gail_reward_is_positive_and_matches_hand_computation():
     logit = np.log(d / (1 - d))
     assert reward_from_logits(torch.tensor([logit])).item() == pytest.approx(-np.log(1 - d), rel=1e-5)
     assert reward_from_logits(torch.tensor([logit]), "log_d").item() == pytest.approx(np.log(d), rel=1e-5)
-    assert reward_from_logits(torch.tensor([logit]), "airl").item() == pytest.approx(np.log(d) - np.log(1 - d))
+    assert reward_from_logits(torch.tensor([logit]), "logit").item() == pytest.approx(np.log(d) - np.log(1 - d))
+    with pytest.warns(DeprecationWarning, match="not AIRL"):  # the old name still works, and says why it went
+        assert reward_from_logits(torch.tensor([logit]), "airl").item() == pytest.approx(logit)
     assert torch.all(reward_from_logits(torch.linspace(-20, 20, 41)) > 0)
     with pytest.raises(ValueError, match="reward must be one of"):
         reward_from_logits(torch.zeros(1), "wrong")

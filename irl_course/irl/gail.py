@@ -17,8 +17,11 @@ The reward from D. With D = sigmoid(logit):
 * ``"gail"``: r = -log(1 - D) = softplus(logit) > 0 (the default; Ho & Ermon / Kostrikov et al.).
   Always positive, so it is a *survival bonus* in envs that end on failure: being alive pays.
 * ``"log_d"``: r = log D = -softplus(-logit) < 0. Always negative: it pays to end episodes early.
-* ``"airl"``: r = log D - log(1 - D) = logit (as in AIRL, Fu et al. 2018). Unbiased in sign; at the
-  optimum it recovers log(p_expert / p_pi).
+* ``"logit"``: r = log D - log(1 - D) = logit, positive where D calls a pair the expert's and negative where it
+  calls it the policy's, so it pays neither to survive nor to end early. For the optimal D of the GAN objective
+  it is log(rho_expert / rho_pi), the log ratio of the two occupancy measures. (Once named ``"airl"``; that name
+  still works, with a DeprecationWarning. It is not AIRL, Fu, Luo & Levine 2018: AIRL shapes D as
+  exp(f) / (exp(f) + pi(a|s)) and rewards f - log pi; here D is an unstructured network.)
 
 The sign biases only matter when episode lengths vary: use :class:`~irl_course.irl.wrappers.FixedHorizon`
 to measure what the discriminator itself has learned. ``train_discriminator=False`` is the control
@@ -42,6 +45,7 @@ seeds; with gamma 0.9 and no gradient penalty it passed in none.
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -71,7 +75,7 @@ from irl_course.utils.validation import check_nonneg, check_positive_int
 from irl_course.utils.envs import make_env
 from irl_course.utils.progress import progress as progress_bar
 
-REWARDS = ("gail", "log_d", "airl")
+REWARDS = ("gail", "log_d", "logit")
 D_INPUTS = ("state_action", "state_next_state")
 # Greedy evaluations reset with seeds from here on: far from the reset seeds the shipped expert demonstrations were
 # recorded with (irl_course.irl.experts.EXPERT_RESET_SEEDS), so a policy is never judged on the expert's own starts.
@@ -163,15 +167,27 @@ def gradient_penalty(discriminator: nn.Module, x_expert: torch.Tensor, x_policy:
 
 
 def reward_from_logits(logits: torch.Tensor | np.ndarray, kind: str = "gail") -> torch.Tensor:
-    """The policy's reward from D = sigmoid(logits): see the module docstring for the three values of ``kind``."""
+    """The policy's reward from D = sigmoid(logits), for ``kind`` one of :data:`REWARDS` (the module docstring
+    compares them): ``"gail"`` -log(1 - D), ``"log_d"`` log D, ``"logit"`` log D - log(1 - D)."""
     logits = torch.as_tensor(logits, dtype=torch.float32)
+    kind = _reward_kind(kind)
     if kind == "gail":
         return nn.functional.softplus(logits)       # -log(1 - sigmoid(l)) = log(1 + e^l)
     if kind == "log_d":
         return -nn.functional.softplus(-logits)     # log sigmoid(l)
+    return logits                                   # log D - log(1 - D) = l
+
+
+def _reward_kind(kind: str) -> str:
+    """``kind`` checked against :data:`REWARDS`; the old name ``"airl"`` becomes ``"logit"`` with a warning."""
     if kind == "airl":
-        return logits                               # log D - log(1 - D)
-    raise ValueError(f"reward must be one of {REWARDS}, got {kind!r}")
+        warnings.warn('reward "airl" is now called "logit": it is the plain logit log D - log(1 - D) of an '
+                      "unstructured discriminator, not AIRL's f(s, a) - log pi(a|s) (Fu et al. 2018)",
+                      DeprecationWarning, stacklevel=3)
+        return "logit"
+    if kind not in REWARDS:
+        raise ValueError(f"reward must be one of {REWARDS}, got {kind!r}")
+    return kind
 
 
 def policy_settings(policy_optimizer: str = "ppo", **overrides) -> dict:
@@ -213,8 +229,7 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
     ``episode_steps``, ``episode_returns``.
     """
     s = policy_settings(policy_optimizer, **policy_kwargs)
-    if reward not in REWARDS:
-        raise ValueError(f"reward must be one of {REWARDS}, got {reward!r}")
+    reward = _reward_kind(reward)
     if d_input not in D_INPUTS:
         raise ValueError(f"d_input must be one of {D_INPUTS}, got {d_input!r}")
     check_positive_int(total_steps=total_steps, d_steps=d_steps, d_batch_size=d_batch_size)
