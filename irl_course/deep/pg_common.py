@@ -3,10 +3,21 @@
 Each algorithm module (``vpg.py``, ``trpo.py``, ``ppo.py``) reads top to bottom as its own update
 rule; the loop that plays the current policy in ``n_envs`` environment copies and fills a
 :class:`~irl_course.deep.rollout_buffer.RolloutBuffer` is the same for all three and lives here.
+
+Evaluation seeds (the rule chapter 05's off-policy trainers follow too):
+
+* **training evaluations**, every ``eval_every`` env steps, reset evaluation episode ``i`` with
+  ``seed + 10_000 + i`` (GAIL: ``seed + 50_000 + i``, away from the expert demonstrations' 10_000 ..
+  10_024). They draw the learning curve and choose ``result.best_policy``, the policy of the first
+  evaluation with the highest mean return.
+* **held-out evaluations** (:func:`evaluate_heldout`), which *judge* a trained policy, reset episode ``i``
+  with ``HELDOUT_SEED + i`` = 1_000_000 + i, which no training evaluation reaches while
+  ``seed + 50_000 + eval_episodes <= 1_000_000``: a best policy is never scored on the episodes that chose it.
 """
 
 from __future__ import annotations
 
+import copy
 import inspect
 import time
 from dataclasses import dataclass, field
@@ -24,6 +35,9 @@ from irl_course.deep.normalization import ObsNormalizer, RewardScaler
 from irl_course.deep.rollout_buffer import RolloutBuffer
 from irl_course.utils.envs import evaluate, make_env
 from irl_course.utils.validation import check_positive as _check_positive
+
+# first reset seed of the held-out episodes that judge a trained policy (chapter 05's off-policy rule too)
+HELDOUT_SEED = 1_000_000
 
 
 def make_vector_env(env, n_envs: int, *, algorithm: str = "this algorithm") -> gym.vector.VectorEnv:
@@ -78,7 +92,12 @@ class PolicyGradientResult:
     deterministic uses the distribution's mode (argmax, or the Gaussian mean, clipped to the bounds).
     ``history`` holds numpy arrays: per update ``steps``, ``policy_loss``, ``value_loss``, ``entropy``,
     ``approx_kl`` (and the algorithm's own diagnostics); per finished training episode ``episode_steps``
-    and ``episode_returns``; per evaluation ``eval_steps`` and ``eval_returns`` (mean of the episodes).
+    and ``episode_returns``; per evaluation ``eval_steps`` and ``eval_returns`` (mean of the episodes);
+    and, as 0-d arrays, ``best_eval_step`` and ``best_eval_return``: the first evaluation with the highest
+    mean return (-1 and NaN without evaluations).
+
+    ``policy`` is the policy at the end of training; ``best_policy`` a frozen copy of the policy at
+    ``best_eval_step`` (``None`` without evaluations). Judge either with :func:`evaluate_heldout`.
     """
 
     policy: Callable[..., Any]
@@ -89,6 +108,7 @@ class PolicyGradientResult:
     train_seconds: float = 0.0
     env_steps: int = 0
     info: dict = field(default_factory=dict)
+    best_policy: Callable[..., Any] | None = None
 
 
 def make_policy_fn(actor: nn.Module, obs_normalizer: ObsNormalizer | None, device: torch.device) -> Callable:
@@ -107,6 +127,13 @@ def make_policy_fn(actor: nn.Module, obs_normalizer: ObsNormalizer | None, devic
         return a[0] if single else a
 
     return policy
+
+
+def frozen_policy(actor: nn.Module, obs_normalizer: ObsNormalizer | None, device: torch.device) -> Callable:
+    """:func:`make_policy_fn` on copies of ``actor`` and ``obs_normalizer`` as they are now: training on
+    changes neither."""
+    actor = copy.deepcopy(actor).eval().requires_grad_(False)
+    return make_policy_fn(actor, copy.deepcopy(obs_normalizer), device)
 
 
 class Collector:
@@ -186,12 +213,20 @@ class Collector:
 
 
 class Evaluator:
-    """Deterministic evaluation every ``every`` env steps (its time is not counted as training time)."""
+    """Deterministic evaluation every ``every`` env steps (its time is not counted as training time).
 
-    def __init__(self, eval_env, train_env, every: int, episodes: int, seed: int):
-        self.every, self.episodes, self.seed = int(every), int(episodes), seed
+    Episode i of each evaluation resets with seed ``seed + 10_000 + i``. With ``snapshot`` (a function
+    returning a frozen copy of the current policy, e.g. ``lambda: frozen_policy(actor, normalizer, device)``)
+    it keeps ``best_policy``: the copy taken at the first evaluation with the highest mean return, as RL Zoo's
+    ``EvalCallback`` keeps ``best_model``.
+    """
+
+    def __init__(self, eval_env, train_env, every: int, episodes: int, seed: int,
+                 snapshot: Callable[[], Callable] | None = None):
+        self.every, self.episodes, self.seed, self.snapshot = int(every), int(episodes), seed, snapshot
         self.env = single_env(eval_env, train_env) if every > 0 else None
         self.next_at, self.steps, self.returns, self.seconds = int(every), [], [], 0.0
+        self.best_step, self.best_return, self.best_policy = -1, float("nan"), None
 
     def maybe(self, step: int, policy: Callable, *, force: bool = False) -> None:
         """Evaluate when ``step`` has reached the next evaluation point (or always with ``force``,
@@ -199,12 +234,23 @@ class Evaluator:
         if self.env is None or (step < self.next_at and not force) or (self.steps and self.steps[-1] == step):
             return
         start = time.perf_counter()
-        returns = evaluate(self.env, policy, episodes=self.episodes, seed=self.seed + 10_000)
-        self.seconds += time.perf_counter() - start
+        mean = float(np.mean(evaluate(self.env, policy, episodes=self.episodes, seed=self.seed + 10_000)))
         self.steps.append(step)
-        self.returns.append(float(np.mean(returns)))
+        self.returns.append(mean)
+        if self.best_step < 0 or mean > self.best_return:  # a new highest mean; a tie keeps the earlier
+            self.best_step, self.best_return = step, mean
+            self.best_policy = None if self.snapshot is None else self.snapshot()
+        self.seconds += time.perf_counter() - start
         while self.next_at <= step:
             self.next_at += self.every
+
+
+def evaluate_heldout(env, policy: Callable | None, *, episodes: int = 20, max_steps: int | None = None) -> np.ndarray:
+    """Returns of ``episodes`` deterministic episodes of ``policy`` (``None``: random actions) on held-out
+    starts: episode i resets with seed ``HELDOUT_SEED + i``, a range no training evaluation uses (see the
+    module docstring), so ``result.best_policy`` is judged on episodes other than those that chose it.
+    ``env`` is a Gymnasium id, a factory or an env instance."""
+    return evaluate(make_env(env), policy, episodes=episodes, seed=HELDOUT_SEED, max_steps=max_steps)
 
 
 def finish_history(logs: dict[str, list], collector: Collector, evaluator: Evaluator) -> dict[str, np.ndarray]:
@@ -213,6 +259,8 @@ def finish_history(logs: dict[str, list], collector: Collector, evaluator: Evalu
     history["episode_returns"] = np.asarray(collector.ep_returns, dtype=np.float64)
     history["eval_steps"] = np.asarray(evaluator.steps, dtype=np.int64)
     history["eval_returns"] = np.asarray(evaluator.returns, dtype=np.float64)
+    history["best_eval_step"] = np.asarray(evaluator.best_step, dtype=np.int64)
+    history["best_eval_return"] = np.asarray(evaluator.best_return, dtype=np.float64)
     return history
 
 

@@ -29,7 +29,7 @@ from torch import nn
 
 from irl_course.deep.distributions import make_critic, make_policy
 from irl_course.deep.pg_common import (Collector, Evaluator, PolicyGradientResult, check_positive, finish_history,
-                                       make_adam, make_policy_fn, make_vector_env, trainer_settings)
+                                       frozen_policy, make_adam, make_policy_fn, make_vector_env, trainer_settings)
 from irl_course.utils.device import resolve_device
 from irl_course.utils.progress import progress as progress_bar
 from irl_course.utils.validation import check_gamma, check_nonneg, check_positive_int, check_probability
@@ -119,6 +119,7 @@ def ppo(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
     lr_anneal=False, normalize_obs=True, normalize_reward=True`` (as in ``benchmarks/bench_pg.py``).
     ``eval_every > 0`` runs a deterministic ``eval_episodes`` evaluation every that many env steps
     (``eval_env`` defaults to a fresh copy of ``env``), recorded in ``history``.
+    ``result.best_policy`` is a frozen copy of the policy at the best of them (``result.policy`` the last).
     """
     check_positive_int(total_steps=total_steps)
     check_ppo_settings(n_envs=n_envs, n_steps=n_steps, batch_size=batch_size, n_epochs=n_epochs, gamma=gamma,
@@ -134,7 +135,8 @@ def ppo(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
     collector = Collector(envs, n_steps, seed=seed, device=device, normalize_obs=normalize_obs,
                           normalize_reward=normalize_reward, gamma=gamma)
     policy = make_policy_fn(actor, collector.obs_normalizer, device)
-    evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, seed)
+    evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, seed,  # keeps the best policy too
+                          snapshot=lambda: frozen_policy(actor, collector.obs_normalizer, device))
     generator = torch.Generator().manual_seed(seed)
 
     n_iters = max(1, int(np.ceil(total_steps / (n_envs * n_steps))))
@@ -164,7 +166,7 @@ def ppo(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
     envs.close()
     return PolicyGradientResult(policy=policy, actor=actor, critic=critic, obs_normalizer=collector.obs_normalizer,
                                 history=finish_history(logs, collector, evaluator), train_seconds=train_seconds,
-                                env_steps=collector.total_steps)
+                                env_steps=collector.total_steps, best_policy=evaluator.best_policy)
 
 
 def check_ppo_settings(*, n_envs, n_steps, batch_size, n_epochs, gamma, gae_lambda, clip, lr, vf_coef, ent_coef,

@@ -25,7 +25,7 @@ from torch import nn
 
 from irl_course.deep.distributions import make_critic, make_policy
 from irl_course.deep.pg_common import (Collector, Evaluator, PolicyGradientResult, check_positive, finish_history,
-                                       fit_value_function, make_adam, make_policy_fn, make_vector_env,
+                                       fit_value_function, frozen_policy, make_adam, make_policy_fn, make_vector_env,
                                        trainer_settings)
 from irl_course.utils.device import resolve_device
 from irl_course.utils.progress import progress as progress_bar
@@ -142,6 +142,8 @@ def trpo(env, *, total_steps: int, seed: int = 0, n_envs: int = 2, n_steps: int 
 
     Per iteration: a rollout of ``n_envs * n_steps`` steps, GAE(lambda) advantages, one
     :func:`trpo_step` with KL bound ``max_kl``, then ``vf_epochs`` passes of Adam on the value loss.
+    ``eval_every > 0``: deterministic evaluations as in :func:`~irl_course.deep.ppo.ppo`; ``result.best_policy``
+    is the policy at the best of them.
     """
     check_positive_int(total_steps=total_steps)
     check_trpo_settings(n_envs=n_envs, n_steps=n_steps, gamma=gamma, gae_lambda=gae_lambda, max_kl=max_kl,
@@ -157,7 +159,8 @@ def trpo(env, *, total_steps: int, seed: int = 0, n_envs: int = 2, n_steps: int 
     collector = Collector(envs, n_steps, seed=seed, device=device, normalize_obs=normalize_obs,
                           normalize_reward=normalize_reward, gamma=gamma)
     policy = make_policy_fn(actor, collector.obs_normalizer, device)
-    evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, seed)
+    evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, seed,  # keeps the best policy too
+                          snapshot=lambda: frozen_policy(actor, collector.obs_normalizer, device))
     generator = torch.Generator().manual_seed(seed)
 
     n_iters = max(1, int(np.ceil(total_steps / (n_envs * n_steps))))
@@ -180,7 +183,7 @@ def trpo(env, *, total_steps: int, seed: int = 0, n_envs: int = 2, n_steps: int 
     envs.close()
     return PolicyGradientResult(policy=policy, actor=actor, critic=critic, obs_normalizer=collector.obs_normalizer,
                                 history=finish_history(logs, collector, evaluator), train_seconds=train_seconds,
-                                env_steps=collector.total_steps)
+                                env_steps=collector.total_steps, best_policy=evaluator.best_policy)
 
 
 def check_trpo_settings(*, n_envs, n_steps, gamma, gae_lambda, max_kl, cg_iters, damping, vf_lr, vf_epochs,

@@ -26,7 +26,7 @@ import torch
 
 from irl_course.deep.distributions import make_critic, make_policy
 from irl_course.deep.pg_common import (Collector, Evaluator, PolicyGradientResult, check_positive, finish_history,
-                                       fit_value_function, make_adam, make_policy_fn, make_vector_env)
+                                       fit_value_function, frozen_policy, make_adam, make_policy_fn, make_vector_env)
 from irl_course.utils.device import resolve_device
 from irl_course.utils.progress import progress as progress_bar
 from irl_course.utils.validation import check_gamma, check_nonneg, check_positive_int, check_probability
@@ -39,7 +39,11 @@ def vpg(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
         hidden: Sequence[int] = (64, 64), activation: str = "tanh", log_std_init: float = 0.0,
         eval_env=None, eval_every: int = 0, eval_episodes: int = 10, progress: bool | None = None,
         device="auto") -> PolicyGradientResult:
-    """Train VPG (Algorithm 2) on ``env`` for ``total_steps`` env steps; see the module docstring."""
+    """Train VPG (Algorithm 2) on ``env`` for ``total_steps`` env steps; see the module docstring.
+
+    ``eval_every > 0``: deterministic evaluations as in :func:`~irl_course.deep.ppo.ppo`; ``result.best_policy``
+    is the policy at the best of them.
+    """
     check_positive_int(total_steps=total_steps, n_envs=n_envs, n_steps=n_steps, vf_epochs=vf_epochs,
                        vf_batch_size=vf_batch_size)
     check_positive(pi_lr=pi_lr, vf_lr=vf_lr), check_gamma(gamma), check_probability(gae_lambda=gae_lambda)
@@ -59,7 +63,8 @@ def vpg(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
     collector = Collector(envs, n_steps, seed=seed, device=device, normalize_obs=normalize_obs,
                           normalize_reward=normalize_reward, gamma=gamma)
     policy = make_policy_fn(actor, collector.obs_normalizer, device)
-    evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, seed)
+    evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, seed,  # keeps the best policy too
+                          snapshot=lambda: frozen_policy(actor, collector.obs_normalizer, device))
     generator = torch.Generator().manual_seed(seed)
 
     n_iters = max(1, int(np.ceil(total_steps / (n_envs * n_steps))))
@@ -99,4 +104,4 @@ def vpg(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
     envs.close()
     return PolicyGradientResult(policy=policy, actor=actor, critic=critic, obs_normalizer=collector.obs_normalizer,
                                 history=finish_history(logs, collector, evaluator), train_seconds=train_seconds,
-                                env_steps=collector.total_steps)
+                                env_steps=collector.total_steps, best_policy=evaluator.best_policy)

@@ -62,6 +62,7 @@ from irl_course.deep.pg_common import (
     Evaluator,
     check_positive,
     finish_history,
+    frozen_policy,
     make_adam,
     make_policy_fn,
     make_vector_env,
@@ -104,7 +105,9 @@ HYPERPARAMETERS = {
 
 @dataclass
 class GAILResult:
-    """``policy(obs, deterministic=True) -> action``; ``discriminator(x)`` gives logits of D for x = [s, a] or
+    """``policy(obs, deterministic=True) -> action`` at the end of training; ``best_policy`` a frozen copy at the
+    first greedy evaluation with the highest mean return (``history["best_eval_step"]``, ``"best_eval_return"``;
+    ``None`` without evaluations); ``discriminator(x)`` gives logits of D for x = [s, a] or
     [s, s'] (with ``obs_normalizer``, observations normalised by it; D stays on the CPU). ``train_seconds`` (wall clock) and ``cpu_seconds``
     (``time.process_time``) cover training only, evaluations excluded."""
 
@@ -117,6 +120,7 @@ class GAILResult:
     train_seconds: float = 0.0
     cpu_seconds: float = 0.0
     env_steps: int = 0
+    best_policy: Callable | None = None
 
 
 def discriminator_input(obs: np.ndarray | torch.Tensor, actions, action_space: gym.Space) -> torch.Tensor:
@@ -264,7 +268,8 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
     reward_scaler = RewardScaler(n_envs, gamma) if s["normalize_reward"] else None
     policy_fn = make_policy_fn(actor, collector.obs_normalizer, device)
     # evaluation resets use seeds EVAL_SEEDS_FROM + seed + i, never the shipped experts' 10_000 .. 10_024
-    evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, EVAL_SEEDS_FROM - 10_000 + seed)
+    evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, EVAL_SEEDS_FROM - 10_000 + seed,
+                          snapshot=lambda: frozen_policy(actor, collector.obs_normalizer, device))
 
     def d_logits(x: torch.Tensor) -> torch.Tensor:
         return discriminator(x).squeeze(-1)
@@ -350,7 +355,8 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
     envs.close()
     return GAILResult(policy=policy_fn, actor=actor, critic=critic, discriminator=discriminator,
                       obs_normalizer=collector.obs_normalizer, history=finish_history(logs, collector, evaluator),
-                      train_seconds=train_seconds, cpu_seconds=cpu_seconds, env_steps=collector.total_steps)
+                      train_seconds=train_seconds, cpu_seconds=cpu_seconds, env_steps=collector.total_steps,
+                      best_policy=evaluator.best_policy)
 
 
 def demo_step(seed: int) -> None:

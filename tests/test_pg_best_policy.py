@@ -1,0 +1,95 @@
+"""result.best_policy of the policy-gradient trainers and GAIL (issue 20, item 3), and the held-out seed rule."""
+
+import numpy as np
+import pytest
+import torch
+
+from irl_course.deep.distributions import make_policy
+from irl_course.deep.pg_common import HELDOUT_SEED, Evaluator, evaluate_heldout, frozen_policy
+from irl_course.deep.ppo import ppo
+from irl_course.deep.trpo import trpo
+from irl_course.deep.vpg import vpg
+from irl_course.irl.bc import first_episodes
+from irl_course.irl.experts import load_expert
+from irl_course.irl.gail import EVAL_SEEDS_FROM, gail
+from irl_course.utils.envs import evaluate
+
+
+def push_left(obs):
+    return 0
+
+
+def balance(obs):  # a hand-made controller: push towards the side the pole falls to
+    return int(obs[2] + obs[3] > 0)
+
+
+def test_evaluator_keeps_the_first_policy_with_the_highest_mean():
+    # evaluations of: bad, good, bad, good again (a tie with step 2): best is step 2's copy, not the last or the first
+    current = {}
+    evaluator = Evaluator(None, "CartPole-v1", 1, 3, seed=0, snapshot=lambda: current["label"])
+    for step, (label, policy) in enumerate([("left", push_left), ("balance", balance), ("left", push_left),
+                                            ("balance", balance)], start=1):
+        current["label"] = f"{label}@{step}"
+        evaluator.maybe(step, policy)
+    returns = np.array(evaluator.returns)
+    assert returns[1] == returns[3] > returns[0] == returns[2]
+    assert evaluator.best_policy == "balance@2" and evaluator.best_step == 2
+    assert evaluator.best_return == returns.max()
+
+
+def test_frozen_policy_does_not_follow_further_training():
+    import gymnasium as gym
+
+    env = gym.make("CartPole-v1")
+    actor = make_policy(env.observation_space, env.action_space, (8,))
+    obs = np.random.default_rng(0).normal(size=(64, 4)).astype(np.float32)
+    frozen = frozen_policy(actor, None, torch.device("cpu"))
+    before = frozen(obs)
+    with torch.no_grad():
+        for p in actor.parameters():
+            p.mul_(-3.0)
+    assert np.array_equal(frozen(obs), before)
+
+
+def test_heldout_seeds_are_not_training_evaluation_seeds():
+    assert HELDOUT_SEED >= EVAL_SEEDS_FROM + 100_000  # far beyond seed + 10_000 + i and GAIL's seed + 50_000 + i
+    np.testing.assert_array_equal(evaluate_heldout("CartPole-v1", balance, episodes=3),
+                                  evaluate("CartPole-v1", balance, episodes=3, seed=HELDOUT_SEED))
+
+
+RUNS = {
+    "ppo": lambda: (ppo("CartPole-v1", total_steps=3072, seed=1, eval_every=512, eval_episodes=3, progress=False), 1),
+    "trpo": lambda: (trpo("CartPole-v1", total_steps=2048, seed=0, n_steps=256, eval_every=512, eval_episodes=3,
+                          progress=False), 0),
+    "vpg": lambda: (vpg("CartPole-v1", total_steps=2048, seed=0, n_envs=4, n_steps=128, eval_every=512,
+                        eval_episodes=3, progress=False), 0),
+    "gail": lambda: (gail("CartPole-v1", first_episodes(load_expert("cartpole"), 2), total_steps=2048, seed=2,
+                          n_envs=2, n_steps=256, eval_every=512, eval_episodes=3, progress=False),
+                     EVAL_SEEDS_FROM - 10_000 + 2),
+}
+
+
+@pytest.mark.parametrize("name", list(RUNS))
+def test_best_policy_is_the_policy_of_the_best_evaluation(name):
+    result, eval_seed = RUNS[name]()
+    h = result.history
+    returns, steps = h["eval_returns"], h["eval_steps"]
+    assert len(returns) >= 4 and result.best_policy is not None
+    best = int(np.argmax(returns))  # the first of the highest
+    assert float(h["best_eval_return"]) == returns.max() and int(h["best_eval_step"]) == steps[best]
+    # replaying the training evaluation gives back the recorded numbers: best_policy is that evaluation's policy
+    def replay(policy):
+        return evaluate("CartPole-v1", policy, episodes=3, seed=eval_seed + 10_000).mean()
+    assert replay(result.best_policy) == returns.max()
+    assert replay(result.policy) == returns[-1]
+    obs = np.random.default_rng(0).normal(size=(256, 4)).astype(np.float32)
+    if best == len(returns) - 1:  # the last evaluation was the best: the same weights
+        assert np.array_equal(result.best_policy(obs), result.policy(obs))
+    else:                         # an earlier one: at least as good as the last, and ties keep the earlier
+        assert returns[best] >= returns[-1]
+
+
+def test_no_evaluations_no_best_policy():
+    result = ppo("CartPole-v1", total_steps=256, n_envs=2, n_steps=128, progress=False)
+    assert result.best_policy is None
+    assert int(result.history["best_eval_step"]) == -1 and np.isnan(result.history["best_eval_return"])
