@@ -7,7 +7,8 @@
 For each environment and seed: train ``dqn`` with the RL-Zoo hyper-parameters of
 ``irl_course.deep.dqn.HYPERPARAMETERS`` (plain DQN, hard target updates), run a 10-episode greedy
 evaluation every ``EVAL_EVERY`` steps and report the first step at which its mean reached the solved
-threshold, then a final 20-episode greedy evaluation, the training wall-clock (evaluations excluded),
+threshold, then a final 20-episode greedy evaluation of the last policy, the same of the best one (on the
+held-out seeds of ``evaluate_heldout``), the training wall-clock (evaluations excluded),
 environment steps per second and the process's peak resident memory. Torch runs on one thread.
 """
 
@@ -24,6 +25,7 @@ import torch
 from benchmarks._common import emit
 from irl_course.deep.buffers import ReplayBuffer
 from irl_course.deep.dqn import HYPERPARAMETERS, dqn
+from irl_course.deep.off_policy import evaluate_heldout
 from irl_course.utils.envs import evaluate
 
 SOLVED = {"CartPole-v1": 475.0, "MountainCar-v0": -110.0}
@@ -50,6 +52,8 @@ def bench_env(env_id: str, seed: int) -> None:
           "threshold": SOLVED[env_id], "first_solved_step": result.first_solved_step(SOLVED[env_id]),
           "best_eval_mean": float(result.history.eval_returns.mean(axis=1).max()),
           "final_eval_mean": float(final.mean()), "final_eval_std": float(final.std()),
+          "best_eval_step": result.history.best_eval_step,
+          "best_heldout_mean": float(evaluate_heldout(env_id, result.best_policy, episodes=20).mean()),
           "wall_seconds": round(wall, 1), "train_seconds": round(result.train_seconds, 1),
           "env_steps_per_second": round(result.steps_per_second, 1),
           "gradient_steps_per_env_step": HYPERPARAMETERS[env_id]["gradient_steps"]

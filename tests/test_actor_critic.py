@@ -229,3 +229,69 @@ def test_ddpg_evaluates_at_start_and_records_final_info_keys():
     # Pendulum reports no "is_success": recorded as nan, not as a made-up 0
     assert r.history.eval_info["is_success"].shape == (2,) and np.isnan(r.history.eval_info["is_success"]).all()
     assert ddpg("Pendulum-v1", total_steps=10, learning_starts=5, progress=False, eval_every=0).history.eval_info == {}
+
+
+# -- the named update functions (issue 18) ------------------------------------------------------------
+def _pendulum_batch(n=16, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    return (torch.randn(n, 3, generator=g), torch.rand(n, 1, generator=g) * 4 - 2, torch.randn(n, generator=g),
+            torch.randn(n, 3, generator=g), torch.ones(n))
+
+
+def test_sac_critic_loss_uses_the_twin_min_and_no_gradient_reaches_the_target_side():
+    from irl_course.deep.sac import sac_critic_loss
+
+    torch.manual_seed(0)
+    actor = SquashedGaussianActor(3, np.array([-2.0]), np.array([2.0]), (16,))
+    critic, critic_targ = EnsembleQ(3, 1, (16,), 2), EnsembleQ(3, 1, (16,), 2)
+    batch = _pendulum_batch()
+    o, a, r, o2, not_done = batch
+    torch.manual_seed(1)
+    loss = sac_critic_loss(critic, critic_targ, actor, batch, alpha=0.3, gamma=0.9)
+    torch.manual_seed(1)                          # the same fresh next action a' ~ pi(.|s')
+    with torch.no_grad():
+        a2, logp2 = actor(o2)
+        y = r + 0.9 * not_done * (critic_targ(o2, a2).min(0).values - 0.3 * logp2)
+    torch.testing.assert_close(loss, ((critic(o, a) - y) ** 2).mean(1).sum())
+    loss.backward()
+    assert all(p.grad is None for p in actor.parameters()) and all(p.grad is None for p in critic_targ.parameters())
+
+
+def test_sac_actor_and_alpha_losses():
+    from irl_course.deep.sac import sac_actor_loss, sac_alpha_loss
+
+    torch.manual_seed(0)
+    actor = SquashedGaussianActor(3, np.array([-2.0]), np.array([2.0]), (16,))
+    critic = EnsembleQ(3, 1, (16,), 2)
+    loss, logp, q_pi = sac_actor_loss(actor, critic, _pendulum_batch()[0], alpha=0.2)
+    loss.backward()
+    assert all(p.grad is None for p in critic.parameters())          # the critic is held fixed
+    assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in actor.parameters())
+    assert all(p.requires_grad for p in critic.parameters())          # and unfrozen afterwards
+    torch.testing.assert_close(loss, (0.2 * logp - q_pi).mean())
+    log_alpha = torch.zeros((), requires_grad=True)
+    sac_alpha_loss(log_alpha, torch.full((8,), 5.0), target_entropy=-1.0).backward()
+    assert log_alpha.grad < 0     # entropy -log pi = -5 is below the target -1: the step raises alpha
+
+
+def test_td3_update_delays_the_actor_and_the_targets():
+    from irl_course.deep.td3 import td3_update
+    from irl_course.deep.nets import make_adam
+
+    torch.manual_seed(0)
+    actor, critic = DeterministicActor(3, np.array([-2.0]), np.array([2.0]), (16,)), EnsembleQ(3, 1, (16,), 2)
+    actor_targ, critic_targ = DeterministicActor(3, np.array([-2.0]), np.array([2.0]), (16,)), EnsembleQ(3, 1, (16,), 2)
+    opts = make_adam(actor.parameters(), 1e-2), make_adam(critic.parameters(), 1e-2)
+    snapshot = [[p.detach().clone() for p in m.parameters()] for m in (actor, actor_targ, critic_targ)]
+    box = dict(half=torch.tensor([2.0]), low=torch.tensor([-2.0]), high=torch.tensor([2.0]))
+    args = dict(gamma=0.9, tau=0.5, target_noise=0.2, target_noise_clip=0.5, **box)
+    critic_loss, actor_loss = td3_update(actor, critic, actor_targ, critic_targ, *opts, _pendulum_batch(),
+                                         update_actor=False, **args)
+    assert actor_loss is None and critic_loss.requires_grad is False
+    for module, before in zip((actor, actor_targ, critic_targ), snapshot):
+        assert all(torch.equal(p, b) for p, b in zip(module.parameters(), before))
+    _, actor_loss = td3_update(actor, critic, actor_targ, critic_targ, *opts, _pendulum_batch(seed=1),
+                               update_actor=True, **args)
+    assert actor_loss is not None
+    for module, before in zip((actor, actor_targ, critic_targ), snapshot):
+        assert not all(torch.equal(p, b) for p, b in zip(module.parameters(), before))

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from irl_course.deep.dqn import check_dqn_env, dqn, greedy_returns
+from irl_course.deep.dqn import check_dqn_env, dqn, dqn_loss, greedy_returns
 from irl_course.deep.q_networks import NoisyLinear, QNetwork, double_dqn_next_values, td_targets
 from irl_course.utils.envs import evaluate
 from portable import k_of_n, seeds
@@ -63,6 +63,45 @@ def test_td_targets_mask_terminal_but_not_truncated_transitions():
     torch.testing.assert_close(td_targets(rewards, terminated, discounts, next_values),
                                torch.tensor([10.0, 1.0, 10.1]))
 
+
+
+class FixedQ(torch.nn.Module):
+    """A 'network' that returns a fixed table row per observation index (obs = [[i], ...])."""
+
+    def __init__(self, table):
+        super().__init__()
+        self.table = torch.nn.Parameter(torch.tensor(table))
+
+    def forward(self, obs):
+        return self.table[obs[:, 0].long()]
+
+
+def test_dqn_loss_is_huber_of_the_td_error_with_a_detached_target():
+    q = FixedQ([[0.0, 1.0], [4.0, 2.0]])          # online: Q(s0) = [0, 1], Q(s1) = [4, 2]
+    target = FixedQ([[0.0, 0.0], [3.0, 5.0]])     # target: Q'(s1) = [3, 5]
+    obs, next_obs = torch.tensor([[0.0], [0.0]]), torch.tensor([[1.0], [1.0]])
+    actions, rewards = torch.tensor([1, 0]), torch.tensor([1.0, 0.5])
+    terminated, discounts = torch.tensor([False, True]), torch.tensor([0.5, 0.5])
+    # plain: y = r + 0.5 * max Q'(s1) = 1 + 2.5 = 3.5 and (terminal) 0.5; errors 2.5 and 0.5
+    loss, td = dqn_loss(q, target, obs, actions, rewards, next_obs, terminated, discounts)
+    torch.testing.assert_close(td, torch.tensor([2.5, 0.5]))
+    torch.testing.assert_close(loss, torch.tensor(((2.5 - 0.5) + 0.5 * 0.5 ** 2) / 2))   # Huber, delta 1
+    # double: the online net picks a' = argmax Q(s1) = 0, the target values it: y = 1 + 0.5 * 3 = 2.5
+    _, td_double = dqn_loss(q, target, obs, actions, rewards, next_obs, terminated, discounts, double=True)
+    torch.testing.assert_close(td_double, torch.tensor([1.5, 0.5]))
+    mse, _ = dqn_loss(q, target, obs, actions, rewards, next_obs, terminated, discounts, loss="mse",
+                      weights=torch.tensor([2.0, 0.0]))
+    torch.testing.assert_close(mse, torch.tensor(2.0 * 2.5 ** 2 / 2))
+    mse.backward()
+    assert target.table.grad is None                # no gradient through the target
+    torch.testing.assert_close(q.table.grad, torch.tensor([[0.0, -2 * 2.5], [0.0, 0.0]]))
+    with pytest.raises(ValueError, match="huber"):
+        dqn_loss(q, target, obs, actions, rewards, next_obs, terminated, discounts, loss="l1")
+
+
+def test_learning_rate_final_is_checked():
+    with pytest.raises(ValueError, match="learning_rate_final"):
+        dqn("CartPole-v1", total_steps=10, learning_rate=1e-3, learning_rate_final=1e-2)
 
 # -- time limits ------------------------------------------------------------------------------
 class OneStepEnv(gym.Env):

@@ -41,6 +41,7 @@ from torch import nn
 from irl_course.deep.buffers import ReplayBuffer
 from irl_course.deep.n_step import NStepCollector
 from irl_course.deep.nets import make_adam, polyak_update
+from irl_course.deep.off_policy import EVAL_SEED, BestSnapshot
 from irl_course.deep.prioritized_replay import PrioritizedReplayBuffer
 from irl_course.deep.q_networks import QNetwork, double_dqn_next_values, td_targets
 from irl_course.utils.device import resolve_device
@@ -77,6 +78,8 @@ class DQNHistory:
     losses: np.ndarray             # one per gradient step
     eval_steps: np.ndarray         # env step of each greedy evaluation (if eval_every was set)
     eval_returns: np.ndarray       # (evaluations, eval_episodes) greedy returns
+    best_eval_step: int | None = None     # the evaluation with the highest mean return (the first such);
+    best_eval_mean: float = float("nan")  # None / nan without evaluations
 
 
 @dataclass
@@ -88,6 +91,8 @@ class DQNResult:
     config: dict = field(default_factory=dict)
     train_seconds: float = 0.0     # wall-clock of the training loop, greedy evaluations excluded
     eval_seconds: float = 0.0
+    best_q_network: QNetwork | None = None   # a frozen copy of the online network at history.best_eval_step
+    best_policy: "GreedyPolicy | None" = None  # its greedy policy (None without evaluations)
 
     @property
     def steps_per_second(self) -> float:
@@ -210,6 +215,9 @@ def dqn(env, *, total_steps: int = 50_000, seed: int = 0,
     eval_every, eval_episodes, eval_env:
         Every ``eval_every`` steps, run ``eval_episodes`` greedy episodes (seeds ``seed + 10_000 + i``,
         the same at every evaluation) on copies of ``eval_env`` (default: ``env``'s registered spec).
+        The network of the evaluation with the highest mean return is kept as ``result.best_policy``
+        (``result.policy`` is the last one); judge either with
+        :func:`~irl_course.deep.off_policy.evaluate_heldout`, on starts these evaluations never use.
     torch_threads:
         CPU threads torch may use while training (restored afterwards; None leaves torch's setting
         alone). Networks this small run fastest on one thread, and far slower on two busy cores.
@@ -274,6 +282,7 @@ def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy,
     eval_envs = _eval_envs(env, eval_env, eval_episodes) if eval_every else []
 
     ep_steps, ep_returns, ep_lengths, ep_eps, losses, eval_steps, eval_returns = [], [], [], [], [], [], []
+    best = BestSnapshot()                              # the best network of the greedy evaluations
 
     def gradient_step(beta: float) -> float:
         if prioritized:
@@ -346,7 +355,8 @@ def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy,
         if eval_every and step % eval_every == 0:
             t0 = time.perf_counter()
             eval_steps.append(step)
-            eval_returns.append(greedy_returns(q, eval_envs, seed=seed + 10_000, device=device))
+            eval_returns.append(greedy_returns(q, eval_envs, seed=seed + EVAL_SEED, device=device))
+            best.offer(step, eval_returns[-1].mean(), q)
             eval_seconds += time.perf_counter() - t0
         if step % 100 == 0:
             bar.update(100)
@@ -358,8 +368,10 @@ def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy,
         episode_steps=np.array(ep_steps, dtype=np.int64), episode_returns=np.array(ep_returns, dtype=float),
         episode_lengths=np.array(ep_lengths, dtype=np.int64), epsilons=np.array(ep_eps, dtype=float),
         losses=np.array(losses, dtype=np.float32), eval_steps=np.array(eval_steps, dtype=np.int64),
-        eval_returns=np.array(eval_returns, dtype=float).reshape(len(eval_steps), eval_episodes if eval_every else 0))
-    return DQNResult(q, target, act, history, config, train_seconds, eval_seconds)
+        eval_returns=np.array(eval_returns, dtype=float).reshape(len(eval_steps), eval_episodes if eval_every else 0),
+        best_eval_step=best.step, best_eval_mean=best.mean)
+    best_policy = None if best.module is None else GreedyPolicy(best.module, obs_dim, device)
+    return DQNResult(q, target, act, history, config, train_seconds, eval_seconds, best.module, best_policy)
 
 
 def _eval_envs(env: gym.Env, eval_env, episodes: int) -> list[gym.Env]:

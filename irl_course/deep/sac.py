@@ -37,8 +37,8 @@ import torch
 
 from irl_course.deep.actor_critic_nets import EnsembleQ, SquashedGaussianActor, ValueNet, freeze
 from irl_course.deep.buffers import ReplayBuffer
-from irl_course.deep.ddpg import ACResult, check_box_env, make_adam, run_off_policy, to_tensors
-from irl_course.deep.nets import polyak_update
+from irl_course.deep.nets import make_adam, polyak_update
+from irl_course.deep.off_policy import ACResult, check_box_env, run_off_policy, to_tensors
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import make_env
 from irl_course.utils.validation import check_gamma, check_nonneg_int, check_positive, check_positive_int, check_probability
@@ -66,7 +66,7 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
     ``alpha``: ``"auto"`` (learned; the default of v2), or a fixed number (the default of v1 is 0.2;
     ``alpha=0`` removes the entropy term). ``n_critics`` Q-networks (2: the clipped double-Q min).
     One gradient step per env step after ``learning_starts`` uniform-random steps, once the buffer holds
-    ``batch_size`` transitions (the rule of :func:`~irl_course.deep.ddpg.update_due`). ``eval_info`` and
+    ``batch_size`` transitions (the rule of :func:`~irl_course.deep.off_policy.update_due`). ``eval_info`` and
     ``eval_at_start`` as in :func:`~irl_course.deep.ddpg.ddpg`.
     """
     check_positive_int(total_steps=total_steps, batch_size=batch_size, buffer_size=buffer_size, n_critics=n_critics)

@@ -21,8 +21,8 @@ import torch
 
 from irl_course.deep.actor_critic_nets import DeterministicActor, EnsembleQ, freeze
 from irl_course.deep.buffers import ReplayBuffer
-from irl_course.deep.ddpg import ACResult, check_box_env, make_adam, run_off_policy, to_tensors
-from irl_course.deep.nets import polyak_update
+from irl_course.deep.nets import make_adam, polyak_update
+from irl_course.deep.off_policy import ACResult, check_box_env, run_off_policy, to_tensors
 from irl_course.deep.noise import make_noise
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import make_env
@@ -37,7 +37,7 @@ def td3(env, *, total_steps: int = 15_000, seed: int = 0, hidden: Sequence[int] 
         eval_at_start: bool = False, log_every: int = 100,
         device="auto", progress: bool | None = None) -> ACResult:
     """Train TD3 on ``env``; noises are in units of the action box's half-width, and ``eval_info`` /
-    ``eval_at_start`` and the start of the updates (:func:`~irl_course.deep.ddpg.update_due`) work, as in
+    ``eval_at_start`` and the start of the updates (:func:`~irl_course.deep.off_policy.update_due`) work, as in
     :func:`ddpg`."""
     check_positive_int(total_steps=total_steps, batch_size=batch_size, buffer_size=buffer_size,
                        policy_delay=policy_delay)

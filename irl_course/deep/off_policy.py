@@ -1,0 +1,281 @@
+"""The off-policy machinery DDPG, TD3 and SAC share (chapter 05), and the best-policy snapshot DQN uses too.
+
+:func:`run_off_policy` is the interaction loop of Algorithm 3 (thesis §3.3.1): act, step, store, and after
+the warm-up one gradient step per env step (:func:`update_due`), with a deterministic evaluation every
+``eval_every`` steps. Each trainer passes in only what differs: how it explores (``act``) and how it
+learns from a minibatch (``update``).
+
+Evaluation seeds, one rule for DQN, DDPG, TD3 and SAC:
+
+* **training evaluations** (which choose the best policy) reset evaluation episode ``i`` with
+  ``EVAL_SEED + i`` (DDPG/TD3/SAC) or ``seed + EVAL_SEED + i`` (DQN, a set per training seed);
+* **held-out evaluations** (:func:`evaluate_heldout`, which *judge* a policy) use ``HELDOUT_SEED + i``,
+  a range no training evaluation reaches as long as ``seed + EVAL_SEED + eval_episodes <= HELDOUT_SEED``,
+  so a policy picked as best is never scored on the episodes that picked it.
+
+The training env itself is reset once with ``seed`` and then runs on from its own random state.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import gymnasium as gym
+import numpy as np
+import torch
+from torch import nn
+
+from irl_course.deep.actor_critic_nets import ActorPolicy, box_bounds, freeze
+from irl_course.deep.buffers import ReplayBuffer
+from irl_course.utils.envs import evaluate, make_env
+from irl_course.utils.progress import progress as progress_bar
+from irl_course.utils.validation import check_nonneg_int, check_positive_int
+
+# Evaluation episode i is reset with seed EVAL_SEED + i at every evaluation of every run, whatever the training
+# seed: all runs and all arms of a comparison are evaluated on the same start states (DQN and the policy-gradient
+# code use seed + 10_000 instead, a different set per training seed).
+EVAL_SEED = 10_000
+# First seed of the held-out episodes that judge a trained policy (see the module docstring).
+HELDOUT_SEED = 1_000_000
+
+
+@dataclass
+class ACHistory:
+    """Per-episode, per-evaluation and per-logging-step records, as NumPy arrays."""
+
+    episode_steps: np.ndarray       # env step at which each training episode ended
+    episode_returns: np.ndarray     # its undiscounted return (with exploration)
+    eval_steps: np.ndarray          # env step of each deterministic evaluation
+    eval_mean: np.ndarray           # mean return of ``eval_episodes`` deterministic episodes
+    eval_std: np.ndarray
+    log_steps: np.ndarray           # env step of each logged update
+    critic_loss: np.ndarray
+    actor_loss: np.ndarray
+    alpha: np.ndarray               # SAC's temperature (0 for DDPG/TD3)
+    entropy: np.ndarray             # SAC: -mean log pi of the sampled actions (nan for DDPG/TD3)
+    eval_info: dict = field(default_factory=dict)  # key -> mean over the evaluation episodes of that key of
+                                                   # their final ``info`` (e.g. "is_success"), per evaluation
+    best_eval_step: int | None = None  # the evaluation whose mean return was highest (the first such); None
+    best_eval_mean: float = float("nan")  # without evaluations
+
+
+@dataclass
+class ACResult:
+    """What an actor-critic run learned: networks, a ``policy`` and the ``history``."""
+
+    algorithm: str
+    actor: nn.Module
+    critic: nn.Module
+    policy: ActorPolicy                     # deterministic; ``stochastic_policy`` samples
+    stochastic_policy: ActorPolicy
+    history: ACHistory
+    train_seconds: float                    # wall-clock of the training loop, without evaluations
+    cpu_seconds: float                      # CPU time of this process over the same loop (less noisy when shared)
+    total_steps: int
+    config: dict = field(default_factory=dict)
+    extra: dict = field(default_factory=dict)   # e.g. SAC v1's value network, target networks
+    best_actor: nn.Module | None = None     # a frozen copy of the actor at ``history.best_eval_step``
+    best_policy: ActorPolicy | None = None  # its deterministic policy (None without evaluations)
+
+    @property
+    def steps_per_second(self) -> float:
+        return self.total_steps / max(self.train_seconds, 1e-9)
+
+
+class BestSnapshot:
+    """A frozen copy of a network, taken at the evaluation with the highest mean return so far.
+
+    ``offer(step, mean, module)`` after each evaluation; a tie keeps the earlier copy, as RL Zoo's
+    ``EvalCallback`` does. The copy is in eval mode with ``requires_grad`` off, so training the live
+    network further leaves it untouched.
+    """
+
+    def __init__(self):
+        self.step: int | None = None
+        self.mean = float("nan")
+        self.module: nn.Module | None = None
+
+    def offer(self, step: int, mean: float, module: nn.Module) -> bool:
+        if self.module is not None and not mean > self.mean:
+            return False
+        self.step, self.mean = int(step), float(mean)
+        self.module = copy.deepcopy(module).eval()
+        freeze(self.module)
+        return True
+
+
+def evaluate_heldout(env, policy, *, episodes: int = 10, max_steps: int | None = None) -> np.ndarray:
+    """Returns of ``episodes`` episodes of ``policy`` (obs -> action) started from seeds ``HELDOUT_SEED + i``.
+
+    For any trained policy (``result.policy``, ``result.best_policy``, a policy-gradient policy): these
+    start states are never used by the training evaluations, so a best policy is not judged on the
+    episodes that selected it. ``env`` is a Gymnasium id, factory or instance.
+    """
+    return evaluate(make_env(env), policy, episodes=episodes, seed=HELDOUT_SEED, max_steps=max_steps)
+
+
+
+def check_box_env(env: gym.Env, name: str) -> tuple[int, int, np.ndarray, np.ndarray]:
+    """``(obs_dim, act_dim, low, high)``; a clear error for anything else than Box -> Box."""
+    if isinstance(env.action_space, gym.spaces.Discrete):
+        raise ValueError(f"{name} needs a continuous (Box) action space, got {env.action_space}. "
+                         "For Discrete actions use irl_course.deep.dqn.dqn or irl_course.deep.ppo.ppo.")
+    if not isinstance(env.action_space, gym.spaces.Box) or len(env.action_space.shape) != 1:
+        raise ValueError(f"{name} needs a one-dimensional Box action space, got {env.action_space}")
+    if not isinstance(env.observation_space, gym.spaces.Box) or len(env.observation_space.shape) != 1:
+        raise ValueError(f"{name} needs a flat Box observation space, got {env.observation_space}")
+    low, high = box_bounds(env.action_space)
+    return env.observation_space.shape[0], env.action_space.shape[0], low, high
+
+
+def to_tensors(batch, device) -> tuple[torch.Tensor, ...]:
+    """Replay batch -> ``(obs, actions, rewards, next_obs, 1 - terminated)`` float32 tensors."""
+    return (torch.from_numpy(batch.obs).to(device), torch.from_numpy(batch.actions).to(device),
+            torch.from_numpy(batch.rewards).to(device), torch.from_numpy(batch.next_obs).to(device),
+            torch.from_numpy(1.0 - batch.terminated.astype(np.float32)).to(device))
+
+
+def eval_env_copies(env: gym.Env, n: int) -> list[gym.Env]:
+    """``n`` fresh copies of ``env`` for evaluation (from its spec when it has one)."""
+    if env.spec is not None:
+        return [gym.make(env.spec) for _ in range(n)]
+    return [copy.deepcopy(env) for _ in range(n)]
+
+
+def evaluate_actor(actor: nn.Module, envs: list[gym.Env], *, seed: int, deterministic: bool = True,
+                   device="cpu") -> np.ndarray:
+    """Returns of one episode per env, all envs stepped in lockstep with one batched forward pass."""
+    return play_episodes(actor, envs, seed=seed, deterministic=deterministic, device=device)[0]
+
+
+def play_episodes(actor: nn.Module, envs: list[gym.Env], *, seed: int, deterministic: bool = True,
+                  device="cpu") -> tuple[np.ndarray, list[dict]]:
+    """:func:`evaluate_actor`, also returning each episode's final ``info`` dict."""
+    policy = ActorPolicy(actor, deterministic=deterministic, device=device)
+    obs = np.stack([e.reset(seed=seed + i)[0] for i, e in enumerate(envs)]).astype(np.float32)
+    returns, done = np.zeros(len(envs)), np.zeros(len(envs), dtype=bool)
+    final_infos: list[dict] = [{} for _ in envs]
+    while not done.all():
+        actions = policy(obs)
+        for i, e in enumerate(envs):
+            if done[i]:
+                continue
+            o, r, term, trunc, final_infos[i] = e.step(actions[i])
+            returns[i] += r
+            obs[i] = o
+            done[i] = term or trunc
+    return returns, final_infos
+
+
+def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, learning_starts: int,
+                   buffer: ReplayBuffer, act, update, on_reset, actor: nn.Module, critic: nn.Module,
+                   eval_every: int, eval_episodes: int, log_every: int, device, progress,
+                   config: dict, extra: dict, batch_size: int, logged=None, eval_info: Sequence[str] = (),
+                   eval_at_start: bool = False) -> ACResult:
+    """The interaction loop shared by DDPG, TD3 and SAC (Algorithm 3, lines 3-7, then ``update``).
+
+    ``act(obs) -> action`` explores, ``update() -> (critic_loss, actor_loss)`` does one gradient step,
+    ``on_reset()`` runs at every episode start, ``logged()`` returns extra ``(alpha, entropy)``,
+    ``eval_info`` names final-``info`` keys to average over each evaluation's episodes; ``eval_at_start``
+    also evaluates before the first step. After each evaluation a better mean return than any before
+    replaces the result's ``best_actor`` / ``best_policy`` (:class:`BestSnapshot`). ``update`` runs by one
+    rule for all three algorithms,
+    :func:`update_due`: after the ``learning_starts`` random steps and once the buffer holds ``batch_size``
+    transitions. Evaluation copies of the env are closed at the end, also on errors.
+    """
+    check_positive_int(total_steps=total_steps, log_every=log_every), check_nonneg_int(learning_starts=learning_starts)
+    if eval_every > 0:
+        check_positive_int(eval_episodes=eval_episodes)   # 0 episodes would record NaN means
+    if batch_size < 1 or buffer.capacity < batch_size:
+        raise ValueError(f"need 1 <= batch_size <= buffer_size, got batch_size={batch_size} and "
+                         f"buffer_size={buffer.capacity}: a smaller buffer never holds one batch, so nothing "
+                         "would be learned")
+    if eval_at_start and eval_every <= 0:
+        raise ValueError("eval_at_start=True needs evaluations: set eval_every > 0")
+    env.action_space.seed(seed)
+    obs, _ = env.reset(seed=seed)
+    obs = np.asarray(obs, dtype=np.float32)
+    on_reset()
+    eval_envs = eval_env_copies(env, eval_episodes) if eval_every > 0 else []
+    ep_steps, ep_returns, ev_steps, ev_mean, ev_std = [], [], [], [], []
+    ev_info: dict[str, list] = {k: [] for k in eval_info}
+    logs: dict[str, list] = {k: [] for k in ("step", "critic", "actor", "alpha", "entropy")}
+    ep_ret = 0.0
+    clocks = {"eval_wall": 0.0, "eval_cpu": 0.0}
+
+    best = BestSnapshot()
+
+    def evaluate(t: int) -> None:   # deterministic policy, fixed seeds; its time is not training time
+        e0, c0 = time.perf_counter(), time.process_time()
+        returns, infos = play_episodes(actor, eval_envs, seed=EVAL_SEED, device=device)
+        ev_steps.append(t), ev_mean.append(returns.mean()), ev_std.append(returns.std())
+        best.offer(t, returns.mean(), actor)
+        for k in eval_info:
+            ev_info[k].append(np.mean([float(i.get(k, np.nan)) for i in infos]))
+        clocks["eval_wall"] += time.perf_counter() - e0
+        clocks["eval_cpu"] += time.process_time() - c0
+
+    start, cpu_start = time.perf_counter(), time.process_time()
+    bar = progress_bar(total=total_steps, desc=name, disable=None if progress is None else not progress)
+    try:
+        if eval_every > 0 and eval_at_start:
+            evaluate(0)
+        for t in range(1, total_steps + 1):                                  # lines 3-4
+            a = env.action_space.sample() if t <= learning_starts else act(obs)
+            next_obs, r, terminated, truncated, _ = env.step(a)              # line 6
+            next_obs = np.asarray(next_obs, dtype=np.float32)
+            buffer.add(obs, a, r, next_obs, terminated)                      # line 7 (terminated only, not truncated)
+            ep_ret += float(r)
+            if terminated or truncated:
+                ep_steps.append(t), ep_returns.append(ep_ret)
+                bar.set_postfix(ret=ep_ret)
+                obs, _ = env.reset()
+                obs, ep_ret = np.asarray(obs, dtype=np.float32), 0.0
+                on_reset()
+            else:
+                obs = next_obs
+            if update_due(t, len(buffer), learning_starts=learning_starts, batch_size=batch_size):
+                critic_loss, actor_loss = update()
+                if t % log_every == 0:
+                    logs["step"].append(t), logs["critic"].append(critic_loss.item())
+                    logs["actor"].append(actor_loss.item())
+                    alpha, entropy = logged() if logged is not None else (0.0, float("nan"))
+                    logs["alpha"].append(alpha), logs["entropy"].append(entropy)
+            if eval_every > 0 and (t % eval_every == 0 or t == total_steps):
+                evaluate(t)
+            bar.update(1)
+    finally:
+        train_time = time.perf_counter() - start - clocks["eval_wall"]
+        cpu_time = time.process_time() - cpu_start - clocks["eval_cpu"]
+        bar.close()
+        for e in eval_envs:
+            e.close()
+    history = ACHistory(np.array(ep_steps), np.array(ep_returns), np.array(ev_steps), np.array(ev_mean),
+                        np.array(ev_std), np.array(logs["step"]), np.array(logs["critic"]),
+                        np.array(logs["actor"]), np.array(logs["alpha"]), np.array(logs["entropy"]),
+                        {k: np.array(v) for k, v in ev_info.items()}, best.step, best.mean)
+    best_policy = None if best.module is None else ActorPolicy(best.module, deterministic=True, device=device)
+    return ACResult(name, actor, critic, ActorPolicy(actor, deterministic=True, device=device),
+                    ActorPolicy(actor, deterministic=False, device=device), history, train_time, cpu_time, total_steps,
+                    config, extra, best.module, best_policy)
+
+
+def update_due(t: int, stored: int, *, learning_starts: int, batch_size: int) -> bool:
+    """Whether env step ``t`` (1-based) is followed by a gradient step, for DDPG, TD3 and SAC alike.
+
+    Not during the ``learning_starts`` uniform-random steps (Algorithm 3's buffer warm-up), and not before
+    the buffer holds ``stored >= batch_size`` transitions: a minibatch drawn with replacement from fewer
+    would repeat transitions and overfit the first few. So the first update follows step
+    ``max(learning_starts + 1, batch_size)``.
+    """
+    return t > learning_starts and stored >= batch_size
+
+
+def first_step_reaching(history: ACHistory, threshold: float) -> int | None:
+    """The first evaluation step whose mean return is ``>= threshold`` (None if never)."""
+    hits = np.flatnonzero(history.eval_mean >= threshold)
+    return int(history.eval_steps[hits[0]]) if hits.size else None
+
