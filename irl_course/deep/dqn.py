@@ -81,6 +81,11 @@ class DQNHistory:
     best_eval_step: int | None = None     # the evaluation with the highest mean return (the first such);
     best_eval_mean: float = float("nan")  # None / nan without evaluations
 
+    @property
+    def best_eval_return(self) -> float:
+        """``best_eval_mean`` under the policy-gradient histories' name."""
+        return self.best_eval_mean
+
 
 @dataclass
 class DQNResult:

@@ -61,6 +61,11 @@ class ACHistory:
     best_eval_step: int | None = None  # the evaluation whose mean return was highest (the first such); None
     best_eval_mean: float = float("nan")  # without evaluations
 
+    @property
+    def best_eval_return(self) -> float:
+        """``best_eval_mean`` under the policy-gradient histories' name."""
+        return self.best_eval_mean
+
 
 @dataclass
 class ACResult:
