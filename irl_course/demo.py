@@ -6,9 +6,31 @@ prints what it measured and saves its figure under ``outputs/`` (or ``$IRL_COURS
 
 from __future__ import annotations
 
+import contextlib
 import time
 
 import numpy as np
+
+
+def _indented(step, seed: int) -> None:
+    """Run a library ``demo_step`` and print its lines under a label, indented by four spaces."""
+    import io
+
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        step(seed)
+    for line in out.getvalue().splitlines():
+        print("    " + line.strip())
+
+
+@contextlib.contextmanager
+def _data(name: str):
+    """A shipped ``irl_course/data`` archive, loaded without pickle."""
+    from importlib import resources
+
+    with resources.as_file(resources.files("irl_course") / "data" / name) as path, \
+            np.load(path, allow_pickle=False) as archive:
+        yield archive
 
 
 def chapter_01(seed: int) -> None:
@@ -104,10 +126,22 @@ def chapter_04(seed: int) -> None:
 
 
 def chapter_05(seed: int) -> None:
-    """A short SAC run on Pendulum-v1 against a random policy."""
-    from irl_course.deep.sac import demo_step
+    """SAC on Pendulum-v1: a short live run, then the shipped actor of a longer run, evaluated now."""
+    from irl_course.deep.actor_critic_nets import ActorPolicy
+    from irl_course.deep.sac import demo_step, pretrained_pendulum_actor
+    from irl_course.utils import evaluate
 
-    demo_step(seed)
+    print("  live, short run (2,500 steps with 64x64 networks; some seeds swing up by then, some not yet):")
+    _indented(demo_step, seed)
+    # The shipped actor: 256x256 networks, 6,000 steps (benchmarks/make_ac_curves.py), evaluated from fresh starts.
+    with _data("ac_curves_pendulum.npz") as curves:
+        steps, mean = curves["sac_v2/eval_steps"], curves["sac_v2/eval_mean"]
+    first = f"{int(steps[np.argmax(mean >= -200)]):,}" if (mean >= -200).any() else "never"
+    returns = evaluate("Pendulum-v1", ActorPolicy(pretrained_pendulum_actor(), deterministic=True), episodes=10,
+                       seed=60_000 + seed)
+    print(f"  shipped SAC actor (256x256, {int(steps[-1]):,} steps, benchmarks/make_ac_curves.py), evaluated now: "
+          f"deterministic return {returns.mean():.0f} +- {returns.std():.0f} over 10 fresh episodes (solved >= -200); "
+          f"its training run first reached -200 at step {first}")
 
 
 def chapter_06(seed: int) -> None:
@@ -121,12 +155,21 @@ def chapter_06(seed: int) -> None:
 
 
 def chapter_07(seed: int) -> None:
-    """Behaviour cloning from the shipped CartPole expert, then a short GAIL run against its control."""
+    """Behaviour cloning from the shipped CartPole expert; a short live GAIL run against its control, then the
+    shipped full-length GAIL runs."""
     from irl_course.irl.bc import demo_step as bc_step
     from irl_course.irl.gail import demo_step as gail_step
 
     bc_step(seed)
-    gail_step(seed)
+    print("  live, short run (30k env steps; GAIL on CartPole needs 100k-200k, see chapter 07):")
+    _indented(gail_step, seed)
+    with _data("gail_curves.npz") as curves:
+        j = list(curves["counts"]).index(10)
+        gail_10, bc_10 = curves["cartpole_gail"][:, j], curves["cartpole_bc"][:, j]
+        seeds, expert = curves["seeds"], float(curves["cartpole_expert_return"])
+    print(f"  shipped full runs (benchmarks/make_gail_curves.py: 200k env steps, fixed 500-step horizon, 10 expert "
+          f"trajectories, seeds {', '.join(str(s) for s in seeds)}): GAIL greedy return over 20 fresh episodes "
+          f"{', '.join(f'{g:.1f}' for g in gail_10)}; BC {', '.join(f'{b:.1f}' for b in bc_10)} (expert {expert:.0f})")
 
 
 def chapter_08(seed: int) -> None:

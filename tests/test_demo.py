@@ -37,6 +37,10 @@ def test_demo_runs_and_saves_figures(tmp_path):
     first, final = (float(x) for x in re.search(
         r"deterministic return over 5 episodes: (-?\d+) after 500 steps, (-?\d+) \+-", done.stdout).groups())
     assert -2000 < first <= 0 and -2000 < final <= 0  # chapter 05: SAC's return after 500 steps and at the end
+    # chapter 05: the shipped SAC actor (fixed weights, fixed reset seeds) swings the pendulum up from fresh starts
+    shipped_sac = float(re.search(r"shipped SAC actor .* deterministic return (-?\d+) \+- \d+ over 10 fresh episodes",
+                                  done.stdout).group(1))
+    assert shipped_sac >= -200
     # chapter 06: the recovered reward explains the expert and reproduces its path
     assert "expert optimal in all states: True" in done.stdout
     assert "greedy path under recovered reward = expert path: True" in done.stdout
@@ -51,6 +55,10 @@ def test_demo_runs_and_saves_figures(tmp_path):
         r"GAIL on CartPole-v1 \(fixed 500-step horizon.*greedy return ([\d.]+); untrained-discriminator control ([\d.]+)",
         done.stdout).groups())
     assert 0 <= control <= 500 and 0 <= gail_return <= 500  # chapter 07: GAIL and its untrained-discriminator control
+    # chapter 07: the shipped 200k-step GAIL runs from 10 trajectories reach the expert's 500 (read from gail_curves.npz)
+    shipped = re.search(r"shipped full runs .*GAIL greedy return over 20 fresh episodes ([\d., ]+); BC", done.stdout)
+    assert all(float(g) >= 475 for g in shipped.group(1).split(", "))
+    assert "live, short run" in done.stdout  # the short live runs are labelled as such
     # chapter 09: 12 noisy poses calibrate X to within a few millimetres of the truth
     mm, deg = (float(x) for x in re.search(r"true error of X: ([\d.]+) mm, ([\d.]+) deg", done.stdout).groups())
     assert mm < 5.0 and deg < 0.5
