@@ -2,7 +2,9 @@
 
 For each (algorithm, env) setting and seed: the first env step at which a 10-episode deterministic
 evaluation reaches the threshold (CartPole-v1: 475, Pendulum-v1: -200; ``null`` if never), the final
-policy's 20-episode mean and std, training wall-clock (evaluations excluded) and env steps/s.
+policy's 20-episode mean and std, training wall-clock (evaluations excluded) and env steps/s; and the
+final and best policies (``result.policy``, ``result.best_policy``) on 20 held-out episodes (reset seeds
+1_000_000 + i, which the training evaluations that chose the best never used: ``evaluate_heldout``).
 
     python -m benchmarks pg                              # every setting
     python -m benchmarks.bench_pg ppo CartPole-v1        # one setting
@@ -22,6 +24,7 @@ import torch
 
 from benchmarks._common import emit
 from irl_course import evaluate
+from irl_course.deep.pg_common import evaluate_heldout
 from irl_course.deep.ppo import ppo
 from irl_course.deep.trpo import trpo
 from irl_course.deep.vpg import vpg
@@ -48,11 +51,14 @@ def run(algorithm: str, env_id: str, seed: int) -> dict:
     h = result.history
     reached = np.flatnonzero(h["eval_returns"] >= THRESHOLD[env_id])
     final = evaluate(env_id, result.policy, episodes=20, seed=50_000 + seed)
+    heldout = {k: round(float(evaluate_heldout(env_id, p, episodes=20).mean()), 1)
+               for k, p in (("final_heldout", result.policy), ("best_heldout", result.best_policy))}
     return {"benchmark": "pg", "algorithm": algorithm, "env": env_id, "seed": seed, "total_steps": result.env_steps,
             "threshold": THRESHOLD[env_id],
             "first_step_at_threshold": int(h["eval_steps"][reached[0]]) if reached.size else None,
             "best_eval": round(float(h["eval_returns"].max()), 1),
             "final_mean": round(float(final.mean()), 1), "final_std": round(float(final.std()), 1),
+            **heldout, "best_eval_step": int(h["best_eval_step"]),
             "train_seconds": round(result.train_seconds, 2), "wall_seconds_with_evals": round(wall, 2),
             "env_steps_per_s": round(result.env_steps / result.train_seconds), "reference": reference,
             "torch_threads": torch.get_num_threads()}
