@@ -259,3 +259,48 @@ def bug_float(tree, n, u):
 def test_sum_tree_find_bugs_are_caught(bug, message):
     with pytest.raises(ExerciseCheckFailed, match=message):
         ch03.sum_tree_find(bug)
+
+
+# -- Exercise 3.5: assemble DQN ----------------------------------------------------------------
+def _untrained(env, total_steps, seed):
+    """Steps the env within budget with random actions and returns a network that never learned."""
+    from irl_course.deep.q_networks import QNetwork
+
+    torch.manual_seed(seed)
+    env.reset(seed=seed)
+    for _ in range(total_steps):
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        if terminated or truncated:
+            env.reset()
+    return QNetwork(4, 2, hidden=(64, 64))
+
+
+def _over_budget(env, total_steps, seed):
+    env.reset(seed=seed)
+    for _ in range(total_steps + 50):
+        _, _, terminated, truncated, _ = env.step(0)
+        if terminated or truncated:
+            env.reset()
+    return _untrained(env, 0, seed)
+
+
+@pytest.mark.parametrize("bug, message", [
+    (stub, "not implemented yet"),
+    (lambda env, total_steps, seed: None, "never stepped"),
+    (_over_budget, "the budget is total_steps"),
+    (lambda env, total_steps, seed: (env.reset(), env.step(0), None)[-1], "return the trained network"),
+    (_untrained, "did not learn"),
+])
+def test_train_dqn_rejects_the_stub_and_broken_loops(bug, message):
+    with pytest.raises(ExerciseCheckFailed, match=r"^Exercise 3\.5 \(assemble DQN\): .*" + message):
+        ch03.train_dqn(bug)
+
+
+@pytest.mark.learning
+def test_train_dqn_passes_the_notebook_solution(capsys):
+    """The solution loop of exercises/solutions/03 passes the check (2 of 3 seeds reach 100) on shifted seeds."""
+    from assembled_agents import solution_function
+    from portable import seeds
+
+    ch03.train_dqn(solution_function("03_deep_q_learning.ipynb", "train_dqn"), seeds=seeds(0, 1, 2))
+    assert "\u2714 Exercise 3.5" in capsys.readouterr().out

@@ -4,6 +4,7 @@ learner notebooks are exactly what the generator makes from the solutions."""
 from __future__ import annotations
 
 import nbformat
+import numpy as np
 import pytest
 
 from irl_course import exercises
@@ -148,3 +149,15 @@ def test_the_decorator_labels_a_failure_raised_without_the_label():
         check(None)
     with pytest.raises(ValueError, match="label"):
         exercise("5.5 soft target")
+
+
+def test_greedy_action_understands_q_values_distributions_and_plain_functions():
+    import torch
+
+    from irl_course.checks import greedy_action
+    from irl_course.deep.distributions import CategoricalDist
+
+    obs = np.zeros(4, dtype=np.float32)
+    assert greedy_action(lambda o: torch.tensor([[0.1, 0.7, 0.2]]), obs) == 1           # Q-values (1, n)
+    assert greedy_action(lambda o: CategoricalDist(torch.tensor([[0.0, -1.0, 3.0]])), obs) == 2
+    assert greedy_action(lambda o: 1, obs) == 1                                            # an action

@@ -138,3 +138,117 @@ def _brief(x: Any) -> str:
 
 def _short_args(args: tuple) -> str:
     return "(" + ", ".join(_brief(a) if not isinstance(a, np.ndarray) else f"array{a.shape}" for a in args) + ")"
+
+
+# -- "assemble the agent" exercises: does the learner's training loop learn? ---------------------
+class _StepCounter:
+    """Wrap a gymnasium env and count the steps the learner's loop takes (the budget is part of the task)."""
+
+    def __init__(self, env):
+        self.env, self.steps = env, 0
+
+    def __getattr__(self, name):
+        return getattr(self.env, name)
+
+    def step(self, action):
+        self.steps += 1
+        return self.env.step(action)
+
+    def reset(self, **kwargs):
+        return self.env.reset(**kwargs)
+
+
+def greedy_action(agent: Any, obs: np.ndarray) -> int:
+    """The greedy action of what a training loop returned: a Q-network (its argmax), a policy returning a
+    distribution (its ``mode()``), or a plain function ``obs -> action``."""
+    import torch
+
+    with torch.no_grad():
+        out = agent(torch.as_tensor(np.asarray(obs, dtype=np.float32)[None]))
+    if not isinstance(out, torch.Tensor) and hasattr(out, "mode"):   # a distribution: its most likely action
+        return int(torch.as_tensor(out.mode()).reshape(-1)[0])
+    out = torch.as_tensor(out)
+    if out.dim() == 2:                       # Q-values (1, n_actions): the best action
+        return int(out[0].argmax())
+    return int(out.reshape(-1)[0])
+
+
+def sampled_action(policy: Any, obs: np.ndarray) -> int:
+    """An action drawn from the distribution that ``policy`` returns for ``obs``."""
+    import torch
+
+    with torch.no_grad():
+        dist = policy(torch.as_tensor(np.asarray(obs, dtype=np.float32)[None]))
+        return int(torch.as_tensor(dist.sample()).reshape(-1)[0])
+
+
+def mean_return(agent: Any, env_id: str, *, episodes: int = 5, seed: int = 10_000, sample: bool = False) -> float:
+    """Mean undiscounted return of ``episodes`` episodes (seeded ``seed``, ``seed + 1``, ...), acting greedily, or
+    with ``sample`` by drawing from the policy's distribution (torch's global generator is seeded inside a fork, so
+    the learner's random state is left as it was)."""
+    import gymnasium as gym
+    import torch
+
+    act = sampled_action if sample else greedy_action
+    env, returns = gym.make(env_id), []
+    with torch.random.fork_rng():
+        torch.manual_seed(seed)
+        for i in range(episodes):
+            obs, _ = env.reset(seed=seed + i)
+            total, done = 0.0, False
+            while not done:
+                obs, reward, terminated, truncated, _ = env.step(act(agent, obs))
+                total += float(reward)
+                done = terminated or truncated
+            returns.append(total)
+    env.close()
+    return float(np.mean(returns))
+
+
+def check_learns(exercise: str, fn: Callable, *, env_id: str, total_steps: int, seeds: tuple[int, ...], k: int,
+                 threshold: float, random_level: float, hints: str, step_slack: int = 0,
+                 sample: bool = False) -> list[float]:
+    """Train ``fn(env, total_steps, seed)`` on each seed (stopping once ``k`` have passed) and require that the
+    greedy policy (with ``sample``: the stochastic policy) of at least ``k`` runs averages ``threshold`` or more over
+    5 episodes; return the means seen. A stochastic policy is judged by its samples because an untrained policy
+    network, acted on greedily, is a fixed deterministic controller that balances CartPole for 100-200 steps by
+    chance for some seeds.
+
+    ``fn`` may take at most ``total_steps + step_slack`` env steps. A training run is only repeatable on one
+    machine (other CPUs pick other kernels), hence the k-of-n rule and a threshold far from both random play
+    (``random_level``) and the solved level."""
+    import time
+
+    import gymnasium as gym
+
+    means, passed_runs = [], 0
+    for s in seeds:
+        env = _StepCounter(gym.make(env_id))
+        start = time.perf_counter()
+        agent = call(exercise, fn, env, total_steps, s)
+        seconds = time.perf_counter() - start
+        if env.steps == 0:
+            fail(exercise, f"{getattr(fn, '__name__', 'your function')} never stepped the environment it was given; "
+                           "train on `env` (env.reset(seed=seed), then env.step(action))")
+        if env.steps > total_steps + step_slack:
+            fail(exercise, f"the loop took {env.steps} environment steps with seed {s}; the budget is total_steps = "
+                           f"{total_steps}. Count the env.step calls and stop there")
+        if agent is None or not callable(agent):
+            fail(exercise, f"return the trained network (a torch module to call on a batch of observations), got "
+                           f"{type(agent).__name__}")
+        try:
+            mean = mean_return(agent, env_id, sample=sample)
+        except Exception as exc:
+            fail(exercise, f"could not act greedily with what your function returned ({type(exc).__name__}: {exc}); "
+                           "it should map a (1, obs_dim) float tensor to Q-values or an action distribution")
+        means.append(mean)
+        print(f"  seed {s}: {'sampled' if sample else 'greedy'} mean return {mean:.1f} after {env.steps} steps "
+              f"({seconds:.0f} s)")
+        passed_runs += mean >= threshold
+        if passed_runs >= k:
+            return means
+        if passed_runs + len(seeds) - len(means) < k:      # the remaining seeds cannot make up the count
+            break
+    fail(exercise, f"the trained policy did not learn: {'sampled' if sample else 'greedy'} mean returns {[round(m, 1) for m in means]} over seeds "
+                   f"{list(seeds)[:len(means)]}; {k} of them should reach {threshold:g} (random play scores about "
+                   f"{random_level:g}). {hints}")

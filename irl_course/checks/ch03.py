@@ -14,7 +14,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from irl_course.checks import call, exercise, expect_array, fail, passed
+from irl_course.checks import call, check_learns, exercise, expect_array, fail, passed
 
 
 def linear_net(weight, bias=None) -> nn.Linear:
@@ -265,3 +265,29 @@ def sum_tree_find(fn) -> None:
         fail(ex, f"drawing with u uniform in [0, total) gave frequencies {freq.round(3).tolist()}, "
                  f"expected priority / total = {(leaves / leaves.sum()).round(3).tolist()}")
     passed(ex, len(cases) + 1)
+
+
+# -- Exercise 3.5 -------------------------------------------------------------------------------
+# Measured with the notebook's solution (5,000 steps, OMP_NUM_THREADS=1): greedy means 138, 101, 146 for seeds
+# 0-2, and 138 for seed 0 under ATEN_CPU_CAPABILITY=default; about 20 s of CPU per run on a loaded machine.
+# The final policy of a short DQN run swings from seed to seed and CPU to CPU, so the bar sits at 75 (three
+# times random play) and two of four seeds must clear it.
+DQN_STEPS = 5000          # environment steps per training run
+DQN_THRESHOLD = 75.0      # greedy mean return over 5 episodes (random play: about 22; the maximum: 500)
+
+
+@exercise("Exercise 3.5 (assemble DQN)")
+def train_dqn(fn, *, seeds=(0, 1, 2, 3)) -> None:
+    """Exercise 3.5: ``fn(env, total_steps, seed)`` trains DQN on ``env`` (CartPole-v1) for ``total_steps`` env
+    steps and returns the Q-network; its greedy policy must average >= 75 over 5 episodes in 2 of the 4 seeds
+    (training stops once two have passed)."""
+    ex = "Exercise 3.5 (assemble DQN)"
+    means = check_learns(
+        ex, fn, env_id="CartPole-v1", total_steps=DQN_STEPS, seeds=tuple(seeds), k=2, threshold=DQN_THRESHOLD,
+        random_level=22,
+        hints="The usual causes: epsilon does not fall to about 0.05 within the first half of the budget; the "
+              "target is not computed under torch.no_grad() from the *target* network, or that network is never "
+              "synced with the online one; the bootstrap is masked with `truncated` instead of `terminated`; "
+              "optimizer.zero_grad() is missing; the loss compares y with all of Q(s, .) instead of "
+              "Q(s, .).gather(1, a); updates start before the buffer holds a few hundred transitions.")
+    passed(ex, len(means))
