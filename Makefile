@@ -66,8 +66,10 @@ bench: $(STAMP)
 
 # The course website (Sphinx + myst-nb; needs the [book] extra: make book-setup). `make book` executes every
 # chapter at its full budget; executed notebooks are cached per budget under _build/.jupyter_cache, so an
-# unchanged chapter is not rerun. `make book-quick` is the same at quick budget (CI). Serve the result with
-# `python -m http.server -d _build/html`. `make book-test` checks it in headless Chromium (tests/browser).
+# unchanged chapter is not rerun; the chapters missing from it run side by side, IRL_COURSE_BOOK_JOBS at a time
+# (default: the CPU count; book/_ext/parallel_execute.py). `make book-quick` is the same at quick budget (CI).
+# Serve the result with `python -m http.server -d _build/html`. `make book-test` checks it in headless Chromium
+# (tests/browser).
 BOOK_BUILD = env -u MPLBACKEND IRL_COURSE_PROGRESS=0 IRL_COURSE_OUTPUTS=$(CURDIR)/_build/outputs \
 	$(PY) -m sphinx -b html -d _build/doctrees --keep-going -q book _build/html
 BOOK_STAMP := $(VENV)/.irl_course-book-installed

@@ -2,8 +2,9 @@
 
 The source folder is book/: ``notebooks`` and ``exercises`` here are links to the repository's folders, so the
 paths inside the site mirror the repository's and the README (the landing page) links work in both places.
-Chapters are executed by myst-nb through a jupyter-cache, one cache per budget (IRL_COURSE_QUICK), so an
-unchanged chapter is not rerun and a quick build never serves as a full one.
+Chapters are executed into a jupyter-cache, one cache per budget (IRL_COURSE_QUICK), so an unchanged chapter is
+not rerun and a quick build never serves as a full one; the chapters the cache lacks are executed in parallel
+(_ext/parallel_execute.py, IRL_COURSE_BOOK_JOBS at a time, default the CPU count) before myst-nb reads them.
 """
 
 from __future__ import annotations
@@ -12,6 +13,10 @@ import os
 import shutil
 import sys
 from pathlib import Path
+
+# jsonschema (under nbformat) imports rfc3987_syntax when it is installed, which compiles ~40 grammars: 2 s of
+# import become 20 s on a loaded machine, on every build. nbformat's schema checks no IRI format: skip it.
+sys.modules.setdefault("rfc3987_syntax", None)
 
 BOOK = Path(__file__).resolve().parent
 ROOT = BOOK.parent
@@ -32,6 +37,7 @@ extensions = [
     "sphinx.ext.viewcode",
     "sphinx.ext.mathjax",
     "course_links",
+    "parallel_execute",  # the chapters the cache lacks, executed side by side before Sphinx reads them
 ]
 
 root_doc = "index"

@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import re
 import subprocess
 import sys
@@ -206,10 +207,19 @@ def on_process_docstring(app, what, name, obj, options, lines) -> None:
 
 
 def _module_names(package: str = "irl_course") -> list[str]:
-    import pkgutil
-
-    root = importlib.import_module(package)
-    names = [package] + [m.name for m in pkgutil.walk_packages(root.__path__, prefix=package + ".")]
+    """The package's public modules, found on disk: importing them all (torch, PyBullet) took most of an
+    unchanged rebuild. A folder counts as a package when it has an ``__init__.py``, as for pkgutil."""
+    root = Path(importlib.util.find_spec(package).origin).parent
+    names = [package]
+    for path in sorted(root.rglob("*.py")):
+        rel = path.relative_to(root)
+        if not all((root / Path(*rel.parts[:i]) / "__init__.py").is_file() for i in range(1, len(rel.parts))):
+            continue  # inside a folder that is not a package
+        parts = rel.with_suffix("").parts
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        if parts:
+            names.append(".".join((package, *parts)))
     return sorted(n for n in names if not n.rsplit(".", 1)[-1].startswith("_"))
 
 
@@ -237,6 +247,23 @@ def write_api_pages(app: Sphinx) -> None:
             stale.unlink()
 
 
+# Prints each command's --help text as JSON: one Python for all of them (each start imports torch: seconds).
+_HELP_SCRIPT = """
+import contextlib, io, json, sys
+from irl_course.__main__ import main
+texts = []
+for command in sys.argv[1:]:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main([*command.split(), "--help"])
+        except SystemExit as exc:
+            code = exc.code
+    texts.append([command, code or 0, out.getvalue(), err.getvalue()])
+print(json.dumps(texts))
+"""
+
+
 class CliHelp(SphinxDirective):
     """The ``--help`` text of ``python -m irl_course`` and of each sub-command given as an argument."""
 
@@ -244,14 +271,21 @@ class CliHelp(SphinxDirective):
     has_content = False
 
     def run(self):
+        import json
+        import os
+
+        commands = [""] + list(self.arguments)
+        env = {**os.environ, "COLUMNS": "80"}  # argparse wraps to the terminal: the same width everywhere
+        done = subprocess.run([sys.executable, "-c", _HELP_SCRIPT, *commands], capture_output=True, text=True,
+                              timeout=300, cwd=Path(self.env.srcdir).parent, env=env)
+        if done.returncode != 0:
+            raise self.error(f"the --help texts: python exited {done.returncode}: {done.stderr[-2000:]}")
         out = []
-        for command in [""] + list(self.arguments):
-            argv = [sys.executable, "-m", "irl_course", *command.split(), "--help"]
-            done = subprocess.run(argv, capture_output=True, text=True, timeout=300, cwd=Path(self.env.srcdir).parent)
-            if done.returncode != 0:
-                raise self.error(f"{' '.join(argv[1:])} exited {done.returncode}: {done.stderr[-2000:]}")
+        for command, code, stdout, stderr in json.loads(done.stdout.strip().splitlines()[-1]):
+            if code != 0:
+                raise self.error(f"python -m irl_course {command} --help exited {code}: {stderr[-2000:]}")
             out.append(nodes.rubric("", f"python -m irl_course {command} --help".replace("  ", " ")))
-            out.append(nodes.literal_block(done.stdout, done.stdout, language="text"))
+            out.append(nodes.literal_block(stdout, stdout, language="text"))
         return out
 
 
