@@ -247,3 +247,19 @@ def test_policy_next_states_follow_the_env_across_episode_ends():
     np.testing.assert_array_equal(s_next[valid], s[valid] + 1)        # s' is the state the step led to, incl. s_T = 3
     np.testing.assert_array_equal(s_next[buf.terminated & valid], 3.0)
     np.testing.assert_array_equal(collector.raw_rows, buf.obs)        # no normaliser: raw rows = buffer rows
+
+
+def test_discriminator_step_separates_expert_from_policy_inputs():
+    from irl_course.deep.nets import mlp
+    from irl_course.irl.gail import discriminator_step
+
+    torch.manual_seed(0)
+    gen = torch.Generator().manual_seed(0)
+    x_expert, x_policy = torch.randn(64, 3) + 2.0, torch.randn(64, 3) - 2.0
+    d = mlp(3, 1, (16,))
+    opt = torch.optim.Adam(d.parameters(), lr=1e-2)
+    first = discriminator_step(d, opt, x_expert, x_policy, steps=1, batch_size=32, generator=gen)
+    last = discriminator_step(d, opt, x_expert, x_policy, steps=100, batch_size=32, grad_penalty=0.1, generator=gen)
+    assert last < 0.5 * first
+    with torch.no_grad():
+        assert (d(x_expert) > 0).all() and (d(x_policy) < 0).all()   # D > 1/2 on the expert's, < 1/2 on the policy's

@@ -170,6 +170,28 @@ def gradient_penalty(discriminator: nn.Module, x_expert: torch.Tensor, x_policy:
     return ((grad.norm(dim=1) - 1.0) ** 2).mean()
 
 
+def discriminator_step(discriminator: nn.Module, optimizer: torch.optim.Optimizer, x_expert: torch.Tensor,
+                       x_policy: torch.Tensor, *, steps: int, batch_size: int, grad_penalty: float = 0.0,
+                       generator: torch.Generator | None = None) -> float:
+    """Step 2 of the module docstring: ``steps`` Adam steps on :func:`discriminator_loss`, each on ``batch_size``
+    policy inputs and as many expert inputs drawn with replacement (plus ``grad_penalty`` x
+    :func:`gradient_penalty` when positive). ``discriminator`` maps x to the logit of D. Returns the last loss."""
+    # Ho & Ermon 2016, Algorithm 1, line 4 (a gradient step on the discriminator's logistic loss)
+    loss_value = float("nan")
+    for _ in range(steps):
+        pi_idx = torch.randint(len(x_policy), (batch_size,), generator=generator)
+        ex_idx = torch.randint(len(x_expert), (batch_size,), generator=generator)
+        xe, xp = x_expert[ex_idx], x_policy[pi_idx]
+        loss = discriminator_loss(discriminator(xe).squeeze(-1), discriminator(xp).squeeze(-1))
+        if grad_penalty:
+            loss = loss + grad_penalty * gradient_penalty(discriminator, xe, xp, generator)
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        loss_value = loss.item()
+    return loss_value
+
+
 def reward_from_logits(logits: torch.Tensor | np.ndarray, kind: str = "gail") -> torch.Tensor:
     """The policy's reward from D = sigmoid(logits), for ``kind`` one of :data:`REWARDS` (the module docstring
     compares them): ``"gail"`` -log(1 - D), ``"log_d"`` log D, ``"logit"`` log D - log(1 - D)."""
@@ -313,17 +335,9 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
             acc_p = (d_logits(x_policy) < 0).float().mean().item()
         d_loss_value = float("nan")
         if train_discriminator:                                                   # step 2: update D
-            for _ in range(d_steps):
-                pi_idx = torch.randint(len(x_policy), (d_batch_size,), generator=generator)
-                ex_idx = torch.randint(len(x_expert_all), (d_batch_size,), generator=generator)
-                xe, xp = x_expert_all[ex_idx], x_policy[pi_idx]
-                d_loss = discriminator_loss(d_logits(xe), d_logits(xp))
-                if grad_penalty:
-                    d_loss = d_loss + grad_penalty * gradient_penalty(discriminator, xe, xp, generator)
-                d_optimizer.zero_grad(set_to_none=True)
-                d_loss.backward()
-                d_optimizer.step()
-                d_loss_value = d_loss.item()
+            d_loss_value = discriminator_step(discriminator, d_optimizer, x_expert_all, x_policy, steps=d_steps,
+                                              batch_size=d_batch_size, grad_penalty=grad_penalty,
+                                              generator=generator)
 
         with torch.no_grad():                                                     # step 3: reward from D
             r = reward_from_logits(d_logits(x_all), reward).numpy().reshape(buf.rewards.shape)
