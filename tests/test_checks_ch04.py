@@ -134,3 +134,48 @@ def test_forming_extra_products_is_caught():
         return make_cg()(A_times, b, iters)
     with pytest.raises(ExerciseCheckFailed, match="matrix-vector products"):
         ch04.conjugate_gradient(wasteful)
+
+
+# -- Exercise 4.5: assemble PPO ----------------------------------------------------------------
+def _untrained_policy(env, total_steps, seed):
+    """Spends the budget on random actions and returns a policy that never learned."""
+    from irl_course.deep.distributions import CategoricalPolicy
+
+    torch.manual_seed(seed)
+    env.reset(seed=seed)
+    for _ in range(total_steps):
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        if terminated or truncated:
+            env.reset()
+    return CategoricalPolicy(4, 2)
+
+
+def _ppo_over_budget(env, total_steps, seed):
+    env.reset(seed=seed)
+    for _ in range(total_steps + 1):
+        _, _, terminated, truncated, _ = env.step(0)
+        if terminated or truncated:
+            env.reset()
+    return _untrained_policy(env, 0, seed)
+
+
+@pytest.mark.parametrize("bug, message", [
+    (stub, "not implemented yet"),
+    (lambda env, total_steps, seed: None, "never stepped"),
+    (_ppo_over_budget, "the budget is total_steps"),
+    (lambda env, total_steps, seed: (env.reset(), env.step(0), "policy")[-1], "return the trained network"),
+    (_untrained_policy, "did not learn"),
+])
+def test_train_ppo_rejects_the_stub_and_broken_loops(bug, message):
+    with pytest.raises(ExerciseCheckFailed, match=r"^Exercise 4\.5 \(assemble PPO\): .*" + message):
+        ch04.train_ppo(bug)
+
+
+@pytest.mark.learning
+def test_train_ppo_passes_the_notebook_solution(capsys):
+    """The solution loop of exercises/solutions/04 passes the check (2 of 4 seeds reach the bar) on shifted seeds."""
+    from assembled_agents import solution_function
+    from portable import seeds
+
+    ch04.train_ppo(solution_function("04_policy_gradients.ipynb", "train_ppo"), seeds=seeds(0, 1, 2, 3))
+    assert "\u2714 Exercise 4.5" in capsys.readouterr().out

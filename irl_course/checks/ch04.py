@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from irl_course.checks import call, exercise, expect_array, expect_scalar, fail, passed
+from irl_course.checks import call, check_learns, exercise, expect_array, expect_scalar, fail, passed
 
 
 def _gae_loop(rewards, values, next_values, terminated, truncated, gamma, lam, *, truncation_ends=False,
@@ -185,3 +185,31 @@ def conjugate_gradient(fn) -> None:
     if len(calls) > 13:
         fail(ex, f"used {len(calls)} matrix-vector products for 12 iterations; one per iteration is enough")
     passed(ex, 2)
+
+
+# -- Exercise 4.5 -------------------------------------------------------------------------------
+# The policy is judged by its *sampled* actions: acted on greedily, an untrained policy network is a fixed
+# controller that balanced CartPole for 100 and 207 steps on two of three seeds. Sampled, untrained policies score
+# 16-20. Measured with the notebook's solution (OMP_NUM_THREADS=1) after 10,240 steps: sampled mean 473 for seed 0
+# (greedy 488, 500, 500 for seeds 0-2), about 18 s of CPU per run on a loaded machine. The bar of 150 sits far from
+# both, and two of four seeds must clear it.
+PPO_STEPS = 10_240        # environment steps per training run (20 rollouts of 512)
+PPO_THRESHOLD = 150.0     # mean return over 5 episodes, sampling actions (untrained: 16-20; the maximum: 500)
+
+
+@exercise("Exercise 4.5 (assemble PPO)")
+def train_ppo(fn, *, seeds=(0, 1, 2, 3)) -> None:
+    """Exercise 4.5: ``fn(env, total_steps, seed)`` trains PPO on ``env`` (CartPole-v1) for ``total_steps`` env
+    steps and returns the policy (observations -> action distribution); acting by sampling from it, it must average
+    >= 150 over 5 episodes in 2 of the 4 seeds (training stops once two have passed)."""
+    ex = "Exercise 4.5 (assemble PPO)"
+    means = check_learns(
+        ex, fn, env_id="CartPole-v1", total_steps=PPO_STEPS, seeds=tuple(seeds), k=2, threshold=PPO_THRESHOLD,
+        random_level=20, sample=True,
+        hints="The usual causes: old_log_probs were not computed once per rollout, before the update epochs (so "
+              "the ratio is always 1 and nothing is clipped), or they carry a gradient; the advantages come from "
+              "a critic that is never trained, or they are not normalised; the last step of a rollout is not "
+              "marked as truncated, so GAE runs into the next rollout; `terminated` and `truncated` are swapped "
+              "in gae(); the loss is maximised instead of minimised (ppo_clip_loss already returns the negative "
+              "objective).")
+    passed(ex, len(means))
