@@ -45,7 +45,13 @@ def test_lp_irl_can_return_the_iterate_nearest_the_expert():
     rec = cap.run_cell("lp_irl", 2, 0, lp_pick="nearest", irl_iterations=3, n_eval=2, population=32, iterations=6)
     W = np.asarray(rec["weights_history"])
     W = W / np.linalg.norm(W, axis=1, keepdims=True)
-    assert np.min(np.linalg.norm(W - np.asarray(rec["weights"]), axis=1)) < 1e-9     # one of the LP's iterates
+    d = np.asarray(rec["lp_pick_distances"])
+    assert d.shape == (len(W),) and np.all(d >= 0)
+    # the iterate whose policy came closest to mu_E, which is not the last one unless that one is the closest
+    np.testing.assert_allclose(rec["weights"], W[int(np.argmin(d))], atol=1e-12)
+    # the candidates' mus are those of the loop (the policy solved for w_i is the loop's policy i + 1)
+    mu = np.asarray(rec["mu_history"])
+    np.testing.assert_allclose(d[:-1], np.linalg.norm(mu[1:] - np.asarray(rec["mu_expert"]), axis=1), rtol=1e-9)
     assert rec["variant"] == "nearest iterate"
     assert "(nearest iterate)" in cap.markdown_table(cap.summarise([rec]))
     with pytest.raises(ValueError, match="lp_pick must be"):

@@ -507,7 +507,7 @@ def reward_from_logits(fn) -> None:
             (-np.log(d), "this is -log D: it pays the pairs the discriminator thinks are the *policy's*. D = "
                          "sigmoid(logit) is the probability that the pair is the expert's (the expert's label is 1 "
                          "in discriminator_loss), and the reward is -log(1 - D), which grows with the logit"),
-            (logits, "this is the logit itself, log D - log(1 - D) (the 'airl' reward); GAIL's is -log(1 - D)"),
+            (logits, "this is the logit itself, log D - log(1 - D) (the 'logit' reward of reward_from_logits); GAIL's is -log(1 - D)"),
             (d, "this is D = sigmoid(logit) itself; the reward is -log(1 - D)"),
         ]
         for wrong, hint in slips:

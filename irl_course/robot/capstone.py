@@ -227,7 +227,8 @@ def run_irl(method: str = "lp_irl", viapoints=2, seed: int = 0, *, mu_source: st
             # candidates: w_i and the mu of the policy solved for it (mus[i + 1]); the last iterate's policy
             # is LP IRL's returned one, evaluated here
             cand_mu = np.vstack([mus[1:], np.asarray(evaluate(res.policy), dtype=float)[None]])
-            w = history[int(np.argmin(np.linalg.norm(cand_mu - mu_E, axis=1)))]
+            pick_distances = np.linalg.norm(cand_mu - mu_E, axis=1)
+            w = history[int(np.argmin(pick_distances))]
     else:
         res = apprenticeship(None, None, mu_E, solver=solve, evaluate=evaluate, method=method,
                              iterations=irl_iterations, gamma=GAMMA, seed=seed, progress=progress)
@@ -248,6 +249,7 @@ def run_irl(method: str = "lp_irl", viapoints=2, seed: int = 0, *, mu_source: st
         steps_per_solve = ddpg_steps
     if lp_pick != "last":
         out["variant"] = f"{lp_pick} iterate"
+        out["lp_pick_distances"] = pick_distances.tolist()    # ||mu(pi_{w_i}) - mu_E|| per iterate w_i
     out.update(method=method, mu_source=mu_source, weights=w_unit.tolist(),
                weights_history=np.asarray(history).tolist(), mu_expert=mu_E.tolist(),
                mu_history=np.asarray(mus).tolist(),
