@@ -332,7 +332,7 @@ def test_irl_step_bugs_are_caught(bug, message):
     (lambda l: np.log1p(np.exp(l)), "Not numerically stable"),                          # overflows beyond 709
     (lambda l: -np.logaddexp(0.0, l), "sign is flipped"),                               # planted: wrong sign
     (lambda l: -np.log(sigmoid(l)), "expert's label is 1"),                             # labels swapped
-    (lambda l: np.asarray(l, dtype=float), "airl"),
+    (lambda l: np.asarray(l, dtype=float), "the logit itself"),
     (lambda l: sigmoid(l), "D = sigmoid\\(logit\\) itself"),
     (lambda l: -np.log(1.0 - np.asarray(l)), "not probabilities"),                      # logits taken for D
     (lambda l: np.logaddexp(0.0, l).tolist(), "numpy array"),
