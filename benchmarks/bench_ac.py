@@ -49,8 +49,9 @@ def bench_algorithm(name: str, seeds) -> None:
               "first_step_ge_-200": first_step_reaching(result.history, -200.0),
               "final_mean": round(float(final.mean()), 1), "final_std": round(float(final.std()), 1),
               "best_eval_step": result.history.best_eval_step,
-              "best_heldout_mean": round(float(evaluate_heldout("Pendulum-v1", result.best_policy,
-                                                                episodes=20).mean()), 1),
+              "best_heldout_mean": (None if result.best_policy is None    # no evaluation ran: no best policy
+                                    else round(float(evaluate_heldout("Pendulum-v1", result.best_policy,
+                                                                      episodes=20).mean()), 1)),
               "wall_s": round(result.train_seconds, 1), "cpu_s": round(result.cpu_seconds, 1),
               "steps_per_s": round(result.steps_per_second, 1),
               "steps_per_cpu_s": round(spec["steps"] / result.cpu_seconds, 1),

@@ -53,7 +53,8 @@ def bench_env(env_id: str, seed: int) -> None:
           "best_eval_mean": float(result.history.eval_returns.mean(axis=1).max()),
           "final_eval_mean": float(final.mean()), "final_eval_std": float(final.std()),
           "best_eval_step": result.history.best_eval_step,
-          "best_heldout_mean": float(evaluate_heldout(env_id, result.best_policy, episodes=20).mean()),
+          "best_heldout_mean": (None if result.best_policy is None       # no evaluation ran: no best policy
+                                else float(evaluate_heldout(env_id, result.best_policy, episodes=20).mean())),
           "wall_seconds": round(wall, 1), "train_seconds": round(result.train_seconds, 1),
           "env_steps_per_second": round(result.steps_per_second, 1),
           "gradient_steps_per_env_step": HYPERPARAMETERS[env_id]["gradient_steps"]

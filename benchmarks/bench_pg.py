@@ -51,7 +51,7 @@ def run(algorithm: str, env_id: str, seed: int) -> dict:
     h = result.history
     reached = np.flatnonzero(h["eval_returns"] >= THRESHOLD[env_id])
     final = evaluate(env_id, result.policy, episodes=20, seed=50_000 + seed)
-    heldout = {k: round(float(evaluate_heldout(env_id, p, episodes=20).mean()), 1)
+    heldout = {k: None if p is None else round(float(evaluate_heldout(env_id, p, episodes=20).mean()), 1)
                for k, p in (("final_heldout", result.policy), ("best_heldout", result.best_policy))}
     return {"benchmark": "pg", "algorithm": algorithm, "env": env_id, "seed": seed, "total_steps": result.env_steps,
             "threshold": THRESHOLD[env_id],

@@ -85,11 +85,21 @@ def test_best_policy_is_the_policy_of_the_best_evaluation(name):
     obs = np.random.default_rng(0).normal(size=(256, 4)).astype(np.float32)
     if best == len(returns) - 1:  # the last evaluation was the best: the same weights
         assert np.array_equal(result.best_policy(obs), result.policy(obs))
-    else:                         # an earlier one: at least as good as the last, and ties keep the earlier
-        assert returns[best] >= returns[-1]
+    elif returns[best] > returns[-1]:   # an earlier, strictly better one: a snapshot, not the live network
+        assert not np.array_equal(result.best_policy(obs), result.policy(obs))
 
 
 def test_no_evaluations_no_best_policy():
     result = ppo("CartPole-v1", total_steps=256, n_envs=2, n_steps=128, progress=False)
     assert result.best_policy is None
     assert int(result.history["best_eval_step"]) == -1 and np.isnan(result.history["best_eval_return"])
+
+
+def test_gails_old_trpo_batch_size_keyword_still_means_the_value_fit():
+    import pytest
+
+    from irl_course.irl.gail import policy_settings
+
+    with pytest.warns(DeprecationWarning, match="vf_batch_size"):
+        old = policy_settings("trpo", batch_size=32)
+    assert old == policy_settings("trpo", vf_batch_size=32)

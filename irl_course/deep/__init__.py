@@ -21,13 +21,13 @@ from irl_course.deep.nets import mlp, polyak_update
 from irl_course.deep.off_policy import HELDOUT_SEED, BestSnapshot, evaluate_heldout, run_off_policy
 from irl_course.deep.normalization import ObsNormalizer, RewardScaler, RunningMeanStd
 from irl_course.deep.pg_common import PolicyGradientResult, make_vector_env
-from irl_course.deep.ppo import ppo, ppo_clip_loss
+from irl_course.deep.ppo import ppo, ppo_clip_loss, ppo_update
 from irl_course.deep.prioritized_replay import PrioritizedReplayBuffer, SumTree
 from irl_course.deep.q_networks import NoisyLinear, QNetwork, double_dqn_next_values, td_targets
 from irl_course.deep.rollout_buffer import RolloutBuffer, gae, reward_to_go
 from irl_course.deep.sac import pretrained_pendulum_actor, sac, sac_actor_loss, sac_alpha_loss, sac_critic_loss
 from irl_course.deep.td3 import td3, td3_update
-from irl_course.deep.trpo import conjugate_gradient, fisher_vector_product, trpo, trpo_step
+from irl_course.deep.trpo import conjugate_gradient, fisher_vector_product, trpo, trpo_step, trpo_update
 from irl_course.deep.vpg import vpg
 
 __all__ = [
@@ -70,9 +70,11 @@ __all__ = [
     "make_vector_env",
     "ppo",
     "ppo_clip_loss",
+    "ppo_update",
     "reward_to_go",
     "trpo",
     "trpo_step",
+    "trpo_update",
     "vpg",
     "Batch",
     "DQNResult",

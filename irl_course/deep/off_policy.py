@@ -30,7 +30,7 @@ from torch import nn
 
 from irl_course.deep.actor_critic_nets import ActorPolicy, box_bounds, freeze
 from irl_course.deep.buffers import ReplayBuffer
-from irl_course.utils.envs import evaluate, make_env
+from irl_course.utils.envs import HELDOUT_SEED, evaluate, evaluate_heldout, make_env  # noqa: F401 (re-exported)
 from irl_course.utils.progress import progress as progress_bar
 from irl_course.utils.validation import check_nonneg_int, check_positive_int
 
@@ -38,8 +38,6 @@ from irl_course.utils.validation import check_nonneg_int, check_positive_int
 # seed: all runs and all arms of a comparison are evaluated on the same start states (DQN and the policy-gradient
 # code use seed + 10_000 instead, a different set per training seed).
 EVAL_SEED = 10_000
-# First seed of the held-out episodes that judge a trained policy (see the module docstring).
-HELDOUT_SEED = 1_000_000
 
 
 @dataclass
@@ -112,14 +110,6 @@ class BestSnapshot:
         return True
 
 
-def evaluate_heldout(env, policy, *, episodes: int = 10, max_steps: int | None = None) -> np.ndarray:
-    """Returns of ``episodes`` episodes of ``policy`` (obs -> action) started from seeds ``HELDOUT_SEED + i``.
-
-    For any trained policy (``result.policy``, ``result.best_policy``, a policy-gradient policy): these
-    start states are never used by the training evaluations, so a best policy is not judged on the
-    episodes that selected it. ``env`` is a Gymnasium id, factory or instance.
-    """
-    return evaluate(make_env(env), policy, episodes=episodes, seed=HELDOUT_SEED, max_steps=max_steps)
 
 
 

@@ -33,11 +33,9 @@ from irl_course.deep.distributions import check_spaces
 from irl_course.deep.nets import make_adam as _make_adam
 from irl_course.deep.normalization import ObsNormalizer, RewardScaler
 from irl_course.deep.rollout_buffer import RolloutBuffer
-from irl_course.utils.envs import evaluate, make_env
+from irl_course.utils.envs import HELDOUT_SEED, evaluate, evaluate_heldout, make_env  # noqa: F401 (re-exported)
 from irl_course.utils.validation import check_positive as _check_positive
 
-# first reset seed of the held-out episodes that judge a trained policy (chapter 05's off-policy rule too)
-HELDOUT_SEED = 1_000_000
 
 
 def make_vector_env(env, n_envs: int, *, algorithm: str = "this algorithm") -> gym.vector.VectorEnv:
@@ -245,12 +243,6 @@ class Evaluator:
             self.next_at += self.every
 
 
-def evaluate_heldout(env, policy: Callable | None, *, episodes: int = 20, max_steps: int | None = None) -> np.ndarray:
-    """Returns of ``episodes`` deterministic episodes of ``policy`` (``None``: random actions) on held-out
-    starts: episode i resets with seed ``HELDOUT_SEED + i``, a range no training evaluation uses (see the
-    module docstring), so ``result.best_policy`` is judged on episodes other than those that chose it.
-    ``env`` is a Gymnasium id, a factory or an env instance."""
-    return evaluate(make_env(env), policy, episodes=episodes, seed=HELDOUT_SEED, max_steps=max_steps)
 
 
 def finish_history(logs: dict[str, list], collector: Collector, evaluator: Evaluator) -> dict[str, np.ndarray]:

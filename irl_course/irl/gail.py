@@ -221,6 +221,11 @@ def policy_settings(policy_optimizer: str = "ppo", **overrides) -> dict:
     then ``overrides``; checked as ppo() / trpo() check them."""
     if policy_optimizer not in POLICY_OPTIMIZERS:
         raise ValueError(f"policy_optimizer must be one of {POLICY_OPTIMIZERS}, got {policy_optimizer!r}")
+    if policy_optimizer == "trpo" and "batch_size" in overrides:
+        # gail()'s old keyword: with TRPO it sized the value function's minibatches, trpo()'s vf_batch_size
+        warnings.warn("gail(policy_optimizer='trpo', batch_size=...) is now vf_batch_size=..., as trpo() calls it",
+                      DeprecationWarning, stacklevel=3)
+        overrides["vf_batch_size"] = overrides.pop("batch_size")
     make = ppo_settings if policy_optimizer == "ppo" else trpo_settings
     return make(**{**POLICY_DEFAULTS[policy_optimizer], **overrides})
 

@@ -117,3 +117,15 @@ def evaluate(env, policy, *, episodes: int = 10, seed: int = 0, max_steps: int |
         raise ValueError(f"episodes must be at least 1, got {episodes}")
     env = make_env(env)
     return np.array([rollout(env, policy, seed=seed + i, max_steps=max_steps).total_reward for i in range(episodes)])
+# Seeds that *judge* a trained policy: no training evaluation of the course reaches them (those reset with
+# 10_000 + i, seed + 10_000 + i or, in GAIL, seed + 50_000 + i), so a policy picked as best by its training evaluations is never scored on the episodes that picked it.
+HELDOUT_SEED = 1_000_000
+
+
+def evaluate_heldout(env, policy: Callable | None, *, episodes: int = 20, max_steps: int | None = None) -> np.ndarray:
+    """Returns of ``episodes`` deterministic episodes of ``policy`` (obs -> action; ``None``: random actions),
+    episode i reset with seed ``HELDOUT_SEED + i``. The one rule for judging ``result.policy`` and
+    ``result.best_policy`` of every trainer. ``env`` is a Gymnasium id, a factory or an env instance."""
+    return evaluate(make_env(env), policy, episodes=episodes, seed=HELDOUT_SEED, max_steps=max_steps)
+
+
