@@ -46,7 +46,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-run", action="store_true", help="only summarise the trials file")
     ap.add_argument("--legacy-planner", nargs="*", default=[], metavar="FILE",
                     help="trial files run with the first planner (straight-line start only): their planner-based "
-                         "cells are kept as separate rows marked 'planner v1' where the current planner has none")
+                         "cells are kept as separate rows marked 'planner v1' where the current planner has fewer "
+                         "than 3 seeds")
     ap.add_argument("--out", default=str(cap.RESULTS_PATH))
     args = ap.parse_args(argv)
     Path(args.trials[0]).parent.mkdir(parents=True, exist_ok=True)
@@ -54,8 +55,14 @@ def main(argv=None) -> int:
         sweep(args.spec, out=args.trials[0], workers=args.workers)
     records = [r for path in args.trials for r in load_records(path)]
     planner_based = {"rl_planner", "lp_irl", "projection", "max_margin"}
-    current = {(r["result"]["method"], str(r["result"]["viapoints"]), r["result"].get("mu_source", ""),
-                r["result"].get("stage", "tcp")) for r in records if r["status"] == "ok"}
+    # a legacy cell gives way once the current planner has measured it on 3 seeds or more (intervals start there)
+    counts: dict[tuple, int] = {}
+    for r in records:
+        if r["status"] == "ok":
+            k = (r["result"]["method"], str(r["result"]["viapoints"]), r["result"].get("mu_source", ""),
+                 r["result"].get("stage", "tcp"))
+            counts[k] = counts.get(k, 0) + 1
+    current = {k for k, n in counts.items() if n >= 3}
     for path in args.legacy_planner:
         for r in load_records(path):
             res = r["result"] or {}

@@ -559,7 +559,8 @@ def demo_step(seed: int = 0) -> None:
     try:
         rows = [r for r in load_results()["summary"] if r["method"] == "lp_irl" and r["mu_source"] == "demos"]
         for r in rows:
-            print(f"  shipped grid, LP IRL with the planner in the loop, N = {r['viapoints']} ({r['seeds']} seeds): "
+            pick = f", {r['setting']}" if r["setting"] else ""
+            print(f"  shipped grid, LP IRL with the planner in the loop{pick}, N = {r['viapoints']} ({r['seeds']} seeds): "
                   f"success {100 * r['success_rate'][0]:.0f} %, Fréchet {100 * r['frechet'][0]:.1f} cm")
     except (OSError, ValueError) as exc:
         print(f"  (the shipped grid could not be read: {exc})")
