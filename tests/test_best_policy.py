@@ -56,6 +56,18 @@ def test_best_snapshot_keeps_the_first_maximum_as_a_frozen_copy():
     assert not best.module.training and not any(p.requires_grad for p in best.module.parameters())
 
 
+def test_best_snapshot_is_not_stuck_on_a_first_nan_evaluation():
+    """A diverged first evaluation (NaN) must not stay "best" for ever: NaN > x is False for every x."""
+    net = torch.nn.Linear(2, 1)
+    best = BestSnapshot()
+    assert best.offer(0, float("nan"), net) and best.step == 0       # nothing better was offered yet
+    assert best.offer(1, -500.0, net) and (best.step, best.mean) == (1, -500.0)
+    assert not best.offer(2, float("nan"), net) and best.step == 1   # a NaN never replaces a number
+    assert best.offer(3, -100.0, net) and best.step == 3
+    later = BestSnapshot()
+    assert later.offer(0, np.nan, net) and not later.offer(1, np.nan, net) and later.step == 0
+
+
 # -- DQN ------------------------------------------------------------------------------------------------
 def test_dqn_best_policy_is_the_snapshot_of_its_best_evaluation():
     seed = 3

@@ -92,8 +92,9 @@ class BestSnapshot:
     """A frozen copy of a network, taken at the evaluation with the highest mean return so far.
 
     ``offer(step, mean, module)`` after each evaluation; a tie keeps the earlier copy, as RL Zoo's
-    ``EvalCallback`` does. The copy is in eval mode with ``requires_grad`` off, so training the live
-    network further leaves it untouched.
+    ``EvalCallback`` does. A NaN mean (a diverged evaluation) is kept only while nothing better was offered:
+    the first finite mean replaces it, and a NaN never replaces a number. The copy is in eval mode with
+    ``requires_grad`` off, so training the live network further leaves it untouched.
     """
 
     def __init__(self):
@@ -102,9 +103,10 @@ class BestSnapshot:
         self.module: nn.Module | None = None
 
     def offer(self, step: int, mean: float, module: nn.Module) -> bool:
-        if self.module is not None and not mean > self.mean:
+        mean = float(mean)
+        if self.module is not None and not (mean > self.mean or (np.isnan(self.mean) and not np.isnan(mean))):
             return False
-        self.step, self.mean = int(step), float(mean)
+        self.step, self.mean = int(step), mean
         self.module = copy.deepcopy(module).eval()
         freeze(self.module)
         return True
