@@ -374,3 +374,24 @@ def test_radius_only_is_caught_on_each_gaming_path():
         assert not MeatHookTask().success_along(path).any(), label
         assert good_success(path, GOAL, radius_only=True).any(), label
         assert good_success(path, GOAL, armed_rule=False).any(), label
+
+
+# -- every failure names its exercise (chapter 11 is left out of test_exercise_machinery's sweep) ----------
+CH11_CHECKS = [ch11.running_min_distances, ch11.dtw_distance, ch11.resample_by_progress, ch11.irl_step,
+               ch11.reward_from_logits, ch11.success_along]
+
+
+@pytest.mark.parametrize("check", CH11_CHECKS, ids=lambda c: c.__name__)
+def test_failures_start_with_the_exercise_label(check):
+    number = check.__doc__.split(":")[0].split()[-1]          # "Exercise 11.4: ..." -> "11.4"
+    assert check.exercise.startswith(f"Exercise {number} (")
+
+    class Odd:  # a return value the check's own code trips over
+        def __getattr__(self, attr):
+            raise RuntimeError("odd object")
+
+    for learner in (stub, lambda *args, **kwargs: Odd()):
+        with pytest.raises(ExerciseCheckFailed) as info:
+            check(learner)
+        assert str(info.value).startswith(check.exercise + ": "), str(info.value)
+        assert str(info.value).count("Exercise ") == 1, str(info.value)

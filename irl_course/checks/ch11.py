@@ -65,7 +65,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from irl_course.checks import call, expect_array, expect_scalar, fail, passed
+from irl_course.checks import call, exercise, expect_array, expect_scalar, fail, passed
 from irl_course.robot import trajectory_metrics as tm
 
 
@@ -163,6 +163,7 @@ def _replay_observations(n_viapoints, demo: int):
     return np.array(points), env.task.viapoints.copy(), env.task.goal.copy(), np.array(seen, dtype=float)
 
 
+@exercise("Exercise 11.1 (running-minimum viapoint distances)")
 def running_min_distances(fn) -> None:
     """Exercise 11.1: ``fn(path, viapoints)`` returns the (T, N) running minimum distances of Table 8.2,
     row t = min over s <= t of ||P_s - v_n||, for a path (T, 3) and viapoints (N, 3)."""
@@ -218,6 +219,7 @@ def _number(ex: str, what: str, got) -> float:
     return value
 
 
+@exercise("Exercise 11.2 (DTW distance)")
 def dtw_distance(fn) -> None:
     """Exercise 11.2: ``fn(a, b)`` returns the DTW distance of the point sequences a (T, D) and b (U, D)."""
     ex = "Exercise 11.2 (DTW distance)"
@@ -272,6 +274,7 @@ def _by_time_index(traj: np.ndarray, n_points: int) -> np.ndarray:
     return np.stack([np.interp(k, np.arange(len(traj)), traj[:, d]) for d in range(traj.shape[1])], axis=1)
 
 
+@exercise("Exercise 11.3 (resampling by arc length)")
 def resample_by_progress(fn) -> None:
     """Exercise 11.3: ``fn(traj, n_points)`` returns n_points points evenly spaced along the path of traj (T, D)."""
     ex = "Exercise 11.3 (resampling by arc length)"
@@ -393,6 +396,7 @@ def _vector(ex: str, label: str, what: str, got, k: int) -> np.ndarray:
     return got.astype(float)
 
 
+@exercise("Exercise 11.4 (one step of the IRL loop)")
 def irl_step(fn) -> None:
     """Exercise 11.4: ``fn(mu_E, mus)`` returns ``(mu_bar, w)``: mu_bar after the projection steps of
     apprenticeship learning over the policies' feature expectations ``mus`` (n, k) (mu_bar = mus[0], then
@@ -487,6 +491,7 @@ def _softplus(x: np.ndarray) -> np.ndarray:
     return np.logaddexp(0.0, np.asarray(x, dtype=float))
 
 
+@exercise("Exercise 11.5 (GAIL reward from logits)")
 def reward_from_logits(fn) -> None:
     """Exercise 11.5: ``fn(logits)`` = -log(1 - D) with D = sigmoid(logits), elementwise, an array of the
     logits' shape, finite for every finite logit. D is the probability that the pair is the expert's (label 1
@@ -651,6 +656,7 @@ def _success_reasons(path: np.ndarray, goal: np.ndarray, k: int) -> tuple[list[s
     return held, failed
 
 
+@exercise("Exercise 11.6 (the from-above success test)")
 def success_along(fn) -> None:
     """Exercise 11.6: ``fn(path, goal)`` returns the from-above success test (module docstring of
     ``irl_course.robot.envs.meat_hook``) at every step of a path P_0 .. P_T (T + 1, 3) to the hook tip
