@@ -464,13 +464,24 @@ def plot_sensitivity(case: UseCase, ax=None):
 
     if ax is None:
         _, ax = plt.subplots()
-    for var in VARIABLES:
+    styles = ("-", "--", "-.", ":")
+    markers = ("o", "s", "^", "D")
+    drawn = {}                                   # variable -> its curve, to name curves that coincide
+    for k, var in enumerate(VARIABLES):
         values, s = weight_sweep(case, var)
-        line, = ax.plot(values, s, label=f"{var} (x = {case.scores[var]})")
-        ax.plot([case.weights[var]], [case.score], "o", color=line.get_color())
+        same = [v for v, (vv, ss) in drawn.items() if np.array_equal(vv, values) and np.allclose(ss, s, equal_nan=True)]
+        label = f"{var} (x = {case.scores[var]}, w = {case.weights[var]:g})"
+        if same:
+            label += f": same curve as {same[0]}"
+        # distinct dash, marker and marker offset: curves that coincide still show every marker
+        line, = ax.plot(values, s, ls=styles[k % 4], marker=markers[k % 4], markevery=(k % 4, 4), ms=5,
+                        mfc="none", lw=1.6, label=label)
+        ax.plot([case.weights[var]], [case.score], markers[k % 4], color=line.get_color(), ms=8, mec="k", zorder=3)
+        drawn[var] = (values, s)
     ax.set_xlabel("weight of one variable (-), the others kept")
     ax.set_ylabel("RLC score S (-)")
     ax.set_ylim(1, 5)
-    ax.set_title(f"{case.name}: how S moves with one weight")
+    ax.set_title(f"{case.name}: how S = {case.score:.2f} moves with one weight\n(filled marker: the panel's weight)",
+                 fontsize=10)
     ax.legend(fontsize=8)
     return ax.figure
