@@ -1,6 +1,6 @@
 """Seed x setting sweeps: run a grid of trials, one JSON-lines record each, resumable, serial or in parallel.
 
-A *spec* (a dict, or a JSON / TOML file) names a target function and the grid it runs on::
+A spec (a dict, or a JSON / TOML file) names a target function and the grid it runs on::
 
     {"target": "irl_course.some_module:train_and_evaluate",   # "module:function", importable
      "settings": {"method": ["dqn", "ppo"], "lr": [1e-3, 3e-4]},  # cartesian product; a scalar is one value

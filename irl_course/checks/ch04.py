@@ -5,8 +5,8 @@ Hand-worked cases (gamma = 0.5 unless stated):
 * reward-to-go of rewards [1, 2, 4] (one complete episode): R_2 = 4, R_1 = 2 + 0.5 * 4 = 4,
   R_0 = 1 + 0.5 * 4 = 3, so [3, 4, 4];
 * GAE with lambda = 1, gamma = 1 over two episodes. Rows 0-1: rewards [1, 1], V = [0, 0], the second
-  step is *truncated* with V(s_T) = 10, so A = [12, 11]. Rows 2-3: rewards [1, 1], V = [0, 0], the
-  second step *terminates*, so A = [2, 1] (nothing is bootstrapped after a terminal state);
+  step is truncated with V(s_T) = 10, so A = [12, 11]. Rows 2-3: rewards [1, 1], V = [0, 0], the
+  second step terminates, so A = [2, 1] (nothing is bootstrapped after a terminal state);
 * PPO clip, eps = 0.2, one sample per case: ratio 1.5 and A = +1 gives min(1.5, 1.2) = 1.2; ratio 0.5
   and A = -1 gives min(-0.5, -0.8) = -0.8; ratio 1.1 and A = +1 gives 1.1 (inside the clip range);
 * conjugate gradient on A = [[4, 1], [1, 3]], b = [1, 2]: x = [1/11, 7/11].

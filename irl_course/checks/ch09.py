@@ -12,7 +12,7 @@ origin (0.1, 0, 0) to Rz90 (0.1, 0, 0) + (0, 1, 0) = (0, 1.1, 0), and X^-1 subtr
 B_ij = [Rz90, (-0.1, 1.1, 0)]. (The VIVE world frame drops out of B: any T_world_base gives the same B.)
 
 Hand-solved case for the projection (9.2): diag(3, 2, -1) has singular values 3, 2, 1; U V^T is the
-reflection diag(1, 1, -1), and flipping the smallest singular direction gives the nearest *rotation*, I.
+reflection diag(1, 1, -1), and flipping the smallest singular direction gives the nearest rotation, I.
 
 Hand-solved case for the mapping (9.3): T_world_base = [Rz(90 deg), (1, 2, 0)]. The world point (1, 2, 0)
 is the base origin; (1, 3, 0) is one unit along world y from it, which is the base's +x axis: (1, 0, 0).

@@ -83,7 +83,7 @@ def reach_reward(fn) -> None:
 def tcp_step(fn) -> None:
     """Exercise 10.4: ``fn(tcp, goal, action, step_size=0.02, tolerance=0.02)`` returns
     ``(new_tcp, reward, terminated)`` for one TCP-simulation step with a discrete action (0..5 = +x, -x, +y,
-    -y, +z, -z); the reward and the success test use the TCP *after* the move."""
+    -y, +z, -z); the reward and the success test use the TCP after the move."""
     ex = "Exercise 10.4 (TCP simulation step)"
     goal = np.array([-0.6829526, 0.01094951, 0.33524344])
     rng = np.random.default_rng(13)

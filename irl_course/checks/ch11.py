@@ -11,7 +11,7 @@ P = (0,0,0), (3,0,0), (3,4,0), (0,4,0) and the viapoints v_1 = (3,4,0), v_2 = (0
   Squared distances give [[25, 25], [16, 25], [0, 18], [0, 9]].
 
 Hand-solved cases for DTW (exercise 11.2). Trajectories are (T, D) arrays; the DTW distance is the smallest
-*sum* of Euclidean distances |a_i - b_j| over a monotone matching with steps (1, 0), (0, 1), (1, 1) that pairs
+sum of Euclidean distances |a_i - b_j| over a monotone matching with steps (1, 0), (0, 1), (1, 1) that pairs
 the first points with each other and the last points with each other.
 
 * a = (0, 0), (3, 4), (6, 8) and b = (0, 0), (6, 8): the ends match at 0 and the middle point is 5 from either
@@ -269,7 +269,7 @@ def dtw_distance(fn) -> None:
 
 
 def _by_time_index(traj: np.ndarray, n_points: int) -> np.ndarray:
-    """The classic slip: evenly spaced *sample numbers*, not evenly spaced distances."""
+    """The classic slip: evenly spaced sample numbers, not evenly spaced distances."""
     k = np.linspace(0, len(traj) - 1, n_points)
     return np.stack([np.interp(k, np.arange(len(traj)), traj[:, d]) for d in range(traj.shape[1])], axis=1)
 

@@ -1,10 +1,10 @@
 """Networks for the actor-critic methods of chapter 05 (DDPG, TD3, SAC), after Spinning Up's ``core.py``.
 
-* :class:`DeterministicActor` ``mu(s)``: an MLP ending in ``tanh``, rescaled *exactly* onto the
+* :class:`DeterministicActor` ``mu(s)``: an MLP ending in ``tanh``, rescaled exactly onto the
   environment's Box ``[low, high]`` (asymmetric bounds allowed): ``a = c + h * tanh(.)`` with centre
   ``c = (high + low) / 2`` and half-width ``h = (high - low) / 2``.
 * :class:`QCritic` ``Q(s, a)``: one MLP on the concatenation ``[s, a]``.
-* :class:`EnsembleQ`: ``n`` Q-networks (SAC's and TD3's twin critics) evaluated as *one* module: the
+* :class:`EnsembleQ`: ``n`` Q-networks (SAC's and TD3's twin critics) evaluated as one module: the
   weights of all ``n`` networks are stacked into ``(n, in, out)`` tensors and each layer is a single
   batched matrix product (``torch.baddbmm``). At 256x256, batch 256, on one shared CPU thread, a
   forward and backward pass measured between 0.9x and 1.07x the time of two separate networks

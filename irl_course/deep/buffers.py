@@ -8,7 +8,7 @@ transition once the buffer is full::
     obs[i], action[i], reward[i], next_obs[i], terminated[i], n_steps[i]
 
 ``terminated`` is True only when ``next_obs`` is a terminal state (no future reward). A time limit
-(``truncated``) is *not* stored as terminal: the state after it still has a value, so the TD target
+(``truncated``) is not stored as terminal: the state after it still has a value, so the TD target
 bootstraps through it. ``n_steps`` is how many rewards ``reward`` sums (1 for ordinary transitions,
 up to n for the n-step returns of :mod:`irl_course.deep.n_step`): the target discounts the bootstrap
 by ``gamma ** n_steps``.

@@ -1,7 +1,7 @@
 """Deep Deterministic Policy Gradient (thesis §3.3.1, Algorithm 3; Lillicrap et al. 2015).
 
 DDPG is DQN for continuous actions. The critic ``Q(s, a)`` takes the action as an input and is
-trained by TD learning from a replay buffer against slowly moving *target* networks; the actor
+trained by TD learning from a replay buffer against slowly moving target networks; the actor
 ``mu(s)`` is trained to output the action the critic likes best, by following
 ``grad_a Q(s, a) * grad_theta mu(s)`` (thesis Eq. 3.20, the deterministic policy gradient).
 
@@ -11,7 +11,7 @@ it 1-2 initialise, 3-4 loops, 5 act with noise, 6 step, 7 store, 8 sample, 9 tar
 working implementation needs:
 
 * ``y_i = r_i + gamma (1 - terminated_i) Q'(s_{i+1}, mu'(s_{i+1}))``: no bootstrap from a terminal
-  state. A time limit (``truncated``) is not terminal, so we *do* bootstrap through it.
+  state. A time limit (``truncated``) is not terminal, so we do bootstrap through it.
 * Line 5 reads ``mu(s | theta^Q)``; it is the actor's weights ``theta^mu``.
 * The first ``learning_starts`` steps use uniform random actions to fill the buffer.
 

@@ -7,7 +7,7 @@ object with the four operations the algorithms need: ``sample``, ``log_prob``, `
 
 * :class:`CategoricalPolicy`: the network outputs logits; pi(a|s) = softmax(logits)_a.
 * :class:`GaussianPolicy`: the network outputs the mean; the log standard deviation is a separate
-  parameter vector that does *not* depend on the state (as in Schulman et al.'s TRPO/PPO experiments and
+  parameter vector that does not depend on the state (as in Schulman et al.'s TRPO/PPO experiments and
   Spinning Up). It starts at ``log_std_init``.
 
 **Bounded actions.** A Gaussian has unbounded support, a Box action space does not. We keep the

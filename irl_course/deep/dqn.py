@@ -6,7 +6,7 @@ into a regression on minibatches from a replay buffer. One gradient step minimis
     y     = R + gamma * max_a' Q(s', a' | theta')     (Eq. 3.2: a target network theta' computes it)
     loss  = Huber(y - Q(s, a | theta))                (Eq. 3.1 as a least-squares-like problem)
 
-where y is *not* differentiated (it is a label) and has no bootstrap term after a terminal state.
+where y is not differentiated (it is a label) and has no bootstrap term after a terminal state.
 A time limit (``truncated``) is not a terminal state: there the target still bootstraps.
 
 Five improvements, each switched on independently (Rainbow without the distributional head):

@@ -12,7 +12,7 @@ executes (thesis Algorithm 3, line 5: ``a_t = mu(s_t) + N``). Two kinds are comm
   whose consecutive values are correlated, so the pushes last several steps (useful for momentum-
   driven tasks). Its stationary standard deviation is ``sigma / sqrt(2 theta)`` (for small dt).
 
-Both are in the actor's *normalised* units ([-1, 1] per action dimension); the algorithms scale them
+Both are in the actor's normalised units ([-1, 1] per action dimension); the algorithms scale them
 by the half-width of the action box. Each owns a seeded ``numpy.random.Generator``; call ``reset()``
 at the start of every episode (it matters only for OU, whose state carries over).
 """

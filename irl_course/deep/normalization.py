@@ -6,7 +6,7 @@ the scales without knowing them in advance:
 
 * :class:`ObsNormalizer` keeps a running mean and variance of every observation it has seen and maps
   ``obs -> clip((obs - mean) / sqrt(var + eps), -clip, clip)``;
-* :class:`RewardScaler` divides rewards by a running standard deviation of the *discounted return*
+* :class:`RewardScaler` divides rewards by a running standard deviation of the discounted return
   (not of the reward itself; this is what SB3's ``VecNormalize`` and CleanRL's ``NormalizeReward`` do),
   so that value targets stay of order one whatever gamma is.
 

@@ -9,7 +9,7 @@ Evaluation seeds, one rule for DQN, DDPG, TD3 and SAC:
 
 * **training evaluations** (which choose the best policy) reset evaluation episode ``i`` with
   ``EVAL_SEED + i`` (DDPG/TD3/SAC) or ``seed + EVAL_SEED + i`` (DQN, a set per training seed);
-* **held-out evaluations** (:func:`evaluate_heldout`, which *judge* a policy) use ``HELDOUT_SEED + i``,
+* **held-out evaluations** (:func:`evaluate_heldout`, which judge a policy) use ``HELDOUT_SEED + i``,
   a range no training evaluation reaches as long as ``seed + EVAL_SEED + eval_episodes <= HELDOUT_SEED``,
   so a policy picked as best is never scored on the episodes that picked it.
 

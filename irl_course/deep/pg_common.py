@@ -10,7 +10,7 @@ Evaluation seeds (the rule chapter 05's off-policy trainers follow too):
   ``seed + 10_000 + i`` (GAIL: ``seed + 50_000 + i``, away from the expert demonstrations' 10_000 ..
   10_024). They draw the learning curve and choose ``result.best_policy``, the policy of the first
   evaluation with the highest mean return.
-* **held-out evaluations** (:func:`evaluate_heldout`), which *judge* a trained policy, reset episode ``i``
+* **held-out evaluations** (:func:`evaluate_heldout`), which judge a trained policy, reset episode ``i``
   with ``HELDOUT_SEED + i`` = 1_000_000 + i, which no training evaluation reaches while
   ``seed + 50_000 + eval_episodes <= 1_000_000``: a best policy is never scored on the episodes that chose it.
 """

@@ -190,7 +190,7 @@ def ppo_settings(**overrides) -> dict:
 def demo_step(seed: int) -> None:
     """Chapter 04 in the tour: PPO learns CartPole-v1 in 25k env steps (a few seconds on a CPU).
 
-    The learning rate and clip range anneal to 0 over ``total_steps``, so the *final* evaluation is the
+    The learning rate and clip range anneal to 0 over ``total_steps``, so the final evaluation is the
     one to judge; single evaluations along the way can peak and collapse again.
     """
     import matplotlib.pyplot as plt

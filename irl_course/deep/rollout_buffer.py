@@ -7,10 +7,10 @@ reward / terminated / truncated flags that step returned.
 **Gymnasium 1.x autoreset (NEXT_STEP mode, the default of SyncVectorEnv and make_vec).** When the
 step at row ``t`` ends an episode of env ``i`` (``terminated or truncated``):
 
-* the observation returned *by that step* is the real last observation s_T of the episode, so it is
+* the observation returned by that step is the real last observation s_T of the episode, so it is
   what the buffer's next row stores as ``obs[t + 1, i]``, and ``values[t + 1, i] = V(s_T)`` is exactly
   the value needed to bootstrap a truncated episode;
-* the *next* step (row ``t + 1``) ignores the action, resets env ``i`` and returns the first observation
+* the next step (row ``t + 1``) ignores the action, resets env ``i`` and returns the first observation
   of the new episode with reward 0 and both flags False. That row is not a transition of the MDP:
   ``valid[t + 1, i]`` is False and the learner must not learn from it (its advantage is never read by
   row ``t``, because GAE stops at ``done[t]``).

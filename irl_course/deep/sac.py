@@ -1,6 +1,6 @@
 """Soft Actor-Critic (thesis §3.3.2, Eq. 3.21-3.24; Haarnoja et al. 2018a, 2018b).
 
-SAC maximises reward *plus* the policy's entropy (thesis Eq. 3.21),
+SAC maximises reward plus the policy's entropy (thesis Eq. 3.21),
 ``J(pi) = sum_t E[R_t + alpha H(pi(.|s_t))]``, so the policy stays as random as the rewards allow.
 Its actor is a tanh-squashed Gaussian (:class:`~irl_course.deep.actor_critic_nets.SquashedGaussianActor`).
 
@@ -47,7 +47,7 @@ from irl_course.utils.validation import check_gamma, check_nonneg_int, check_pos
 def default_target_entropy(low: np.ndarray, high: np.ndarray) -> float:
     """``-dim(A)`` in the normalised [-1, 1] action box (Haarnoja et al. 2018b), in env units.
 
-    Our log-probabilities are densities of the *env-scale* action, which adds ``-sum log h`` to
+    Our log-probabilities are densities of the env-scale action, which adds ``-sum log h`` to
     them (``h`` the half-widths); the heuristic target is shifted by the same amount.
     """
     half = (np.asarray(high) - np.asarray(low)) / 2
@@ -172,7 +172,7 @@ def sac_critic_loss(critic: EnsembleQ, critic_targ: EnsembleQ, actor: SquashedGa
                     alpha: torch.Tensor | float, gamma: float) -> torch.Tensor:
     """SAC v2's critic loss: each critic's mean squared error against the soft TD target, summed over critics.
 
-    The target is computed without gradients from the twin *target* critics and a fresh next action
+    The target is computed without gradients from the twin target critics and a fresh next action
     ``a' ~ pi(.|s')``; ``alpha`` is the current temperature (a number or a detached tensor).
     """
     o, a, r, o2, not_done = batch

@@ -9,8 +9,8 @@ matrix (the Hessian of the KL). The step that maximises g^T d subject to 1/2 d^T
 
 F is never formed: :func:`fisher_vector_product` computes F v by differentiating (grad KL) . v, and
 :func:`conjugate_gradient` solves F x = g with a handful of such products. Because the quadratic model
-is only a model, :func:`trpo_step` then backtracks (d, d/2, d/4, ...) until the *measured* KL is within
-delta and the *measured* surrogate has improved; if no fraction works, the policy is left unchanged.
+is only a model, :func:`trpo_step` then backtracks (d, d/2, d/4, ...) until the measured KL is within
+delta and the measured surrogate has improved; if no fraction works, the policy is left unchanged.
 The value function is fitted separately by Adam on squared error (as in VPG).
 """
 

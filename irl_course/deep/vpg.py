@@ -7,7 +7,7 @@ One iteration of Algorithm 2 on a batch of ``n_envs * n_steps`` env steps:
   GAE(lambda) refinement (``advantage="gae"``, the default; lambda = 1 is exactly R_t - b(s_t));
 * line 4: advantages A_t = R_t - b_phi(s_t), with the value network as the state-dependent baseline
   (``baseline=False`` drops it: A_t = R_t, the plain likelihood-ratio estimator of Eq. 3.14 with b = 0);
-* line 5-6: one gradient *ascent* step on E[log pi_theta(a_t|s_t) A_t] (we descend on its negative,
+* line 5-6: one gradient ascent step on E[log pi_theta(a_t|s_t) A_t] (we descend on its negative,
   with Adam instead of the fixed step alpha);
 * line 7: fit b_phi to R_t by a few epochs of squared-error regression.
 

@@ -1,7 +1,7 @@
 """Apprenticeship learning via IRL (Abbeel and Ng 2004; thesis section 3.4.2, Eq. 3.29-3.30, Algorithm 5).
 
 The reward is R(s) = w . phi(s), so the value of any policy is V^pi = w . mu^pi: a policy that matches
-the expert's feature expectations mu_E matches the expert's value for *every* w with |w|_2 <= 1 up to
+the expert's feature expectations mu_E matches the expert's value for every w with |w|_2 <= 1 up to
 |mu_E - mu^pi|_2. The algorithm builds policies pi_0, pi_1, ... until some mixture of them is that close:
 
 * ``method="max_margin"`` (Eq. 3.30): w_i, t_i = argmax_{|w|_2 <= 1} min_{j < i} w . (mu_E - mu_j). By

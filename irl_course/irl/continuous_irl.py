@@ -11,12 +11,12 @@ the new policy out (Eq. 3.29). The pieces, top to bottom:
 * the MountainCar expert: an energy-pumping heuristic (push in the direction the car moves);
 * solvers ``solver(w) -> policy``: SAC (:func:`irl_course.deep.sac.sac`) and DQN (:func:`irl_course.deep.dqn.dqn`)
   trained on the wrapped env;
-* :func:`rollout_evaluator`: ``evaluate(policy) -> mu`` that also records the policy's *true* return;
+* :func:`rollout_evaluator`: ``evaluate(policy) -> mu`` that also records the policy's true return;
 * :func:`continuous_irl`: run Algorithm 4 (``method="lp"``) or 5 (``"projection"``, ``"max_margin"``) with them,
   then measure the policy trained on the recovered reward on the true reward; :func:`pendulum_irl` and
   :func:`mountaincar_irl` are the two experiments with their defaults.
 
-The reward of one transition is computed from the state the agent *leaves* (and the action), as Gymnasium's
+The reward of one transition is computed from the state the agent leaves (and the action), as Gymnasium's
 Pendulum does for its own reward; so the feature expectations here sum over s_0 .. s_{T-1}, and w . mu is the
 wrapped env's discounted return (:func:`expert_feature_expectations`).
 """
@@ -153,7 +153,7 @@ def dqn_solver(env_id: str, features: Callable, *, total_steps: int = 40_000, se
 
 def rollout_evaluator(env_id: str, features: Callable, gamma: float, *, episodes: int = 10, seed: int = 0,
                       uses_actions: bool = False) -> Callable:
-    """``evaluate(policy) -> mu``: ``episodes`` rollouts on the *true* env, Eq. 3.29 (state or state-action
+    """``evaluate(policy) -> mu``: ``episodes`` rollouts on the true env, Eq. 3.29 (state or state-action
     features). ``evaluate.true_returns`` collects the mean true return of every policy measured."""
     def evaluate(policy):
         runs = collect(env_id, policy, episodes=episodes, seed=seed + 1_000 * (len(evaluate.true_returns) + 1))

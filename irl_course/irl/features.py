@@ -1,6 +1,6 @@
 """Features for linear rewards R(s) = w . phi(s), and discounted feature expectations (thesis Eq. 3.29).
 
-A *feature map* here is a plain callable that takes a batch of observations (first axis = batch) and
+A feature map here is a plain callable that takes a batch of observations (first axis = batch) and
 returns an array (batch, k). Two are built in: :func:`one_hot` for discrete states (the CliffWalking
 features of thesis section 8.1.1) and :func:`gaussian_rbf`, Gaussian bumps on a grid over a box
 (thesis Eq. 8.1).
@@ -115,7 +115,7 @@ def feature_expectations(trajectories: Trajectories, features, gamma: float) -> 
 
 def state_action_feature_expectations(trajectories: Trajectories, features, gamma: float) -> np.ndarray:
     """mu = 1/m sum_i sum_{t=0}^{T_i - 1} gamma^t phi(s_t^(i), a_t^(i)), shape (k,): Eq. 3.29 for features of a
-    state *and* the action taken in it (the Pendulum's torque u^2, thesis section 8.1.3). ``features`` maps a
+    state and the action taken in it (the Pendulum's torque u^2, thesis section 8.1.3). ``features`` maps a
     batch (observations (n, ...), actions (n, ...)) to (n, k). The last state of each episode, where no action
     is taken, does not count."""
     if not isinstance(trajectories, Trajectories):

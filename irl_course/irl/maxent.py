@@ -2,7 +2,7 @@
 
 Linear IRL leaves the reward ambiguous (R = 0 explains everything). MaxEnt IRL removes the ambiguity
 with a probabilistic model of the demonstrator: among all behaviours that match the expert's feature
-counts, take the one of maximum (causal) entropy. That behaviour is the *soft-optimal* policy of the
+counts, take the one of maximum (causal) entropy. That behaviour is the soft-optimal policy of the
 reward r(s) = theta . phi(s) over a finite horizon T:
 
     Q_t(s, a) = r(s) + sum_s' P(s'|s, a) V_{t+1}(s'),    V_T = 0                 (soft Bellman backup)

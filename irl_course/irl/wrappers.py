@@ -2,11 +2,11 @@
 
 :class:`FixedHorizon` makes every episode exactly ``horizon`` steps long. Why: GAIL's usual reward
 -log(1 - D) is positive at every step, so in an env whose episodes end early on failure (CartPole),
-*any* positive reward teaches "stay alive" (the survival bonus; Kostrikov et al. 2019, "Discriminator-
+any positive reward teaches "stay alive" (the survival bonus; Kostrikov et al. 2019, "Discriminator-
 Actor-Critic"), and GAIL looks like it imitates even with a discriminator that learned nothing. With a
 fixed horizon, episode length carries no information, and only the learned reward can make a difference.
 
-When the wrapped env reports ``terminated``, the wrapper does **not** reset it: it *freezes* it in an
+When the wrapped env reports ``terminated``, the wrapper does **not** reset it: it freezes it in an
 absorbing state. Every later step returns the terminal observation again, reward 0 (the true reward:
 nothing more is earned) and ``terminated=False``, until ``horizon`` steps have passed, when the episode is
 truncated. The discriminator sees the frozen terminal states, which no expert visits, and learns to
@@ -61,7 +61,7 @@ def fixed_horizon(env_id: str, horizon: int):
 class DiscreteActions(gym.ActionWrapper, gym.utils.RecordConstructorArgs):
     """A 1-D Box action space cut into ``bins`` evenly spaced levels: action ``i`` plays ``levels[i]``.
 
-    The discretised GAIL of thesis §8.3 in miniature: a *discrete* PPO imitates an expert whose continuous
+    The discretised GAIL of thesis §8.3 in miniature: a discrete PPO imitates an expert whose continuous
     actions were rounded to the nearest level by :func:`discretize_actions` (rounding error included).
     """
 

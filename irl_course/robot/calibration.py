@@ -19,7 +19,7 @@ Two unknowns. Take two poses i, j and eliminate T_world_base: from (*),
     =>  A_ij X = X B_ij,   A_ij = T_tooli_toolj (Eq. 6.2),   B_ij = T_trackeri_trackerj (Eq. 6.3).
 
 A_ij is the pose of tool j seen from tool i (the tool's motion from pose i to pose j), B_ij the same
-for the tracker. Both inverses sit on the *left* factor, on pose i. The thesis' Eq. 6.3
+for the tracker. Both inverses sit on the left factor, on pose i. The thesis' Eq. 6.3
 prints the left factor of B as "tracker_i <- base"; it is tracker_i <- world, the VIVE measurement
 inverted (the robot base never enters B). Forgetting the inverse (``A = T_i @ T_j``) or inverting the
 wrong factor (``T_i @ inv(T_j)``) still gives matrices, but AX = XB no longer holds for the true X, and a solver
@@ -395,7 +395,7 @@ def calibrate(T_base_tool, T_world_tracker, *, method: str = "tsai_lenz", pairs:
     """Hand-eye calibration from n >= 3 simultaneous robot and tracker poses (thesis §6.2).
 
     ``T_base_tool``  (n, 4, 4): the tool poses the robot reports;
-    ``T_world_tracker`` (n, 4, 4): the tracker poses the VIVE system reports, *as reported* (world <- tracker;
+    ``T_world_tracker`` (n, 4, 4): the tracker poses the VIVE system reports, as reported (world <- tracker;
     do not invert them). ``method``: ``"tsai_lenz"`` (Eq. 6.6-6.8) or ``"park_martin"``.
     ``rotation_noise_deg``: the tracker's per-axis orientation jitter, which sets how far the robot's and
     the tracker's rotation angles may differ (:func:`check_motions`).

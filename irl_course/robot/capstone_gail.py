@@ -7,8 +7,8 @@ distance, path length, jerk, on the 20 unseen :func:`~irl_course.robot.capstone.
 
 What the policy plays in, and why:
 
-* **Fixed horizon, absorbing state.** The env *terminates on success*, so GAIL's default reward
-  -log(1 - D) > 0 would be a survival bonus that pays for *not* reaching the hook, and log D < 0 a bonus for
+* **Fixed horizon, absorbing state.** The env terminates on success, so GAIL's default reward
+  -log(1 - D) > 0 would be a survival bonus that pays for not reaching the hook, and log D < 0 a bonus for
   ending early that pays for reaching it whatever D learned. Training therefore runs under
   :class:`~irl_course.irl.wrappers.FixedHorizon` (T = 75, the thesis's clip): a successful episode is frozen
   at its terminal observation until step 75. The expert episodes (58-64 steps, all ending in success) are
@@ -19,13 +19,13 @@ What the policy plays in, and why:
   0.02. The evaluation runs the unwrapped env with actions scaled back to metres.
 * **Discrete** (``variant="discrete"``, thesis §8.3): :class:`DiscreteTCPActions` maps ``Discrete(7)``
   (+-x, +-y, +-z by 0.02 m, stay) or ``Discrete(27)`` (each axis in {-0.02, 0, +0.02} m) to the Box action.
-  The expert is discretised by *tracked replay* (:func:`discretize_demonstrations`): each demonstration is
+  The expert is discretised by tracked replay (:func:`discretize_demonstrations`): each demonstration is
   replayed in the discrete env from its own start, at step t taking the discrete action nearest (Euclidean)
   to the step the demonstration asks from where the replay is, ``clip(path[t + 1] - P_t, -0.02, 0.02)``.
   Observations then belong to the discrete dynamics, and the rounding error does not accumulate; what is
   lost is what 7 or 27 directions cannot do (the thesis's "downsampling and rounding errors").
 
-The reported policy is the *last* one (no selection on evaluation starts).
+The reported policy is the last one (no selection on evaluation starts).
 
 Measured (``python -m benchmarks.bench_capstone_gail``, N = 2, 300k env steps, :data:`GAIL_DEFAULTS`, one torch
 thread, 2 shared cores under load 3-9; human spread: median pairwise Fréchet 8.7 cm, 20 unseen starts):

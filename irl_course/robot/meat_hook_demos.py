@@ -8,7 +8,7 @@ with Tsai-Lenz (§6.2, Eq. 6.2-6.8), and mapped every recorded point into the ro
 
 Its learning experiments (§8.2) then used those points as the expert's TCP path. This module repeats that
 pipeline with a simulated human and a simulated VIVE, so every stage can be rerun from a seed and the error
-the calibration leaves in the demonstrations is a *true* error, measured against the path the simulated
+the calibration leaves in the demonstrations is a true error, measured against the path the simulated
 human really took. Each stage is one small function:
 
 1. :func:`ground_truth_demonstrations` - 10 table-edge-to-hook motions in the robot base frame, the hook
@@ -18,7 +18,7 @@ human really took. Each stage is one small function:
    them in its own world frame (jitter, and dropouts where the tracker faces away from the lighthouses), and
    a calibration session of robot and tracker poses, written as chapter 09's CSV logs;
 3. :func:`calibrate_from_logs` - the calibration read back from its logs and solved with Tsai-Lenz, giving
-   the *estimated* T_world_base (Eq. 6.5);
+   the estimated T_world_base (Eq. 6.5);
 4. :func:`map_to_base` - the demonstration logs read back and mapped into the base frame by Eq. 6.1 with
    that estimate;
 5. :func:`trim_dwells` and :func:`resample` - the moments the hand holds still at either end (where the
@@ -52,7 +52,7 @@ poses  mean (mm)        worst seed  seeds over 3 mm        largest point error (
 =====  ===============  ==========  =====================  ============================
 
 so the pipeline uses 16 poses (``PipelineSettings.n_poses``), the smallest session that met the target on
-every seed. The floor is the tracker's own jitter: mapped with the *true* T_world_base the same logs are
+every seed. The floor is the tracker's own jitter: mapped with the true T_world_base the same logs are
 1.51 +- 0.05 mm from the true paths (20 seeds). At 16 poses the calibration alone (estimated against true
 T_world_base, on the same points) moves the points by 1.6 mm on average, partly along the path, where the
 point-to-path distance does not count it. Without stage 5a the last two steps went down in 199 of 200
@@ -278,7 +278,7 @@ def point_to_path_distance(points, path) -> np.ndarray:
 
 def demonstration_error(paths, ground_truth) -> dict:
     """The true error in the demonstrations: for every point of every path, its distance to the true path
-    of the same demonstration (point-to-path, so a point moved *along* the path costs nothing, as it
+    of the same demonstration (point-to-path, so a point moved along the path costs nothing, as it
     should for a path that the env replays step by step). Returns mean, max and 95th percentile in mm."""
     if len(paths) != len(ground_truth):
         raise ValueError(f"{len(paths)} demonstrations but {len(ground_truth)} ground-truth paths")
@@ -367,7 +367,7 @@ def _install_logs(files: list[Path], log_dir: Path) -> None:
 def check_steps(path, i: int = 0, step_m: float = STEP_M) -> np.ndarray:
     """The one step rule of both demonstration validators (this module's :func:`validate_demonstrations`
     and the env's ``meat_hook.check_paths``): every step of ``path`` (T, 3) is at most ``step_m`` long,
-    *Euclidean* (1e-6 relative slack), and the median step is not far longer (wrong units). Returns the
+    Euclidean (1e-6 relative slack), and the median step is not far longer (wrong units). Returns the
     step lengths; raises ``ValueError`` naming the step.
 
     Why Euclidean, for both consumers: the demonstrations are resampled by arc length to ``step_m``

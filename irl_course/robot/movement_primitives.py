@@ -6,7 +6,7 @@ replay a generalised copy? A ProMP (Paraschos, Daniel, Peters & Neumann 2013, "P
 primitives", NIPS) does that. Each demonstration is a curve y(z) over a phase z in [0, 1] (0 at the table,
 1 at the hook); every curve is written as a weighted sum of K fixed bump functions of the phase, so a
 demonstration becomes a weight vector, and the set of demonstrations becomes a Gaussian over weight vectors.
-A new movement is that Gaussian *conditioned* on what the new situation demands - here, the robot's own
+A new movement is that Gaussian conditioned on what the new situation demands - here, the robot's own
 start at z = 0 and the hook tip at z = 1 - and its mean is the path to execute. The dynamic movement
 primitive (Ijspeert, Nakanishi, Hoffmann, Pastor & Schaal 2013, "Dynamical movement primitives", Neural
 Computation) is the other classical answer: a stable second-order attractor towards the goal with a learned
@@ -16,7 +16,7 @@ time, and carries no notion of the spread between demonstrations that a ProMP ke
 The model, top to bottom (D = 3 coordinates of the hanging point, K basis functions, shapes in brackets):
 
 * basis: Gaussian bumps b_k(z) = exp(-(z - c_k)^2 / (2 h^2)), centres c_k evenly spaced on [-0.1, 1.1],
-  width h the spacing; *normalised*, phi_k(z) = b_k(z) / sum_j b_j(z), so they sum to 1 at every phase (a
+  width h the spacing; normalised, phi_k(z) = b_k(z) / sum_j b_j(z), so they sum to 1 at every phase (a
   constant path is exactly representable) - :func:`basis` gives Phi (T, K) for T phases. The centres run
   past both ends because a normalised basis flattens out beyond its outermost centre: with centres on
   [0, 1] a smooth test curve was off by 2.0 mm at its ends (K = 15), with the 0.1 margin by 0.15 mm;

@@ -1,8 +1,8 @@
 """What an optimal agent does under a meat-hook reward: a cross-entropy trajectory optimiser on the TCP model.
 
 Chapter 11 asks two different questions of every reward ``w . phi`` (thesis Eq. 8.3) that an IRL method
-proposes: *is the reward right* (does behaving optimally under it hang the meat the way the expert did?) and
-*can a deep RL solver find that behaviour* (DDPG, as in the thesis's Algorithm 7). The thesis only ever asked
+proposes: is the reward right (does behaving optimally under it hang the meat the way the expert did?) and
+can a deep RL solver find that behaviour (DDPG, as in the thesis's Algorithm 7). The thesis only ever asked
 them together, through DDPG, so a failure could be the reward's or the solver's. The TCP simulation of the
 meat-hook task is deterministic and known (the hanging point moves by the clipped action, kept inside the
 workspace: :class:`~irl_course.robot.envs.meat_hook.BatchedTCPMeatHook`), so the first question can be

@@ -1,7 +1,7 @@
 """Reinforcement Learning Complexity (RLC): score how hard an RL project will be (thesis chapter 4).
 
 RLC borrows the weighted-average form of the TPMT suitability score (Eq. 4.1) and applies it to the
-parts of an RL project (§4.2, Table 4.2). Four *general variables* are each scored by a panel from
+parts of an RL project (§4.2, Table 4.2). Four general variables are each scored by a panel from
 1 to 5 and given a weight that says how much that variable matters for the use case:
 
 ==============  ====================================================================
@@ -20,7 +20,7 @@ with x the four scores and w the four weights. Both the scores and S read on the
 achievable, drawn green, yellow, orange, red, blue. S's colour is S rounded to the nearest integer
 (halves round up here, so S = 2.5 is orange; the thesis does not say how it breaks ties).
 
-A 5 on *any* variable means the panel thinks that part cannot be done, so the use case is not
+A 5 on any variable means the panel thinks that part cannot be done, so the use case is not
 achievable whatever its mean says (LSR 3 has S = 3.821 with two 5s). The thesis' text leaves such
 use cases out of its ranking, while its Table 4.9 lists them; :func:`rank` does the first by default
 and the second with ``include_not_achievable=True``.

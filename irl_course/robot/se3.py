@@ -9,7 +9,7 @@ One convention, used everywhere in the course:
 * Lengths in metres, angles in radians.
 * Quaternions are ``(w, x, y, z)``, scalar first, unit norm; :func:`matrix_to_quat` returns the one with
   ``w >= 0`` (q and -q are the same rotation).
-* Axis-angle is a *rotation vector* ``r = angle * axis`` (shape ``(..., 3)``, angle in [0, pi]).
+* Axis-angle is a rotation vector ``r = angle * axis`` (shape ``(..., 3)``, angle in [0, pi]).
 
 Every function takes stacks: an array of shape ``(..., 4, 4)`` (or ``(..., 3, 3)``, ``(..., 4)``,
 ``(..., 3)``) and works on all of them at once, so ``inverse(Ts)`` inverts n poses in one call.
@@ -199,7 +199,7 @@ def chordal_mean(R, weights=None) -> np.ndarray:
     """The chordal L2 mean of rotations R (n, ..., 3, 3) over the first axis: project_to_so3(sum_i w_i R_i).
 
     It minimises sum_i w_i ||R - R_i||_F^2 over rotations R. The plain element-wise mean that it
-    projects is *not* a rotation in general (average a rotation with its opposite and you get 0).
+    projects is not a rotation in general (average a rotation with its opposite and you get 0).
     """
     R = np.asarray(R, dtype=float)
     w = np.ones(R.shape[0]) if weights is None else np.asarray(weights, dtype=float)

@@ -153,7 +153,7 @@ def dtw_path(a, b) -> tuple[float, np.ndarray]:
 def dtw_distance(a, b, *, per_step: bool = False) -> float:
     """Dynamic time warping distance between ``a`` (T, D) and ``b`` (U, D), in the points' unit (metres).
 
-    The cheapest monotone matching of the two point sequences: the *sum* of the Euclidean distances
+    The cheapest monotone matching of the two point sequences: the sum of the Euclidean distances
     |a_i - b_j| over the pairs (i, j) of the optimal warping path (steps (1, 0), (0, 1), (1, 1), ends
     matched to ends). Unnormalised by default, the same value as ``similaritymeasures.dtw`` and
     dtw-python's ``symmetric1`` step pattern; it grows with the number of points, so compare
@@ -174,7 +174,7 @@ def dtw_distance(a, b, *, per_step: bool = False) -> float:
 def discrete_frechet(a, b) -> float:
     """Discrete Fréchet distance between ``a`` (T, D) and ``b`` (U, D), in the points' unit (metres).
 
-    Over all monotone matchings (the warping paths of DTW), the smallest possible *largest* distance of a
+    Over all monotone matchings (the warping paths of DTW), the smallest possible largest distance of a
     matched pair (Eiter & Mannila 1994): the shortest leash that lets a walker on ``a`` and one on ``b``
     go from start to end, each forward only. A true metric on point sequences up to repeated points; it is
     set by the worst moment, where DTW adds up all of them.
@@ -222,7 +222,7 @@ class Spread:
 
     ``matrix`` (n, n) holds the metric between demonstrations i and j (0 on the diagonal);
     ``mean``, ``min``, ``max`` summarise its n (n - 1) / 2 distinct pairs; ``nearest`` (n,) is each
-    demonstration's distance to its nearest *other* demonstration, the figure to hold
+    demonstration's distance to its nearest other demonstration, the figure to hold
     :func:`nearest_demo` of a learned trajectory against.
     """
     metric: str
@@ -306,7 +306,7 @@ def distances_to_path(traj, points, *, between_points: bool = True) -> np.ndarra
     Entry k is :func:`min_distance_to_point` of ``points[k]``: with ``between_points=True`` (default) the
     distance to the nearest point of any segment [p_t, p_{t+1}] of the polyline, with ``False`` to the
     nearest sample. Used to measure how far a recorded path strays from a true one (point-to-path, so a
-    point shifted *along* the path costs nothing). Memory grows as n x T x D.
+    point shifted along the path costs nothing). Memory grows as n x T x D.
     """
     traj = as_trajectory(traj, "traj")
     pts = np.asarray(points, dtype=float)

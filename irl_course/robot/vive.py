@@ -2,7 +2,7 @@
 
 The thesis records expert demonstrations with a VIVE tracker and relates them to the UR5 by a hand-eye
 calibration (thesis §6.1-6.3). This module makes the same data with a known ground truth, so that the
-errors of a calibration are *true* errors, not residuals:
+errors of a calibration are true errors, not residuals:
 
 * :class:`ViveTracker` — measurement noise. Default jitter 1.5 mm (per axis, standard deviation) and
   0.2 deg (per axis, a small random rotation); occlusion: a tracker that faces no lighthouse is lost
@@ -20,7 +20,7 @@ About the noise figures. Published studies of the VIVE agree on the pattern and 
 
 * Niehorster, Li & Lappe (2017), "The accuracy and precision of position and orientation tracking in the
   HTC Vive virtual reality system for scientific research", i-Perception 8(3), doi:10.1177/2041669517708205:
-  tracking *precision* is high and latency low (22 ms), but the reported frame is tilted against the
+  tracking precision is high and latency low (22 ms), but the reported frame is tilted against the
   physical floor, and the offset changes a lot whenever tracking is briefly lost.
 * Bauer, Lienhart & Jost (2021), "Accuracy investigation of the pose determination of a VR system",
   Sensors 21(5), 1622, doi:10.3390/s21051622 (HTC Vive Pro): position readings reproducible within a few

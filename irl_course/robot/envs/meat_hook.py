@@ -14,7 +14,7 @@ distances (Eq. 8.3). This module is that environment, in chapter 10's Sim / Robo
   simulations in one numpy call.
 
 Units: metres, robot base frame (z up, table top z = 0). The point the agent moves, ``P_t``, is the meat's
-*hanging point* (where the VIVE tracker sat on the meat in the demonstrations, §6.1): in the TCP simulation
+hanging point (where the VIVE tracker sat on the meat in the demonstrations, §6.1): in the TCP simulation
 it is the TCP itself; on the UR5 it is the tool centre point of the meat "tool", 3 cm below the flange.
 
 **Observation** (float32, length N + 5; thesis Table 8.2 plus one entry)::
@@ -26,7 +26,7 @@ it is the TCP itself; on the UR5 it is the tool centre point of the meat "tool",
 * ``d_g = ||P_t - G||`` - the distance to the goal G, the tip of the goal hook;
 * ``t / T`` - the fraction of the episode used (T = 75). Why it is there: d_v is a running minimum, a
   function of the whole path so far, so (P_t, d_g) alone is not a Markov state; with d_v in the
-  observation the *dynamics* are Markov again - (P, d_v) and the action give the next (P, d_v) - but the
+  observation the dynamics are Markov again - (P, d_v) and the action give the next (P, d_v) - but the
   reward keeps paying ``w_v . d_v`` at every remaining step and the episode is cut at T, so what a state
   is worth, and which action is best, depends on how many steps are left. Measured with
   :func:`_time_matters` (``python -m irl_course.robot.envs.meat_hook``; N = 4, start at the human mean,
@@ -48,7 +48,7 @@ outside are clipped, NaN or infinite values raise ``ValueError``. The target is 
 (``info["clipped"]``).
 
 **Reward** (Eq. 8.3): ``r_t = w . phi(s_{t+1})`` with ``phi = [d_g, d_v,1, .., d_v,N]``
-(:func:`meat_hook_features`) of the observation *after* the move (the state entered), so an episode's
+(:func:`meat_hook_features`) of the observation after the move (the state entered), so an episode's
 return sums phi(s_1) .. phi(s_T) - not s_0 .. s_{T-1} as ``continuous_irl.expert_feature_expectations``
 does, nor s_0 .. s_T as ``features.feature_expectations``. :func:`meat_hook_feature_expectations` sums
 the states this env pays for, so that the discounted return under ``w`` equals ``w . mu`` on the same
@@ -58,8 +58,8 @@ positive and good trajectories make them small, so useful weights are negative -
 weights are (Appendix B: all of them in [-0.99, -0.01]). Any other ``weights`` (length N + 1) give the
 reward an IRL step proposes.
 
-**Success** (terminated): the hanging point reaches the hook tip *from above*: it came down onto the
-tip through the *approach cylinder*, the vertical cylinder of radius 2 cm about the tip's vertical axis
+**Success** (terminated): the hanging point reaches the hook tip from above: it came down onto the
+tip through the approach cylinder, the vertical cylinder of radius 2 cm about the tip's vertical axis
 (``APPROACH_RADIUS``) from 1 cm under the tip (``BELOW_TOLERANCE``) upwards. At step t, with P_{t-1} the
 previous position, P_t the new one and G the tip, all of
 
@@ -67,7 +67,7 @@ previous position, P_t the new one and G the tip, all of
 2. ``P_{t-1,z} > G_z`` - the step started above the tip's height;
 3. ``P_{t-1,z} - P_{t,z} >= 0.002`` m - the step went down;
 4. ``P_{t,z} >= G_z - 0.01`` m - it did not end under the hook;
-5. *armed*: in one sentence, at some step tau <= t the point was inside the approach cylinder at least
+5. armed: in one sentence, at some step tau <= t the point was inside the approach cylinder at least
    3 cm above the tip (``P_{tau,z} >= G_z + APPROACH_ARM_HEIGHT``) and it has not left the cylinder since
    (horizontally within 2 cm of G and no lower than ``G_z - 0.01`` at every step tau..t).
 
@@ -222,7 +222,7 @@ def meat_hook_feature_expectations(trajectories, n_viapoints: int, gamma: float)
     """mu = 1/m sum_i sum_{t=1}^{T_i} gamma^(t-1) phi(s_t^(i)), shape (N + 1,), float64: the feature
     expectations whose ``w @ mu`` is the meat-hook env's discounted return under the reward ``w @ phi``.
 
-    The env pays ``r_t = w . phi(s_{t+1})`` for the state *entered* (module docstring), so the return
+    The env pays ``r_t = w . phi(s_{t+1})`` for the state entered (module docstring), so the return
     G_0 = sum_{t=0}^{T-1} gamma^t r_t sums phi(s_1) .. phi(s_T) - s_0 not at all and the last state s_T
     always, whether the episode ended by success or by truncation. ``features.feature_expectations`` (s_0
     .. s_T) and ``continuous_irl.expert_feature_expectations`` (s_0 .. s_{T-1}) use other conventions and
@@ -410,7 +410,7 @@ class MeatHookTask:
 
     def is_success(self, prev, p, armed, d_goal=None):
         """The from-above success test of the module docstring for one step prev -> p (..., 3), where
-        ``armed`` is :meth:`approach_armed` *after* the step (vectorised; ``d_goal``: :meth:`goal_distance`
+        ``armed`` is :meth:`approach_armed` after the step (vectorised; ``d_goal``: :meth:`goal_distance`
         of p, if the caller has it already)."""
         gz = self._goal_xyz[2]
         if isinstance(p, np.ndarray) and p.ndim == 1 and d_goal is not None:
@@ -721,7 +721,7 @@ def tool_frames(q) -> tuple[list, list, list, list]:
 
 def tool_down_ik(target, q0, *, tol: float = 1e-5, angle_tol: float = 1e-4, max_iters: int = 50,
                  limits=JOINT_LIMITS) -> tuple[np.ndarray, list, list, float]:
-    """Joint angles that put the *flange* at ``target`` with the tool axis pointing straight down.
+    """Joint angles that put the flange at ``target`` with the tool axis pointing straight down.
 
     Five constraints on six joints (the turn about the vertical is left free): damped least squares
     (damping 1e-3) on the stacked error e = [target - p; r x (-z)] (p the flange, r the tool axis) with the
@@ -779,7 +779,7 @@ class MeatHookUR5(PyBulletUR5):
       error stays below 0.1 mm (tested); towards the workspace's upper rim (high and far out) the arm
       cannot keep the meat hanging down there and stops short, by the ``info["ik_error"]`` it reports;
     * the goal hook is meant to go through the meat, which rigid bodies cannot do, so the meat's contacts
-      with *that hook* are switched off; its contacts with the post, the other hooks and the table, and
+      with that hook are switched off; its contacts with the post, the other hooks and the table, and
       every contact of the arm (itself included), count. On a contact the step is undone: the joints go
       back to the last contact-free state (no respawn, the thesis's §7.2.2 lesson) and ``info["contact"]``
       is True with the pairs in ``info["contact_pairs"]``.

@@ -1,7 +1,7 @@
 """Time and collisions per episode: the measurement behind the thesis's stability test (§7.2.2).
 
 The thesis trained a DQN on the discrete reach task for 100 000 steps (at most 100 per episode) and plotted,
-per episode, the *mean time per timestep* and the *accumulated number of crashed episodes* (its Figures
+per episode, the mean time per timestep and the accumulated number of crashed episodes (its Figures
 7.5, 7.6 and 7.8). In Gazebo the time per step grew from about 0.1 s to 0.7 s and spiked above 10 s once
 crashes had forced hundreds of respawns; that drift is what a simulator for RL must not have.
 
@@ -13,7 +13,7 @@ crashes had forced hundreds of respawns; that drift is what a simulator for RL m
   timestep" is of this kind;
 * ``reset_ms`` - the time of the ``reset`` that began the episode (Gazebo's respawns were resets),
 * ``steps``, ``collisions`` (how many steps reported ``info["collision"]``) and ``crashed`` (whether any did;
-  the thesis counts crashed *episodes*), ``return`` (the sum of rewards), and ``finished``: False for an
+  the thesis counts crashed episodes), ``return`` (the sum of rewards), and ``finished``: False for an
   episode cut short by a ``reset`` before it terminated or was truncated (recorded too, not dropped).
 
 The first step of an episode has no previous step to time from, so ``loop_ms`` starts at the ``reset``.

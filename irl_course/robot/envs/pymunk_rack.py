@@ -3,7 +3,7 @@
 The thesis's DMRI use case 3 hangs meat on a "Christmas tree" rack that hangs from a ceiling rail and swings
 when touched (thesis chapter 4; the reach tasks of chapter 7 leave the motion out). This env makes that
 playable in a vertical plane (x right, y up, metres): the rack is a rigid body on a pivot at the ceiling,
-released from a seeded angle so it swings under gravity; the TCP is a *kinematic* disc (it pushes the rack,
+released from a seeded angle so it swings under gravity; the TCP is a kinematic disc (it pushes the rack,
 the rack cannot push it) moved by relative actions; the task is to bring the TCP to the tip of one hook of
 the moving rack.
 

@@ -71,7 +71,7 @@ class BatchedTCPReach:
 
     ``reset(seed)`` returns obs (N, 9); ``step(actions)`` takes (N,) ints or (N, 3) floats and returns
     obs (N, 9), reward (N,), terminated (N,), truncated (N,) and an info dict of (N,) arrays. Finished
-    environments are *not* reset automatically: call ``reset(mask=...)`` (or use :class:`TCPReachVectorEnv`).
+    environments are not reset automatically: call ``reset(mask=...)`` (or use :class:`TCPReachVectorEnv`).
     """
 
     def __init__(self, num_envs: int, *, continuous: bool = False, random_start: bool = False,

@@ -7,11 +7,11 @@ off. This module measures it against training in PyBullet alone, with chapter 05
 :func:`~irl_course.deep.ddpg.ddpg` for both arms:
 
 * :func:`pretrain_finetune` - ``ddpg`` on ``TCPReachContinuous``, then ``ddpg(..., init_from=that)``
-  continues the *same* four networks (actor, critic, both targets) on ``UR5ReachContinuous`` with a fresh
+  continues the same four networks (actor, critic, both targets) on ``UR5ReachContinuous`` with a fresh
   replay buffer, no uniform-random warm-up and lower exploration noise;
 * :func:`train_from_scratch` - ``ddpg`` on ``UR5ReachContinuous`` only.
 
-Both record the *success rate* (the fraction of evaluation episodes whose final ``info["is_success"]``
+Both record the success rate (the fraction of evaluation episodes whose final ``info["is_success"]``
 is true) and the final distance to the goal through ``ddpg``'s ``eval_info``.
 
 The task: the thesis's start with a **random goal** each episode, success within ``TOLERANCE`` = 0.05 m.
@@ -46,7 +46,7 @@ INFO = ("is_success", "distance")
 
 @dataclass
 class History:
-    """One arm of the study. ``eval_steps`` count env steps in the *PyBullet* simulator only (the
+    """One arm of the study. ``eval_steps`` count env steps in the PyBullet simulator only (the
     pre-trained arm's first entry, at step 0, is the policy straight out of the TCP simulation)."""
 
     eval_steps: np.ndarray

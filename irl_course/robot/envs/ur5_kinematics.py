@@ -1,7 +1,7 @@
 """UR5 kinematics in numpy: forward kinematics from the DH table and a damped-least-squares IK.
 
 The DH parameters are Universal Robots' published table for the UR5 ("DH parameters for calculations of
-kinematics and dynamics", Universal Robots support article, universal-robots.com), in the *standard*
+kinematics and dynamics", Universal Robots support article, universal-robots.com), in the standard
 (distal) Denavit-Hartenberg convention:
 
     T_{i-1,i}(theta_i) = Rot_z(theta_i) . Trans_z(d_i) . Trans_x(a_i) . Rot_x(alpha_i)

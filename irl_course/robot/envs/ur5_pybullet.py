@@ -110,7 +110,7 @@ class ChristmasTree:
     ``position`` is the post's axis (x, y) in the robot base frame (m); ``yaw`` (rad) turns every hook about
     it. ``tiers`` lists (height of the hooks above the table, half length of a hook) per tier; each tier has
     ``hooks_per_tier`` hooks spread evenly, tier i turned by i pi / 4 against the one below. Hook ``(tier,
-    k)`` is link ``tier * hooks_per_tier + k`` of the rack body, and its *tip* (:meth:`hook_tips`) is the
+    k)`` is link ``tier * hooks_per_tier + k`` of the rack body, and its tip (:meth:`hook_tips`) is the
     outer end of its centre line. The defaults are the reach envs' rack of chapter 10.
     """
 
