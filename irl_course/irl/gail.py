@@ -8,14 +8,14 @@ from the policy's pairs (label 0) by logistic regression,
 and the policy maximises a reward built from D with any RL algorithm; here PPO-clip (thesis Eq. 3.19,
 the default) or TRPO (Eq. 3.17-3.18, as in Ho & Ermon), both from chapter 04. One iteration, alternating:
 
-1. play pi for ``n_steps`` steps in ``n_envs`` env copies (the env's own reward is only *recorded*);
+1. play pi for ``n_steps`` steps in ``n_envs`` env copies (the env's own reward is only recorded);
 2. take ``d_steps`` Adam steps on the discriminator loss (optionally with a gradient penalty);
 3. replace the rewards of the rollout by r(s, a) from the updated D, then the usual PPO (or TRPO) update.
 
 The reward from D. With D = sigmoid(logit):
 
 * ``"gail"``: r = -log(1 - D) = softplus(logit) > 0 (the default; Ho & Ermon / Kostrikov et al.).
-  Always positive, so it is a *survival bonus* in envs that end on failure: being alive pays.
+  Always positive, so it is a survival bonus in envs that end on failure: being alive pays.
 * ``"log_d"``: r = log D = -softplus(-logit) < 0. Always negative: it pays to end episodes early.
 * ``"logit"``: r = log D - log(1 - D) = logit, positive where D calls a pair the expert's and negative where it
   calls it the policy's, so it pays neither to survive nor to end early. For the optimal D of the GAN objective
@@ -243,7 +243,7 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
     Ho & Ermon), e.g. ``n_envs``, ``n_steps``, ``gamma``, ``lr``, ``clip``, ``target_kl`` or ``max_kl``,
     ``vf_epochs``. Unset ones take :data:`POLICY_DEFAULTS` (the measured CartPole settings) over that trainer's
     defaults (:func:`policy_settings` shows them); :data:`HYPERPARAMETERS` holds the measured ones per env.
-    Two settings act on GAIL's parts: ``normalize_obs`` standardises the observations of policy, critic *and*
+    Two settings act on GAIL's parts: ``normalize_obs`` standardises the observations of policy, critic and
     discriminator by running statistics of the policy's rollouts (D sees the expert's and the policy's raw
     observations through the same, current statistics); ``normalize_reward`` divides the reward from D (not
     the env's) by a running std of its discounted return (:class:`RewardScaler`).

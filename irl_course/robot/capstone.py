@@ -15,7 +15,7 @@ method (:func:`evaluate_paths`): on 20 start states the env draws and the demons
 The methods (:data:`METHODS`):
 
 * ``rl_planner`` - the thesis's hand-made reward -(d_g + sum d_v), optimised by the trajectory optimiser of
-  :mod:`~irl_course.robot.path_planner` (what an *optimal* agent does under that reward);
+  :mod:`~irl_course.robot.path_planner` (what an optimal agent does under that reward);
 * ``rl_ddpg`` - the same reward, solved by DDPG with the thesis's small networks (§8.2) or a larger one;
 * ``lp_irl`` - sampled LP IRL (thesis Algorithm 4) with the planner in the loop;
 * ``projection`` / ``max_margin`` - apprenticeship learning (Algorithm 5), planner in the loop;
