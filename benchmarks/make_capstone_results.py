@@ -29,7 +29,9 @@ from irl_course.utils.atomic import atomic_write  # noqa: E402
 
 SPEC = ROOT / "benchmarks" / "capstone_grid.json"
 KEEP = ("method", "viapoints", "seed", "mu_source", "network", "variant", "n_actions", "planner", "stage", "weights", "weights_history", "mu_expert",
-        "mu_history") + cap.SUMMARY_METRICS + ("steps", "train_env_steps")
+        "mu_history") + cap.SUMMARY_METRICS + ("steps", "train_env_steps", "before_ur5_success_rate",
+                                               "before_ur5_contact_rate", "before_ur5_final_distance",
+                                               "finetune_steps", "contact_penalty")
 
 
 def compact(records: list[dict]) -> list[dict]:

@@ -58,3 +58,23 @@ def test_lp_irl_can_return_the_iterate_nearest_the_expert():
         cap.run_irl("lp_irl", 2, 0, lp_pick="best", irl_iterations=1, n_eval=1)
     with pytest.raises(ValueError, match="LP IRL only"):
         cap.run_irl("projection", 2, 0, lp_pick="nearest", irl_iterations=1, n_eval=1)
+
+
+def test_fine_tuning_on_the_ur5_starts_from_the_tcp_networks_and_measures_both():
+    """Thesis §7.4 at a tiny budget: the TCP pre-training is the rl_ddpg cell with the same seed, the
+    fine-tuned actor differs from the pre-trained one, and the UR5 is measured before and after."""
+    rec = cap.run_cell("rl_ddpg", 2, 0, stage="ur5_finetune", pretrain_steps=300, finetune_steps=320, n_eval=2,
+                       network="thesis")
+    tcp = cap.run_cell("rl_ddpg", 2, 0, total_steps=300, n_eval=2, network="thesis")
+    assert rec["frechet"] == tcp["frechet"] and rec["success_rate"] == tcp["success_rate"]
+    assert rec["stage"] == "ur5_finetune" and rec["train_env_steps"] == 620 and rec["finetune_steps"] == 320
+    for key in ("ur5_success_rate", "ur5_contact_rate", "before_ur5_success_rate", "before_ur5_contact_rate"):
+        assert 0.0 <= rec[key] <= 1.0
+    assert rec["before_ur5_final_distance"] != rec["ur5_final_distance"]   # the fine-tuning (64 updates after 256 steps) moved the actor
+    assert len(rec["ur5_episodes"]["success"]) == 2
+    assert "fine-tuned there" in cap.markdown_table(cap.summarise([rec]))
+
+
+def test_fine_tuning_refuses_other_methods():
+    with pytest.raises(ValueError, match="fine-tunes DDPG"):
+        cap.run_cell("bc", 2, 0, stage="ur5_finetune")

@@ -290,11 +290,16 @@ def run_promp(viapoints=2, seed: int = 0, *, n_eval: int = N_EVAL, **fit_kwargs)
 
 def run_cell(method: str, viapoints=2, seed: int = 0, stage: str = "tcp", **kwargs) -> dict:
     """One cell of the grid: ``method`` (:data:`METHODS`) x ``viapoints`` x ``seed``, as a JSON-able dict.
-    ``stage="ur5"``: the method's TCP paths replayed on the PyBullet UR5 too (:func:`run_transfer`)."""
+    ``stage="ur5"``: the method's TCP paths replayed on the PyBullet UR5 too (:func:`run_transfer`);
+    ``stage="ur5_finetune"`` (``rl_ddpg`` only): pre-trained in TCP, fine-tuned on the UR5 (:func:`run_finetune`)."""
     runners = {"rl_planner": run_rl_planner, "bc": run_bc, "promp": run_promp}
-    if stage not in ("tcp", "ur5"):
-        raise ValueError(f"stage must be 'tcp' or 'ur5', got {stage!r}")
-    if stage == "ur5":
+    if stage not in ("tcp", "ur5", "ur5_finetune"):
+        raise ValueError(f"stage must be 'tcp', 'ur5' or 'ur5_finetune', got {stage!r}")
+    if stage == "ur5_finetune":
+        if method != "rl_ddpg":
+            raise ValueError(f"stage='ur5_finetune' fine-tunes DDPG (method 'rl_ddpg'), not {method!r}")
+        out = run_finetune(viapoints, seed, **kwargs)
+    elif stage == "ur5":
         out = run_transfer(method, viapoints, seed, **kwargs)
     elif method in runners:
         out = runners[method](viapoints, seed, **kwargs)
@@ -317,30 +322,43 @@ def run_cell(method: str, viapoints=2, seed: int = 0, stage: str = "tcp", **kwar
 DDPG_NETWORKS = {"thesis": ((16, 16, 16), (32, 32, 32)), "large": ((256, 256), (256, 256))}
 
 
-def train_ddpg_policy(viapoints=2, seed: int = 0, *, total_steps: int = 40_000, network: str = "thesis",
-                      weights=None, progress: bool | None = False) -> tuple[Callable, float]:
-    """DDPG (Algorithm 3) on the reward ``weights . phi`` (default: the hand-made one) in ``TCPMeatHookEnv``:
-    the greedy actor as an ``obs -> action`` function, and the training seconds. The thesis's settings
-    (§8.2): OU exploration noise, gamma = 0.99; networks from :data:`DDPG_NETWORKS`."""
-    import torch
-
+def train_ddpg(viapoints=2, seed: int = 0, *, total_steps: int = 40_000, network: str = "thesis", weights=None,
+               env=None, init_from=None, progress: bool | None = False, **ddpg_kwargs):
+    """DDPG (Algorithm 3) on the reward ``weights . phi`` (default: the hand-made one) in ``env`` (default: a
+    new ``TCPMeatHookEnv``): the :class:`~irl_course.deep.off_policy.ACResult`. The thesis's settings (§8.2):
+    OU exploration noise, gamma = 0.99; networks from :data:`DDPG_NETWORKS`; ``init_from`` (an earlier
+    result) and ``ddpg_kwargs`` go to :func:`~irl_course.deep.ddpg.ddpg`."""
     from irl_course.deep.ddpg import ddpg
 
     if network not in DDPG_NETWORKS:
         raise ValueError(f"network must be one of {sorted(DDPG_NETWORKS)}, got {network!r}")
     actor_hidden, critic_hidden = DDPG_NETWORKS[network]
-    env = TCPMeatHookEnv(viapoints=viapoints, weights=weights)
-    t0 = time.perf_counter()
-    res = ddpg(env, total_steps=total_steps, seed=seed, actor_hidden=actor_hidden, critic_hidden=critic_hidden,
-               gamma=GAMMA, noise="ou", noise_sigma=0.5, eval_every=total_steps, eval_episodes=5,
-               progress=progress)
-    seconds = time.perf_counter() - t0
-    actor = res.actor.cpu().eval()
+    env = TCPMeatHookEnv(viapoints=viapoints, weights=weights) if env is None else env
+    settings = dict(actor_hidden=actor_hidden, critic_hidden=critic_hidden, gamma=GAMMA, noise="ou",
+                    noise_sigma=0.5, eval_every=total_steps, eval_episodes=5)
+    settings.update(ddpg_kwargs)
+    return ddpg(env, total_steps=total_steps, seed=seed, init_from=init_from, progress=progress, **settings)
+
+
+def greedy_actor(result) -> Callable:
+    """The deterministic actor of a DDPG result as an ``obs -> action`` function (float32, on the CPU)."""
+    import torch
+
+    actor = result.actor.cpu().eval()
 
     def policy(obs):
         with torch.no_grad():
             return actor(torch.as_tensor(obs, dtype=torch.float32)[None]).numpy()[0]
-    return policy, seconds
+    return policy
+
+
+def train_ddpg_policy(viapoints=2, seed: int = 0, *, total_steps: int = 40_000, network: str = "thesis",
+                      weights=None, progress: bool | None = False) -> tuple[Callable, float]:
+    """:func:`train_ddpg` in ``TCPMeatHookEnv``: the greedy actor as an ``obs -> action`` function, and the
+    training seconds (wall-clock, evaluations included)."""
+    t0 = time.perf_counter()
+    res = train_ddpg(viapoints, seed, total_steps=total_steps, network=network, weights=weights, progress=progress)
+    return greedy_actor(res), time.perf_counter() - t0
 
 
 def run_rl_ddpg(viapoints=2, seed: int = 0, *, total_steps: int = 40_000, network: str = "thesis",
@@ -436,6 +454,70 @@ def run_transfer(method: str = "rl_planner", viapoints=2, seed: int = 0, *, weig
     return out
 
 
+def ur5_rollout(policy: Callable, starts, viapoints=2, *, env=None) -> dict:
+    """Run an ``obs -> action`` policy on the PyBullet UR5 (``UR5MeatHookEnv``) from each start: the
+    ``ur5_*`` measures of :func:`ur5_replay` for a policy acting in PyBullet itself, not a replayed path."""
+    from irl_course.robot.envs.meat_hook import UR5MeatHookEnv
+
+    own = env is None
+    env = UR5MeatHookEnv(viapoints=viapoints) if own else env
+    success, contacts, final = [], [], []
+    try:
+        for start in np.asarray(starts, dtype=float):
+            obs, info = env.reset(options={"start": start})
+            done = trunc = False
+            while not (done or trunc):
+                obs, _, done, trunc, info = env.step(np.asarray(policy(obs), dtype=np.float32).reshape(3))
+            success.append(bool(info["is_success"]))
+            contacts.append(int(info["contacts"]))
+            final.append(float(info["distance"]))
+    finally:
+        if own:
+            env.close()
+    success, contacts = np.array(success), np.array(contacts)
+    return {"ur5_success_rate": float(success.mean()), "ur5_contact_rate": float((contacts > 0).mean()),
+            "ur5_contact_steps": float(contacts.mean()), "ur5_final_distance": float(np.mean(final)),
+            "ur5_episodes": {"success": success.astype(float).tolist(), "contacts": contacts.astype(float).tolist(),
+                             "final_distance": final}}
+
+
+def run_finetune(viapoints=2, seed: int = 0, *, pretrain_steps: int = 30_000, finetune_steps: int = 5_000,
+                 network: str = "large", contact_penalty: float = 1.0, finetune_sigma: float = 0.2,
+                 n_eval: int = N_EVAL, progress: bool | None = False) -> dict:
+    """Thesis §7.4: DDPG pre-trained in the TCP simulation, then trained further on the PyBullet UR5.
+
+    1. :func:`train_ddpg` on the hand-made reward in ``TCPMeatHookEnv`` for ``pretrain_steps`` (the
+       ``rl_ddpg`` cell with the same seed and network);
+    2. measured in the TCP simulation (the usual measures) and on the UR5 as it is (``before_*``);
+    3. ``finetune_steps`` more DDPG steps in ``UR5MeatHookEnv`` from the pre-trained networks (``init_from``:
+       weights carry over, the replay buffer and Adam's moments start afresh), with ``contact_penalty`` per
+       step in contact added to the reward and a smaller OU noise (``finetune_sigma``), acting from the
+       first step (no uniform-random warm-up, which would throw away what was learned);
+    4. measured on the UR5 again (``ur5_*``), from the same 20 unseen starts.
+    """
+    from irl_course.robot.envs.meat_hook import UR5MeatHookEnv
+
+    starts = evaluation_starts(seed, n_eval, viapoints)
+    t0 = time.perf_counter()
+    pre = train_ddpg(viapoints, seed, total_steps=pretrain_steps, network=network, progress=progress)
+    t1 = time.perf_counter()
+    paths, success = rollout_policy(greedy_actor(pre), starts, viapoints)
+    out = evaluate_paths(paths, success)
+    before = ur5_rollout(greedy_actor(pre), starts, viapoints)
+    t2 = time.perf_counter()
+    tuned = train_ddpg(viapoints, seed + 1, total_steps=finetune_steps, init_from=pre, noise_sigma=finetune_sigma,
+                       env=UR5MeatHookEnv(viapoints=viapoints, contact_penalty=contact_penalty),  # ddpg closes it
+                       learning_starts=0, progress=progress)
+    t3 = time.perf_counter()
+    out.update(ur5_rollout(greedy_actor(tuned), starts, viapoints))
+    out.update({f"before_{k}": v for k, v in before.items() if k != "ur5_episodes"})
+    out.update(method="rl_ddpg", variant="fine-tuned on the UR5", network=network, stage="ur5_finetune",
+               train_seconds=(t1 - t0) + (t3 - t2), train_env_steps=int(pretrain_steps + finetune_steps),
+               pretrain_seconds=t1 - t0, finetune_seconds=t3 - t2, finetune_steps=int(finetune_steps),
+               contact_penalty=float(contact_penalty))
+    return out
+
+
 # -- aggregating ------------------------------------------------------------------------------------------
 def bootstrap_ci(values, *, n_boot: int = 5000, level: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
     """(mean, low, high): the mean of ``values`` and a percentile bootstrap interval over them."""
@@ -488,9 +570,10 @@ def markdown_table(rows: Sequence[dict]) -> str:
                 return "—"
             return f"{m:.{digits}f}" if few else f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
         name = r["method"] + (f" ({r['mu_source']})" if r["mu_source"] else "") + (
-            f" ({r['setting']})" if r["setting"] else "") + (" → UR5" if r.get("stage") == "ur5" else "")
+            f" ({r['setting']})" if r["setting"] else "") + {"ur5": " → UR5", "ur5_finetune": " → UR5, fine-tuned there"}.get(
+            r.get("stage"), "")
         ur5 = (f" | {fmt(r['ur5_success_rate'], 100, 0)} | {fmt(r['ur5_contact_rate'], 100, 0)} |"
-               if r.get("stage") == "ur5" and "ur5_success_rate" in r else " | — | — |")
+               if r.get("stage") in ("ur5", "ur5_finetune") and "ur5_success_rate" in r else " | — | — |")
         lines.append(f"| {r['viapoints']} | {name} | {r['seeds']} | {fmt(r['success_rate'], 100, 0)} "
                      f"| {fmt(r['frechet'], 100)} | {fmt(r['dtw'], 1, 2)} | {fmt(r['final_distance'], 100)} "
                      f"| {fmt(r['path_length'], 1, 2)} | {r['jerk'][0]:.1e} | {fmt(r['train_seconds'], 1, 0)} "
