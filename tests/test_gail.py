@@ -263,3 +263,76 @@ def test_discriminator_step_separates_expert_from_policy_inputs():
     assert last < 0.5 * first
     with torch.no_grad():
         assert (d(x_expert) > 0).all() and (d(x_policy) < 0).all()   # D > 1/2 on the expert's, < 1/2 on the policy's
+
+
+def _train_d(d, steps=300, lr=1e-2, **kwargs):
+    """Train ``d`` on two well-separated clouds (expert around +2, policy around -2); return their logits."""
+    from irl_course.irl.gail import discriminator_step
+
+    torch.manual_seed(0)
+    gen = torch.Generator().manual_seed(0)
+    x_expert, x_policy = torch.randn(64, 3) + 2.0, torch.randn(64, 3) - 2.0
+    opt = torch.optim.Adam(d.parameters(), lr=lr)
+    discriminator_step(d, opt, x_expert, x_policy, steps=steps, batch_size=32, generator=gen, **kwargs)
+    with torch.no_grad():
+        return d(x_expert).squeeze(-1), d(x_policy).squeeze(-1)
+
+
+def test_label_smoothing_keeps_the_logits_of_a_sure_discriminator_finite():
+    eps = 0.1
+    # the smoothed loss is minimal at logit log((1 - eps) / eps) for the expert, log(eps / (1 - eps)) for the policy
+    best = float(np.log((1 - eps) / eps))
+    at_best = discriminator_loss(torch.tensor([best]), torch.tensor([-best]), eps).item()
+    entropy = -(eps * np.log(eps) + (1 - eps) * np.log(1 - eps))
+    assert at_best == pytest.approx(2 * entropy, rel=1e-5)
+    for off in (-0.5, 0.5):   # moving either logit off the minimiser costs
+        assert discriminator_loss(torch.tensor([best + off]), torch.tensor([-best]), eps).item() > at_best
+        assert discriminator_loss(torch.tensor([best]), torch.tensor([-best + off]), eps).item() > at_best
+    assert discriminator_loss(torch.tensor([3.0]), torch.tensor([-1.0]), 0.0).item() == pytest.approx(
+        discriminator_loss(torch.tensor([3.0]), torch.tensor([-1.0])).item())    # eps = 0: the plain loss
+    from irl_course.deep.nets import mlp
+
+    # on separable data a plain D drives the policy's logits far below 0 (its reward -log(1 - D) -> 0);
+    # a smoothed one stays near log(eps / (1 - eps)) = -2.2
+    plain_e, plain_p = _train_d(mlp(3, 1, (16,)))
+    smooth_e, smooth_p = _train_d(mlp(3, 1, (16,)), label_smoothing=eps)
+    assert plain_p.mean() < -8 and plain_p.max() < -3 and plain_e.min() > 3
+    assert smooth_p.min() > -4 and smooth_p.max() < 0 and smooth_e.max() < 4 and smooth_e.min() > 0
+    assert smooth_p.mean().item() == pytest.approx(-best, abs=0.5)
+    expert = first_episodes(load_expert("cartpole"), 1)
+    for bad in (-0.1, 0.5):
+        with pytest.raises(ValueError, match="d_label_smoothing"):
+            gail("CartPole-v1", expert, total_steps=100, d_label_smoothing=bad)
+
+
+def test_spectral_norm_bounds_the_discriminators_slope():
+    from irl_course.irl.gail import make_discriminator
+
+    plain, normed = make_discriminator(3, (32, 32)), make_discriminator(3, (32, 32), spectral_norm=True)
+    assert not any(hasattr(m, "parametrizations") for m in plain)
+    assert sum(hasattr(m, "parametrizations") for m in normed) == 3          # every linear layer
+    _train_d(plain, steps=300, lr=3e-2)
+    _train_d(normed, steps=300, lr=3e-2)
+
+    def max_slope(d):   # the largest ||grad_x logit|| over random inputs
+        x = (4 * torch.randn(512, 3)).requires_grad_(True)
+        grad, = torch.autograd.grad(d(x).sum(), x)
+        return grad.norm(dim=1).max().item()
+    with torch.no_grad():   # each layer's weight, as the forward pass uses it, has largest singular value ~1
+        for m in normed:
+            if isinstance(m, torch.nn.Linear):
+                assert torch.linalg.matrix_norm(m.weight, ord=2).item() == pytest.approx(1.0, abs=0.05)
+    assert max_slope(normed) <= 1.05 < max_slope(plain)
+    result = gail(fixed_horizon("CartPole-v1", 500), first_episodes(load_expert("cartpole"), 2), total_steps=1024,
+                  seed=0, n_envs=2, n_steps=256, d_spectral_norm=True, d_label_smoothing=0.1, progress=False)
+    assert hasattr(result.discriminator[0], "parametrizations") and np.isfinite(result.history["d_loss"]).all()
+    with pytest.raises(TypeError, match="d_spectral_norm"):
+        gail("CartPole-v1", first_episodes(load_expert("cartpole"), 1), total_steps=100, d_spectral_norm="yes")
+
+
+def test_entropy_bonus_reaches_gails_policy_step():
+    # PPO's ent_coef is GAIL's entropy bonus (lambda H(pi) of Ho & Ermon): a large one keeps the policy near uniform
+    expert = first_episodes(load_expert("cartpole"), 2)
+    entropy = {c: gail(fixed_horizon("CartPole-v1", 500), expert, total_steps=4096, seed=0, n_envs=2, n_steps=256,
+                       ent_coef=c, lr=1e-2, progress=False).history["entropy"][-4:].mean() for c in (0.0, 1.0)}
+    assert entropy[1.0] > 0.98 * np.log(2) and entropy[0.0] < entropy[1.0] - 0.02

@@ -155,10 +155,18 @@ def expert_next_states(expert: Trajectories) -> np.ndarray:
     return expert.observations[keep]
 
 
-def discriminator_loss(expert_logits: torch.Tensor, policy_logits: torch.Tensor) -> torch.Tensor:
-    """Binary cross-entropy with expert label 1, policy label 0: minus the GAN objective above."""
+def discriminator_loss(expert_logits: torch.Tensor, policy_logits: torch.Tensor,
+                       label_smoothing: float = 0.0) -> torch.Tensor:
+    """Binary cross-entropy with expert label 1, policy label 0: minus the GAN objective above.
+
+    ``label_smoothing`` = eps in [0, 1/2) trains towards the labels 1 - eps and eps instead (two-sided label
+    smoothing). Its minimiser is no longer a logit of -inf on pairs only the policy visits but log(eps / (1 - eps)),
+    so a D that rejects every policy pair still leaves the reward -log(1 - D) >= -log(1 - eps) a slope."""
     bce = nn.functional.binary_cross_entropy_with_logits
-    return bce(expert_logits, torch.ones_like(expert_logits)) + bce(policy_logits, torch.zeros_like(policy_logits))
+    if not label_smoothing:
+        return bce(expert_logits, torch.ones_like(expert_logits)) + bce(policy_logits, torch.zeros_like(policy_logits))
+    return (bce(expert_logits, torch.full_like(expert_logits, 1.0 - label_smoothing))
+            + bce(policy_logits, torch.full_like(policy_logits, label_smoothing)))
 
 
 def gradient_penalty(discriminator: nn.Module, x_expert: torch.Tensor, x_policy: torch.Tensor,
@@ -172,17 +180,18 @@ def gradient_penalty(discriminator: nn.Module, x_expert: torch.Tensor, x_policy:
 
 def discriminator_step(discriminator: nn.Module, optimizer: torch.optim.Optimizer, x_expert: torch.Tensor,
                        x_policy: torch.Tensor, *, steps: int, batch_size: int, grad_penalty: float = 0.0,
-                       generator: torch.Generator | None = None) -> float:
-    """Step 2 of the module docstring: ``steps`` Adam steps on :func:`discriminator_loss`, each on ``batch_size``
-    policy inputs and as many expert inputs drawn with replacement (plus ``grad_penalty`` x
-    :func:`gradient_penalty` when positive). ``discriminator`` maps x to the logit of D. Returns the last loss."""
+                       label_smoothing: float = 0.0, generator: torch.Generator | None = None) -> float:
+    """Step 2 of the module docstring: ``steps`` Adam steps on :func:`discriminator_loss` (with
+    ``label_smoothing``), each on ``batch_size`` policy inputs and as many expert inputs drawn with replacement
+    (plus ``grad_penalty`` x :func:`gradient_penalty` when positive). ``discriminator`` maps x to the logit of D.
+    Returns the last loss."""
     # Ho & Ermon 2016, Algorithm 1, line 4 (a gradient step on the discriminator's logistic loss)
     loss_value = float("nan")
     for _ in range(steps):
         pi_idx = torch.randint(len(x_policy), (batch_size,), generator=generator)
         ex_idx = torch.randint(len(x_expert), (batch_size,), generator=generator)
         xe, xp = x_expert[ex_idx], x_policy[pi_idx]
-        loss = discriminator_loss(discriminator(xe).squeeze(-1), discriminator(xp).squeeze(-1))
+        loss = discriminator_loss(discriminator(xe).squeeze(-1), discriminator(xp).squeeze(-1), label_smoothing)
         if grad_penalty:
             loss = loss + grad_penalty * gradient_penalty(discriminator, xe, xp, generator)
         optimizer.zero_grad(set_to_none=True)
@@ -190,6 +199,19 @@ def discriminator_step(discriminator: nn.Module, optimizer: torch.optim.Optimize
         optimizer.step()
         loss_value = loss.item()
     return loss_value
+
+
+def make_discriminator(in_dim: int, hidden: Sequence[int] = (64, 64), *, spectral_norm: bool = False) -> nn.Module:
+    """D's network: an MLP from x to the logit of D. With ``spectral_norm`` every linear layer is divided by its
+    largest singular value (estimated by one power iteration per training forward pass; Miyato et al. 2018), so the
+    logit is about 1-Lipschitz in x (ReLU is 1-Lipschitz): D cannot grow arbitrarily sharp, and its reward keeps a slope away
+    from the expert's pairs."""
+    net = mlp(in_dim, 1, hidden)
+    if spectral_norm:
+        for i, layer in enumerate(net):
+            if isinstance(layer, nn.Linear):
+                net[i] = nn.utils.parametrizations.spectral_norm(layer)
+    return net
 
 
 def reward_from_logits(logits: torch.Tensor | np.ndarray, kind: str = "gail") -> torch.Tensor:
@@ -233,7 +255,7 @@ def policy_settings(policy_optimizer: str = "ppo", **overrides) -> dict:
 def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_optimizer: str = "ppo",
          reward: str = "gail", train_discriminator: bool = True, d_input: str = "state_action",
          d_hidden: Sequence[int] = (64, 64), d_lr: float = 1e-3, d_steps: int = 5, d_batch_size: int = 256,
-         grad_penalty: float = 0.0, eval_env=None, eval_every: int = 0, eval_episodes: int = 10,
+         grad_penalty: float = 0.0, d_label_smoothing: float = 0.0, d_spectral_norm: bool = False, eval_env=None, eval_every: int = 0, eval_episodes: int = 10,
          progress: bool | None = None, device="auto", **policy_kwargs) -> GAILResult:
     """Imitate ``expert`` in ``env`` (an id or a zero-argument factory, e.g. ``fixed_horizon("CartPole-v1", 500)``).
 
@@ -249,6 +271,9 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
     the env's) by a running std of its discounted return (:class:`RewardScaler`).
 
     ``d_input``: ``"state_action"`` (D(s, a)) or ``"state_next_state"`` (D(s, s'); see the module docstring).
+    Remedies for a D that saturates (all off by default): ``grad_penalty`` (WGAN-GP, :func:`gradient_penalty`),
+    ``d_label_smoothing`` (eps of :func:`discriminator_loss`), ``d_spectral_norm`` (:func:`make_discriminator`);
+    an entropy bonus on the policy is PPO's ``ent_coef``, the non-vanishing reward ``reward="logit"``.
     ``eval_every > 0``: a greedy evaluation of ``eval_episodes`` episodes (reset seeds ``EVAL_SEEDS_FROM + seed
     + i``, never the expert's) on ``eval_env`` (default: a copy of ``env``) every that many env steps; its time
     is not counted in ``train_seconds``.
@@ -265,6 +290,10 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
         raise ValueError(f"d_input must be one of {D_INPUTS}, got {d_input!r}")
     check_positive_int(total_steps=total_steps, d_steps=d_steps, d_batch_size=d_batch_size)
     check_positive(d_lr=d_lr), check_nonneg(grad_penalty=grad_penalty)
+    if not 0.0 <= d_label_smoothing < 0.5:
+        raise ValueError(f"d_label_smoothing must be in [0, 0.5), got {d_label_smoothing!r}")
+    if not isinstance(d_spectral_norm, bool):
+        raise TypeError(f"d_spectral_norm must be True or False, got {d_spectral_norm!r}")
     n_envs, n_steps, gamma, gae_lambda = s["n_envs"], s["n_steps"], s["gamma"], s["gae_lambda"]
     device = resolve_device(device)
     torch.manual_seed(seed)
@@ -289,7 +318,7 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
         return transition_input(obs, next_obs)
 
     d_in = d_features(exp_obs[:1], exp_act[:1], None if exp_next is None else exp_next[:1]).shape[1]
-    discriminator = mlp(d_in, 1, d_hidden)  # outputs the logit of D(s, a) or D(s, s')
+    discriminator = make_discriminator(d_in, d_hidden, spectral_norm=d_spectral_norm)  # logit of D(s, a) or D(s, s')
     d_optimizer = torch.optim.Adam(discriminator.parameters(), lr=d_lr)
     collector = Collector(envs, n_steps, seed=seed, device=device, normalize_obs=s["normalize_obs"], gamma=gamma)
     reward_scaler = RewardScaler(n_envs, gamma) if s["normalize_reward"] else None
@@ -342,7 +371,7 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
         if train_discriminator:                                                   # step 2: update D
             d_loss_value = discriminator_step(discriminator, d_optimizer, x_expert_all, x_policy, steps=d_steps,
                                               batch_size=d_batch_size, grad_penalty=grad_penalty,
-                                              generator=generator)
+                                              label_smoothing=d_label_smoothing, generator=generator)
 
         with torch.no_grad():                                                     # step 3: reward from D
             r = reward_from_logits(d_logits(x_all), reward).numpy().reshape(buf.rewards.shape)
