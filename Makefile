@@ -24,7 +24,7 @@ demo: $(STAMP)
 
 # The whole suite: unit tests, every chapter notebook in quick mode through nbval, exercise meta-tests.
 test: $(STAMP)
-	IRL_COURSE_QUICK=1 IRL_COURSE_OUTPUTS=$${TMPDIR:-/tmp}/irl_course_test_outputs $(PY) -m pytest tests notebooks --nbval-lax --nbval-current-env -p no:cacheprovider
+	IRL_COURSE_QUICK=1 IRL_COURSE_OUTPUTS=$${TMPDIR:-/tmp}/irl_course_test_outputs $(PY) -m pytest tests notebooks --nbval-lax --nbval-current-env -p no:cacheprovider --durations=25
 
 # The learning tests (pytest -m learning) again on other floating-point paths, as another learner's CPU would
 # take them: no vector kernels, AVX2 kernels (where the CPU has AVX2), and one thread.
