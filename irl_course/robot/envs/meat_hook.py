@@ -672,8 +672,8 @@ class Meat:
     """The piece of meat, a box held under the flange (the gripper between them is drawn, not collided).
 
     The flange points down; the meat's top face is ``hang_offset`` (3 cm) below the flange, and the centre
-    of that top face - not the box's centre, which is another ``size[2] / 2`` lower - is the *hanging
-    point*, the hole the hook goes through, the UR5's tool centre point in this task
+    of that top face - not the box's centre, which is another ``size[2] / 2`` lower - is the hanging
+    point, the hole the hook goes through, the UR5's tool centre point in this task
     (:meth:`MeatHookUR5.hanging_point`: flange + ``hang_offset`` along the tool axis)."""
 
     size: tuple = (0.14, 0.10, 0.06)   # m, along the tool's x, y, z
