@@ -29,11 +29,22 @@ test: $(STAMP)
 # The learning tests (pytest -m learning) again on other floating-point paths, as another learner's CPU would
 # take them: no vector kernels, AVX2 kernels (where the CPU has AVX2), and one thread.
 # (numpy-only learning tests are left out: torch's kernels and threads cannot change them.)
-LEARNING_TESTS := IRL_COURSE_QUICK=1 IRL_COURSE_OUTPUTS=$${TMPDIR:-/tmp}/irl_course_test_outputs $(PY) -m pytest tests -m "learning and not numpy_only" -q -p no:cacheprovider
+# The three variants run two at a time (make -j2; the learning tests are mostly single-threaded Python), each
+# writing to its own outputs folder; -O keeps each variant's report in one piece.
+LEARNING_TESTS = IRL_COURSE_QUICK=1 IRL_COURSE_OUTPUTS=$${TMPDIR:-/tmp}/irl_course_test_outputs_$@ $(PY) -m pytest tests -m "learning and not numpy_only" -q -p no:cacheprovider
+PORTABLE_VARIANTS := portable-generic portable-avx2 portable-one-thread
+.PHONY: $(PORTABLE_VARIANTS)
 test-portable: $(STAMP)
+	$(MAKE) --no-print-directory -j2 -O $(PORTABLE_VARIANTS)
+portable-generic: $(STAMP)
+	@echo "== learning tests with generic kernels (ATEN_CPU_CAPABILITY=default)"
 	ATEN_CPU_CAPABILITY=default $(LEARNING_TESTS)
+portable-avx2: $(STAMP)
+	@echo "== learning tests with AVX2 kernels (ATEN_CPU_CAPABILITY=avx2)"
 	if grep -qw avx2 /proc/cpuinfo 2>/dev/null; then ATEN_CPU_CAPABILITY=avx2 $(LEARNING_TESTS); \
 	else echo "this CPU has no AVX2: the avx2 variant is skipped"; fi
+portable-one-thread: $(STAMP)
+	@echo "== learning tests on one thread (OMP_NUM_THREADS=1)"
 	OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 $(LEARNING_TESTS)
 
 # How often each learning test passes over seed offsets and the variants above (slow: see the script's doc).
