@@ -92,9 +92,8 @@ def table(path: str) -> str:
         runs = [by_seed[s] for s in seeds if s in by_seed]
         cells = [f"{by_seed[s]['final_return']:.0f} / {by_seed[s]['best_return']:.0f}" if s in by_seed else "–"
                  for s in seeds]
-        first = " / ".join("never" if by_seed[s]["first_solve_step"] is None
-                           else f"{by_seed[s]['first_solve_step'] / 1000:.0f}" if s in by_seed else "–"
-                           for s in seeds)
+        first = " / ".join("–" if s not in by_seed else "never" if by_seed[s]["first_solve_step"] is None
+                           else f"{by_seed[s]['first_solve_step'] / 1000:.0f}" for s in seeds)
         lines.append("| " + " | ".join([variant, *cells,
                                         f"{sum(r['solved_final'] for r in runs)} of {len(runs)}",
                                         f"{sum(r['solved_best'] for r in runs)} of {len(runs)}", first,
