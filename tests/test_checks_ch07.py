@@ -71,3 +71,59 @@ def test_bc_loss_bugs_are_caught():
             ch07.bc_loss(bug)
     with np.errstate(all="ignore"), pytest.raises(ExerciseCheckFailed):
         ch07.bc_loss(naive)
+
+
+# -- Exercise 7.4: assemble DAgger -------------------------------------------------------------
+def _plain_bc(env_id, expert, demos, rounds, seed):
+    """Behaviour cloning on the demonstrations only: the expert is never asked."""
+    from irl_course.irl.bc import behaviour_cloning
+
+    return behaviour_cloning(demos, env_id, epochs=40, seed=seed, progress=False).policy
+
+
+def _asks_too_much(env_id, expert, demos, rounds, seed):
+    expert(np.zeros((rounds * 200 + 1, 3), np.float32))
+    return _plain_bc(env_id, expert, demos, rounds, seed)
+
+
+@pytest.mark.parametrize("bug, message", [
+    (stub, "not implemented yet"),
+    (_plain_bc, "never asked the expert"),
+    (_asks_too_much, "the budget is rounds"),
+    (lambda env_id, expert, demos, rounds, seed: (expert(np.zeros((1, 3), np.float32)), "policy")[-1],
+     "return the final policy"),
+])
+def test_train_dagger_rejects_the_stub_and_broken_loops(bug, message):
+    with pytest.raises(ExerciseCheckFailed, match=r"^Exercise 7\.4 \(assemble DAgger\): .*" + message):
+        ch07.train_dagger(bug, seeds=(0, 1))
+
+
+@pytest.mark.learning
+@pytest.mark.parametrize("old, new", [
+    # the learner's own actions kept as labels; the expert is still asked (and ignored), so only learning can tell
+    ("        labels = np.asarray(expert(visited.observations[keep]), np.float32).reshape(-1, 1)\n",
+     "        expert(visited.observations[keep])\n"
+     "        labels = np.asarray(visited.actions, np.float32).reshape(-1, 1)\n"),
+    # each round trains on the demonstrations and the latest episode only: the data are not aggregated
+    ("        data = Trajectories(np.concatenate([data.observations,",
+     "        data = demos if k == rounds - 1 else data\n"
+     "        data = Trajectories(np.concatenate([data.observations,"),
+], ids=["learner's own actions as labels", "the last round forgets the aggregated data"])
+def test_train_dagger_rejects_a_planted_bug(old, new):
+    """One planted bug in the solution loop, one training run (seeds (0, 1): the first failure decides)."""
+    from assembled_agents import solution_function
+    from portable import seeds
+
+    buggy = solution_function("07_imitation_and_gail.ipynb", "train_dagger", replace=(old, new))
+    with pytest.raises(ExerciseCheckFailed, match=r"^Exercise 7\.4 \(assemble DAgger\): the final policy did not learn"):
+        ch07.train_dagger(buggy, seeds=seeds(0, 1))
+
+
+@pytest.mark.learning
+def test_train_dagger_passes_the_notebook_solution(capsys):
+    """The solution loop of exercises/solutions/07 passes the check (2 of 3 seeds reach the bar) on shifted seeds."""
+    from assembled_agents import solution_function
+    from portable import seeds
+
+    ch07.train_dagger(solution_function("07_imitation_and_gail.ipynb", "train_dagger"), seeds=seeds(0, 1, 2))
+    assert "\u2714 Exercise 7.4" in capsys.readouterr().out

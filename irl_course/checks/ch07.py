@@ -57,3 +57,92 @@ def bc_loss(fn) -> None:
         got = call(ex, fn, lg.copy(), a.copy())
         expect_scalar(ex, f"bc_loss(logits of shape {lg.shape}, actions {a.tolist()})", got, answer, atol=1e-6)
     passed(ex, len(cases))
+
+
+# -- Exercise 7.4 -------------------------------------------------------------------------------
+# Measured with the notebook's solution (OMP_NUM_THREADS=1, a heavily loaded machine): held-out deterministic means
+# -168, -192, -170 for seeds 0-2 after 8 rounds (BC on the one expert episode, DAgger's round 0: -1308, -1369, -1379;
+# a random policy about -1200), about 10 s of CPU per run. The bar of -600 sits far from both.
+DAGGER_ROUNDS = 8          # learner episodes labelled by the expert (200 states each)
+DAGGER_THRESHOLD = -600.0  # held-out deterministic mean return over 5 episodes (BC on 1 episode: about -1300)
+
+
+class _CountingExpert:
+    """The expert the learner may ask: ``expert(obs_batch) -> actions``; counts the states it labelled."""
+
+    def __init__(self, policy):
+        self.policy, self.labelled = policy, 0
+
+    def __call__(self, obs):
+        obs = np.asarray(obs, dtype=np.float32)
+        self.labelled += 1 if obs.ndim == 1 else len(obs)
+        return self.policy(obs)
+
+
+def pendulum_demos(n: int = 1):
+    """The first ``n`` shipped Pendulum demonstrations, with the torques as float32 (N, 1) Box actions."""
+    from irl_course.irl.bc import first_episodes
+    from irl_course.irl.demonstrations import Trajectories
+    from irl_course.irl.experts import load_expert
+
+    t = first_episodes(load_expert("pendulum"), n)
+    return Trajectories(t.observations, np.asarray(t.actions, np.float32).reshape(-1, 1), t.lengths)
+
+
+@exercise("Exercise 7.4 (assemble DAgger)")
+def train_dagger(fn, *, seeds=(0, 1, 2)) -> None:
+    """Exercise 7.4: ``fn(env_id, expert, demos, rounds, seed)`` runs DAgger on Pendulum-v1 from one expert episode
+    for ``rounds`` rounds and returns the final policy (obs -> action); acting with it, it must average >= -600 over
+    5 held-out episodes in 2 of the 3 seeds (training stops once two have passed)."""
+    import time
+
+    import torch
+
+    from irl_course.deep.actor_critic_nets import ActorPolicy
+    from irl_course.deep.sac import pretrained_pendulum_actor
+    from irl_course.utils.envs import evaluate_heldout
+
+    ex, k = "Exercise 7.4 (assemble DAgger)", 2
+    name = getattr(fn, "__name__", "your function")
+    demos, budget = pendulum_demos(1), DAGGER_ROUNDS * 200
+    means, passed_runs = [], 0
+    for s in seeds:
+        expert = _CountingExpert(ActorPolicy(pretrained_pendulum_actor(), deterministic=True))
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)      # small networks and batches: one thread is fastest
+        try:
+            start = time.perf_counter()
+            policy = call(ex, fn, "Pendulum-v1", expert, demos, DAGGER_ROUNDS, s)
+            seconds = time.perf_counter() - start
+        finally:
+            torch.set_num_threads(threads)
+        if expert.labelled == 0:
+            fail(ex, f"{name} never asked the expert: DAgger labels the states the *learner* visited with the "
+                     "expert's actions, expert(visited_observations); keeping the learner's own actions, or only the "
+                     "demonstrations, is behaviour cloning")
+        if expert.labelled > budget:
+            fail(ex, f"the expert labelled {expert.labelled} states with seed {s}; the budget is rounds = "
+                     f"{DAGGER_ROUNDS} episodes of 200 states (one learner episode per round)")
+        if policy is None or not callable(policy):
+            fail(ex, f"return the final policy (a function obs -> action, e.g. behaviour_cloning(...).policy), got "
+                     f"{type(policy).__name__}")
+        try:
+            mean = float(evaluate_heldout("Pendulum-v1", policy, episodes=5).mean())
+        except Exception as exc:
+            fail(ex, f"could not act with what your function returned ({type(exc).__name__}: {exc}); return a "
+                     "function from an observation (3,) to an action (1,)")
+        means.append(mean)
+        print(f"  seed {s}: held-out mean return {mean:.0f}, {expert.labelled} states labelled by the expert "
+              f"({seconds:.0f} s)")
+        passed_runs += mean >= DAGGER_THRESHOLD
+        if passed_runs >= k:
+            passed(ex, len(means))
+            return
+        if passed_runs + len(seeds) - len(means) < k:      # the remaining seeds cannot make up the count
+            break
+    fail(ex, f"the final policy did not learn: held-out mean returns {[round(m) for m in means]} over seeds "
+             f"{list(seeds)[:len(means)]}; {k} of them should reach {DAGGER_THRESHOLD:g} (BC on the one expert "
+             "episode scores about -1300, a random policy about -1200). The usual causes: the new states are "
+             "labelled with the learner's actions instead of expert(observations); each round trains on the latest "
+             "episode only instead of on *all* the data gathered so far (demonstrations included); the episodes "
+             "are collected with the first clone (or the expert) instead of the newest clone.")
