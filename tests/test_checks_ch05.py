@@ -147,3 +147,66 @@ def test_sac_soft_target_names_each_planted_bug(bug, diagnosis):
         ch05.sac_soft_target(bug)
     assert diagnosis in str(info.value)
 
+
+
+# -- Exercise 5.6: assemble SAC ----------------------------------------------------------------
+def _untrained_actor(env, total_steps, seed):
+    """Spends the budget on random actions and returns an actor that never learned."""
+    import torch
+
+    from irl_course.deep.actor_critic_nets import SquashedGaussianActor
+
+    torch.manual_seed(seed)
+    env.reset(seed=seed)
+    for _ in range(total_steps):
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        if terminated or truncated:
+            env.reset()
+    return SquashedGaussianActor(3, env.action_space.low, env.action_space.high, (64, 64))
+
+
+def _sac_over_budget(env, total_steps, seed):
+    env.reset(seed=seed)
+    for _ in range(total_steps + 1):
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        if terminated or truncated:
+            env.reset()
+    return _untrained_actor(env, 0, seed)
+
+
+@pytest.mark.parametrize("bug, message", [
+    (stub, "not implemented yet"),
+    (lambda env, total_steps, seed: None, "never stepped"),
+    (_sac_over_budget, "the budget is total_steps"),
+    (lambda env, total_steps, seed: (env.reset(), env.step(env.action_space.sample()), "actor")[-1],
+     "return the trained actor"),
+    (_untrained_actor, "did not learn"),
+])
+def test_train_sac_rejects_the_stub_and_broken_loops(bug, message):
+    with pytest.raises(ExerciseCheckFailed, match=r"^Exercise 5\.6 \(assemble SAC\): .*" + message):
+        ch05.train_sac(bug, seeds=(0, 1))
+
+
+@pytest.mark.learning
+@pytest.mark.parametrize("old, new", [
+    ("        actor_opt.step()\n", ""),                                   # the actor never learns
+    ("        alpha_opt.step()\n", ""),                                   # alpha stays 1: the entropy drowns the reward
+], ids=["actor never stepped", "alpha never learned"])
+def test_train_sac_rejects_a_planted_bug(old, new):
+    """One planted bug in the solution loop, one training run (seeds (0, 1): the first failure decides)."""
+    from assembled_agents import solution_function
+    from portable import seeds
+
+    buggy = solution_function("05_actor_critic.ipynb", "train_sac", replace=(old, new))
+    with pytest.raises(ExerciseCheckFailed, match=r"^Exercise 5\.6 \(assemble SAC\): the trained actor did not learn"):
+        ch05.train_sac(buggy, seeds=seeds(0, 1))
+
+
+@pytest.mark.learning
+def test_train_sac_passes_the_notebook_solution(capsys):
+    """The solution loop of exercises/solutions/05 passes the check (2 of 4 seeds reach the bar) on shifted seeds."""
+    from assembled_agents import solution_function
+    from portable import seeds
+
+    ch05.train_sac(solution_function("05_actor_critic.ipynb", "train_sac"), seeds=seeds(0, 1, 2, 3))
+    assert "\u2714 Exercise 5.6" in capsys.readouterr().out

@@ -257,3 +257,96 @@ def sac_soft_target(fn) -> None:
                     fail(ex, f"{what}: got {np.round(values, 4).tolist()}: {diagnosis}.")
         expect_array(ex, f"y for {what}", values, right, atol=1e-4)
     passed(ex, len(cases))
+
+
+# -- Exercise 5.6 -------------------------------------------------------------------------------
+# Measured with the notebook's solution (OMP_NUM_THREADS=1, 64 x 64, lr 3e-3, batch 64, one update per step): held-out
+# deterministic means -400 and -154 for seeds 0 and 1 after 3,000 steps (-1073, -872, -1025 for seeds 0-2 after
+# 2,000, -297 and -689 after 2,500); untrained actors score -1300 to -1600 and random play about -1200. Pendulum's
+# per-episode returns are bimodal early on (-130 for a start the actor already swings up from, -1100 for one it does
+# not), so the bar of -800 asks for a policy that swings up from some starts, far from random play and from
+# "solved" (-200). One update costs about 4 ms of CPU on an idle core and 12 ms on a heavily loaded machine, so
+# a run takes 12-40 s of CPU; GAIL-style budgets were out of reach (see ch07). Two of four seeds must clear the bar.
+SAC_STEPS = 3000          # environment steps per training run
+SAC_THRESHOLD = -800.0    # held-out deterministic mean return over 5 episodes (random play: about -1200; solved: -200)
+
+
+def _deterministic_action(agent, obs: np.ndarray) -> np.ndarray:
+    """What the trained actor does at ``obs``, without exploration: ``agent(x, deterministic=True)`` for SAC's
+    actor (the mean action, squashed), else the first output of ``agent(x)``."""
+    import torch
+
+    x = torch.as_tensor(np.asarray(obs, dtype=np.float32)[None])
+    with torch.no_grad():
+        try:
+            out = agent(x, deterministic=True)
+        except TypeError:
+            out = agent(x)
+    if isinstance(out, (tuple, list)):
+        out = out[0]
+    return np.asarray(torch.as_tensor(out).detach(), dtype=np.float32).reshape(-1)
+
+
+def _heldout_return(agent, env_id: str, episodes: int) -> float:
+    """Mean return of ``episodes`` deterministic episodes, reset with the held-out seeds no training sees."""
+    from irl_course.utils.envs import evaluate_heldout
+
+    return float(evaluate_heldout(env_id, lambda obs: _deterministic_action(agent, obs), episodes=episodes).mean())
+
+
+@exercise("Exercise 5.6 (assemble SAC)")
+def train_sac(fn, *, seeds=(0, 1, 2, 3)) -> None:
+    """Exercise 5.6: ``fn(env, total_steps, seed)`` trains SAC on ``env`` (Pendulum-v1) for ``total_steps`` env
+    steps and returns the actor; acting deterministically (its mean action), it must average >= SAC_THRESHOLD over
+    5 held-out episodes in 2 of the 4 seeds (training stops once two have passed). Torch runs on one thread during
+    training (the networks are tiny: one thread is fastest), and the learner's thread setting is restored."""
+    import time
+
+    import gymnasium as gym
+    import torch
+
+    from irl_course.checks import _StepCounter
+
+    ex, k = "Exercise 5.6 (assemble SAC)", 2
+    name = getattr(fn, "__name__", "your function")
+    means, passed_runs = [], 0
+    for s in seeds:
+        env = _StepCounter(gym.make("Pendulum-v1"))
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)
+        try:
+            start = time.perf_counter()
+            agent = call(ex, fn, env, SAC_STEPS, s)
+            seconds = time.perf_counter() - start
+        finally:
+            torch.set_num_threads(threads)
+        if env.steps == 0:
+            fail(ex, f"{name} never stepped the environment it was given; train on `env` (env.reset(seed=seed), "
+                     "then env.step(action))")
+        if env.steps > SAC_STEPS:
+            fail(ex, f"the loop took {env.steps} environment steps with seed {s}; the budget is total_steps = "
+                     f"{SAC_STEPS}. Count the env.step calls and stop there")
+        if agent is None or not callable(agent):
+            fail(ex, f"return the trained actor (the SquashedGaussianActor), got {type(agent).__name__}")
+        try:
+            mean = _heldout_return(agent, "Pendulum-v1", 5)
+        except Exception as exc:
+            fail(ex, f"could not act with what your function returned ({type(exc).__name__}: {exc}); return the "
+                     "actor, which maps a (1, 3) float tensor to (action, log_prob)")
+        means.append(mean)
+        print(f"  seed {s}: held-out deterministic mean return {mean:.0f} after {env.steps} steps ({seconds:.0f} s)")
+        passed_runs += mean >= SAC_THRESHOLD
+        if passed_runs >= k:
+            passed(ex, len(means))
+            return
+        if passed_runs + len(seeds) - len(means) < k:      # the remaining seeds cannot make up the count
+            break
+    fail(ex, f"the trained actor did not learn: held-out mean returns {[round(m) for m in means]} over seeds "
+             f"{list(seeds)[:len(means)]}; {k} of them should reach {SAC_THRESHOLD:g} (random play scores about "
+             "-1200, an untrained actor -1300 to -1600). The usual causes: the actor's optimizer never steps (or "
+             "steps on a loss whose gradient was zeroed), so the policy stays as it was initialised; alpha is not "
+             "learned (log_alpha's optimizer never steps, alpha stays 1 and the entropy bonus drowns the reward) "
+             "or it is passed without .detach() / .exp(); the target critic is never moved towards the critic "
+             "(call polyak_update after each update) or is the critic itself; updates start before the buffer "
+             "holds a batch; the buffer stores `truncated` as terminal (Pendulum never terminates: its episodes "
+             "only hit the 200-step time limit).")
