@@ -190,8 +190,9 @@ def test_train_sac_rejects_the_stub_and_broken_loops(bug, message):
 @pytest.mark.learning
 @pytest.mark.parametrize("old, new", [
     ("        actor_opt.step()\n", ""),                                   # the actor never learns
-    ("        alpha_opt.step()\n", ""),                                   # alpha stays 1: the entropy drowns the reward
-], ids=["actor never stepped", "alpha never learned"])
+    ("        critic_opt.step()\n", ""),                                  # the critics stay random: Q tells nothing
+], ids=["actor never stepped", "critic never stepped"])
+# (a temperature that is never learned, alpha = 1, is no such bug: measured, seeds 0 and 1 still reached -464 and -178)
 def test_train_sac_rejects_a_planted_bug(old, new):
     """One planted bug in the solution loop, one training run (seeds (0, 1): the first failure decides)."""
     from assembled_agents import solution_function

@@ -262,7 +262,7 @@ def sac_soft_target(fn) -> None:
 # -- Exercise 5.6 -------------------------------------------------------------------------------
 # Measured with the notebook's solution (OMP_NUM_THREADS=1, 64 x 64, lr 3e-3, batch 64, one update per step): held-out
 # deterministic means -400 and -154 for seeds 0 and 1 after 3,000 steps (-1073, -872, -1025 for seeds 0-2 after
-# 2,000, -297 and -689 after 2,500); untrained actors score -1300 to -1600 and random play about -1200. Pendulum's
+# 2,000, -297 and -689 after 2,500); untrained actors score -1200 to -1700 and random play about -1200. Pendulum's
 # per-episode returns are bimodal early on (-130 for a start the actor already swings up from, -1100 for one it does
 # not), so the bar of -800 asks for a policy that swings up from some starts, far from random play and from
 # "solved" (-200). One update costs about 4 ms of CPU on an idle core and 12 ms on a heavily loaded machine, so
@@ -343,10 +343,9 @@ def train_sac(fn, *, seeds=(0, 1, 2, 3)) -> None:
             break
     fail(ex, f"the trained actor did not learn: held-out mean returns {[round(m) for m in means]} over seeds "
              f"{list(seeds)[:len(means)]}; {k} of them should reach {SAC_THRESHOLD:g} (random play scores about "
-             "-1200, an untrained actor -1300 to -1600). The usual causes: the actor's optimizer never steps (or "
-             "steps on a loss whose gradient was zeroed), so the policy stays as it was initialised; alpha is not "
-             "learned (log_alpha's optimizer never steps, alpha stays 1 and the entropy bonus drowns the reward) "
-             "or it is passed without .detach() / .exp(); the target critic is never moved towards the critic "
+             "-1200, an untrained actor -1200 to -1700). The usual causes: the actor's optimizer never steps (or "
+             "steps on a loss whose gradient was zeroed), so the policy stays as it was initialised; the critics' "
+             "optimizer never steps, so Q stays random and the actor climbs noise; the target critic is never moved towards the critic "
              "(call polyak_update after each update) or is the critic itself; updates start before the buffer "
              "holds a batch; the buffer stores `truncated` as terminal (Pendulum never terminates: its episodes "
              "only hit the 200-step time limit).")
