@@ -30,12 +30,14 @@ test: $(STAMP)
 # take them: no vector kernels, AVX2 kernels (where the CPU has AVX2), and one thread.
 # (numpy-only learning tests are left out: torch's kernels and threads cannot change them.)
 # The three variants run two at a time (make -j2; the learning tests are mostly single-threaded Python), each
-# writing to its own outputs folder; -O keeps each variant's report in one piece.
+# writing to its own outputs folder; -k runs all three even when one fails (make still fails at the end).
+# GNU make >= 4 (-O) prints each variant's report in one piece when it ends; make 3.81 (macOS) interleaves them.
+OUTPUT_SYNC := $(if $(filter 3.%,$(MAKE_VERSION)),,-O)
 LEARNING_TESTS = IRL_COURSE_QUICK=1 IRL_COURSE_OUTPUTS=$${TMPDIR:-/tmp}/irl_course_test_outputs_$@ $(PY) -m pytest tests -m "learning and not numpy_only" -q -p no:cacheprovider
 PORTABLE_VARIANTS := portable-generic portable-avx2 portable-one-thread
 .PHONY: $(PORTABLE_VARIANTS)
 test-portable: $(STAMP)
-	$(MAKE) --no-print-directory -j2 -O $(PORTABLE_VARIANTS)
+	$(MAKE) --no-print-directory -j2 -k $(OUTPUT_SYNC) $(PORTABLE_VARIANTS)
 portable-generic: $(STAMP)
 	@echo "== learning tests with generic kernels (ATEN_CPU_CAPABILITY=default)"
 	ATEN_CPU_CAPABILITY=default $(LEARNING_TESTS)

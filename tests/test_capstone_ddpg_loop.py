@@ -60,11 +60,25 @@ def test_lp_irl_can_return_the_iterate_nearest_the_expert():
         cap.run_irl("projection", 2, 0, lp_pick="nearest", irl_iterations=1, n_eval=1)
 
 
-def test_fine_tuning_on_the_ur5_starts_from_the_tcp_networks_and_measures_both():
+def test_fine_tuning_on_the_ur5_starts_from_the_tcp_networks_and_measures_both(monkeypatch):
     """Thesis §7.4 at a tiny budget: the TCP pre-training is the rl_ddpg cell with the same seed, the
-    fine-tuned actor differs from the pre-trained one, and the UR5 is measured before and after."""
+    fine-tuning continues the pre-trained networks on the UR5 (with its contact penalty, acting from the first
+    step), the fine-tuned actor differs from the pre-trained one, and the UR5 is measured before and after."""
+    from irl_course.robot.envs.meat_hook import UR5MeatHookEnv
+
+    calls, train = [], cap.train_ddpg
+
+    def recording_train_ddpg(*args, **kwargs):
+        result = train(*args, **kwargs)
+        calls.append((kwargs, result))
+        return result
+    monkeypatch.setattr(cap, "train_ddpg", recording_train_ddpg)
     rec = cap.run_cell("rl_ddpg", 2, 0, stage="ur5_finetune", pretrain_steps=300, finetune_steps=320, n_eval=2,
                        network="thesis")
+    (pre_kwargs, pre), (tune_kwargs, _) = calls
+    assert pre_kwargs.get("env") is None and pre_kwargs.get("init_from") is None
+    assert tune_kwargs["init_from"] is pre and tune_kwargs["learning_starts"] == 0
+    assert isinstance(tune_kwargs["env"], UR5MeatHookEnv) and tune_kwargs["env"].contact_penalty == 1.0
     tcp = cap.run_cell("rl_ddpg", 2, 0, total_steps=300, n_eval=2, network="thesis")
     assert rec["frechet"] == tcp["frechet"] and rec["success_rate"] == tcp["success_rate"]
     assert rec["stage"] == "ur5_finetune" and rec["train_env_steps"] == 620 and rec["finetune_steps"] == 320

@@ -342,9 +342,11 @@ def train_ddpg(viapoints=2, seed: int = 0, *, total_steps: int = 40_000, network
 
 def greedy_actor(result) -> Callable:
     """The deterministic actor of a DDPG result as an ``obs -> action`` function (float32, on the CPU)."""
+    import copy
+
     import torch
 
-    actor = result.actor.cpu().eval()
+    actor = copy.deepcopy(result.actor).cpu().eval()     # a copy: the result's own actor may be trained further
 
     def policy(obs):
         with torch.no_grad():
@@ -504,10 +506,15 @@ def run_finetune(viapoints=2, seed: int = 0, *, pretrain_steps: int = 30_000, fi
     paths, success = rollout_policy(greedy_actor(pre), starts, viapoints)
     out = evaluate_paths(paths, success)
     before = ur5_rollout(greedy_actor(pre), starts, viapoints)
+    # No periodic evaluation while fine-tuning (eval_every=0): ddpg would deep-copy this env for it, and a copy
+    # of a PyBullet env shares its physics client. The UR5 is measured below, by ur5_rollout.
+    ur5 = UR5MeatHookEnv(viapoints=viapoints, contact_penalty=contact_penalty)
     t2 = time.perf_counter()
-    tuned = train_ddpg(viapoints, seed + 1, total_steps=finetune_steps, init_from=pre, noise_sigma=finetune_sigma,
-                       env=UR5MeatHookEnv(viapoints=viapoints, contact_penalty=contact_penalty),  # ddpg closes it
-                       learning_starts=0, progress=progress)
+    try:
+        tuned = train_ddpg(viapoints, seed + 1, total_steps=finetune_steps, env=ur5, init_from=pre,
+                           noise_sigma=finetune_sigma, learning_starts=0, eval_every=0, progress=progress)
+    finally:
+        ur5.close()
     t3 = time.perf_counter()
     out.update(ur5_rollout(greedy_actor(tuned), starts, viapoints))
     out.update({f"before_{k}": v for k, v in before.items() if k != "ur5_episodes"})

@@ -47,7 +47,7 @@ inequality: P_t stays within ``reach`` of the shoulder); ``0 <= t / T <= 1``.
 outside are clipped, NaN or infinite values raise ``ValueError``. The target is kept inside the workspace
 (``info["clipped"]``).
 
-**Reward** (Eq. 8.3): ``r_t = w . phi(s_{t+1})`` with ``phi = [d_g, d_v,1, .., d_v,N]``
+**Reward** (Eq. 8.3): ``r_{t+1} = w . phi(s_{t+1})`` with ``phi = [d_g, d_v,1, .., d_v,N]``
 (:func:`meat_hook_features`) of the observation after the move (the state entered), so an episode's
 return sums phi(s_1) .. phi(s_T) - not s_0 .. s_{T-1} as ``continuous_irl.expert_feature_expectations``
 does, nor s_0 .. s_T as ``features.feature_expectations``. :func:`meat_hook_feature_expectations` sums
@@ -222,7 +222,7 @@ def meat_hook_feature_expectations(trajectories, n_viapoints: int, gamma: float)
     """mu = 1/m sum_i sum_{t=1}^{T_i} gamma^(t-1) phi(s_t^(i)), shape (N + 1,), float64: the feature
     expectations whose ``w @ mu`` is the meat-hook env's discounted return under the reward ``w @ phi``.
 
-    The env pays ``r_t = w . phi(s_{t+1})`` for the state entered (module docstring), so the return
+    The env pays ``r_{t+1} = w . phi(s_{t+1})`` for the state entered (module docstring), so the return
     G_0 = sum_{t=0}^{T-1} gamma^t r_t sums phi(s_1) .. phi(s_T) - s_0 not at all and the last state s_T
     always, whether the episode ended by success or by truncation. ``features.feature_expectations`` (s_0
     .. s_T) and ``continuous_irl.expert_feature_expectations`` (s_0 .. s_{T-1}) use other conventions and
