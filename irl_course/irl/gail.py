@@ -37,7 +37,10 @@ used; 2 shared CPU cores, ~20 CPU s per 200k-step CartPole run): CartPole under 
 the expert's return in 2 of 3 seeds (with 10 or 25 demonstrations); the failing seed sits for the whole budget on
 a policy that drops the pole after ~50 steps while D rejects all its pairs (a saturated reward: -log(1 - D) ~ 0
 for all of them). Gradient penalty, a weaker or stronger D, the log D or logit rewards, reward normalisation,
-longer rollouts and fewer PPO epochs did not remove that failure in single-seed trials. Pendulum-v1
+longer rollouts and fewer PPO epochs did not remove that failure in single-seed trials. Over 5 seeds
+(``benchmarks/gail_remedies.py``, 10 demonstrations, 20 held-out episodes of the final policy) the defaults solve 2 of
+5; label smoothing 0.1 also 2 (seeds 1, 2 against 0, 1), the logit reward and spectral normalisation 0, an entropy bonus of 0.01
+0 (its best policy 2), so none of them is a default. Pendulum-v1
 (``HYPERPARAMETERS``, 10 demonstrations) passes 0.8 of the way from random to expert within 300k steps in 3 of 3
 seeds; with gamma 0.9 and no gradient penalty it passed in none.
 """
