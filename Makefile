@@ -33,7 +33,7 @@ test: $(STAMP)
 # writing to its own outputs folder; -k runs all three even when one fails (make still fails at the end).
 # GNU make >= 4 (-O) prints each variant's report in one piece when it ends; make 3.81 (macOS) interleaves them.
 OUTPUT_SYNC := $(if $(filter 3.%,$(MAKE_VERSION)),,-O)
-LEARNING_TESTS = IRL_COURSE_QUICK=1 IRL_COURSE_OUTPUTS=$${TMPDIR:-/tmp}/irl_course_test_outputs_$@ $(PY) -m pytest tests -m "learning and not numpy_only" -q -p no:cacheprovider
+LEARNING_TESTS = IRL_COURSE_PORTABLE=1 IRL_COURSE_QUICK=1 IRL_COURSE_OUTPUTS=$${TMPDIR:-/tmp}/irl_course_test_outputs_$@ $(PY) -m pytest tests -m "learning and not numpy_only" -q -p no:cacheprovider
 PORTABLE_VARIANTS := portable-generic portable-avx2 portable-one-thread
 .PHONY: $(PORTABLE_VARIANTS)
 test-portable: $(STAMP)

@@ -59,7 +59,8 @@ def parse_offsets(text: str) -> list[int]:
 def run_once(variant: str, offset: int, record: Path, keyword: str | None, paths: list[str]) -> dict[str, bool]:
     """One pytest run of the learning tests; returns {test id: passed} (skipped tests are left out)."""
     env = {**os.environ, **VARIANTS[variant], "IRL_COURSE_QUICK": "1", "IRL_COURSE_PROGRESS": "0",
-           "IRL_COURSE_TEST_SEED_OFFSET": str(offset), "IRL_COURSE_TEST_RECORD": str(record)}
+           "IRL_COURSE_TEST_SEED_OFFSET": str(offset), "IRL_COURSE_TEST_RECORD": str(record),
+           "IRL_COURSE_PORTABLE": "1"}
     with tempfile.TemporaryDirectory() as tmp:
         xml = Path(tmp) / "junit.xml"
         cmd = [sys.executable, "-m", "pytest", *paths, "-m", "learning", "-q", "-p", "no:cacheprovider",

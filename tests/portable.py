@@ -21,6 +21,7 @@ import json
 import os
 
 import numpy as np
+import pytest
 
 SEED_OFFSET = int(os.environ.get("IRL_COURSE_TEST_SEED_OFFSET", "0"))
 
@@ -33,6 +34,18 @@ def seed(base: int) -> int:
 def seeds(*bases: int) -> list[int]:
     """Several shifted test seeds, e.g. ``seeds(0, 1, 2)``."""
     return [seed(b) for b in bases]
+
+
+def rerun_only(what: str) -> None:
+    """Skip, in ``make test``, a learning test that there repeats another test's training exactly.
+
+    An "assemble the agent" exercise's solution test trains the solution loop on the check's own seeds, which
+    ``test_exercise_machinery`` already does by executing the solution notebook. It earns its minutes elsewhere:
+    under ``make test-portable``'s other kernels and thread count (``IRL_COURSE_PORTABLE=1``) and at other seed
+    offsets (``benchmarks/learning_pass_rates.py``), where it runs."""
+    if SEED_OFFSET == 0 and os.environ.get("IRL_COURSE_PORTABLE") != "1":
+        pytest.skip(f"{what}: at seed offset 0 this is the solution notebook's own check "
+                    "(tests/test_exercise_machinery.py); it runs under make test-portable and other seed offsets")
 
 
 def k_of_n(runs, passes, k: int, what: str) -> None:

@@ -300,7 +300,8 @@ def test_train_dqn_rejects_the_stub_and_broken_loops(bug, message):
 def test_train_dqn_passes_the_notebook_solution(capsys):
     """The solution loop of exercises/solutions/03 passes the check (2 of 3 seeds reach 100) on shifted seeds."""
     from assembled_agents import solution_function
-    from portable import seeds
+    from portable import rerun_only, seeds
 
+    rerun_only("exercise 3.5 (assemble DQN), the solution")
     ch03.train_dqn(solution_function("03_deep_q_learning.ipynb", "train_dqn"), seeds=seeds(0, 1, 2))
     assert "\u2714 Exercise 3.5" in capsys.readouterr().out

@@ -175,7 +175,8 @@ def test_train_ppo_rejects_the_stub_and_broken_loops(bug, message):
 def test_train_ppo_passes_the_notebook_solution(capsys):
     """The solution loop of exercises/solutions/04 passes the check (2 of 4 seeds reach the bar) on shifted seeds."""
     from assembled_agents import solution_function
-    from portable import seeds
+    from portable import rerun_only, seeds
 
+    rerun_only("exercise 4.5 (assemble PPO), the solution")
     ch04.train_ppo(solution_function("04_policy_gradients.ipynb", "train_ppo"), seeds=seeds(0, 1, 2, 3))
     assert "\u2714 Exercise 4.5" in capsys.readouterr().out

@@ -207,7 +207,8 @@ def test_train_sac_rejects_a_planted_bug(old, new):
 def test_train_sac_passes_the_notebook_solution(capsys):
     """The solution loop of exercises/solutions/05 passes the check (2 of 4 seeds reach the bar) on shifted seeds."""
     from assembled_agents import solution_function
-    from portable import seeds
+    from portable import rerun_only, seeds
 
+    rerun_only("exercise 5.6 (assemble SAC), the solution")
     ch05.train_sac(solution_function("05_actor_critic.ipynb", "train_sac"), seeds=seeds(0, 1, 2, 3))
     assert "\u2714 Exercise 5.6" in capsys.readouterr().out

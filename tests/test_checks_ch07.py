@@ -123,7 +123,8 @@ def test_train_dagger_rejects_a_planted_bug(old, new):
 def test_train_dagger_passes_the_notebook_solution(capsys):
     """The solution loop of exercises/solutions/07 passes the check (2 of 3 seeds reach the bar) on shifted seeds."""
     from assembled_agents import solution_function
-    from portable import seeds
+    from portable import rerun_only, seeds
 
+    rerun_only("exercise 7.4 (assemble DAgger), the solution")
     ch07.train_dagger(solution_function("07_imitation_and_gail.ipynb", "train_dagger"), seeds=seeds(0, 1, 2))
     assert "\u2714 Exercise 7.4" in capsys.readouterr().out
