@@ -164,7 +164,7 @@ def discriminator_loss(expert_logits: torch.Tensor, policy_logits: torch.Tensor,
 
     ``label_smoothing`` = eps in [0, 1/2) trains towards the labels 1 - eps and eps instead (two-sided label
     smoothing). Its minimiser is no longer a logit of -inf on pairs only the policy visits but log(eps / (1 - eps)),
-    so a D that rejects every policy pair still leaves the reward -log(1 - D) >= -log(1 - eps) a slope."""
+    so at that minimiser a D that rejects every policy pair still pays them -log(1 - D) = -log(1 - eps), not 0."""
     bce = nn.functional.binary_cross_entropy_with_logits
     if not label_smoothing:
         return bce(expert_logits, torch.ones_like(expert_logits)) + bce(policy_logits, torch.zeros_like(policy_logits))
@@ -258,7 +258,8 @@ def policy_settings(policy_optimizer: str = "ppo", **overrides) -> dict:
 def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_optimizer: str = "ppo",
          reward: str = "gail", train_discriminator: bool = True, d_input: str = "state_action",
          d_hidden: Sequence[int] = (64, 64), d_lr: float = 1e-3, d_steps: int = 5, d_batch_size: int = 256,
-         grad_penalty: float = 0.0, d_label_smoothing: float = 0.0, d_spectral_norm: bool = False, eval_env=None, eval_every: int = 0, eval_episodes: int = 10,
+         grad_penalty: float = 0.0, d_label_smoothing: float = 0.0, d_spectral_norm: bool = False,
+         eval_env=None, eval_every: int = 0, eval_episodes: int = 10,
          progress: bool | None = None, device="auto", **policy_kwargs) -> GAILResult:
     """Imitate ``expert`` in ``env`` (an id or a zero-argument factory, e.g. ``fixed_horizon("CartPole-v1", 500)``).
 
