@@ -19,7 +19,7 @@ The reward from D. With D = sigmoid(logit):
 * ``"log_d"``: r = log D = -softplus(-logit) < 0. Always negative: it pays to end episodes early.
 * ``"logit"``: r = log D - log(1 - D) = logit, positive where D calls a pair the expert's and negative where it
   calls it the policy's, so it pays neither to survive nor to end early. For the optimal D of the GAN objective
-  it is log(rho_expert / rho_pi), the log ratio of the two occupancy measures. (Once named ``"airl"``; that name
+  it is log(d_E / d_pi), the log ratio of the two occupancy measures. (Once named ``"airl"``; that name
   still works, with a DeprecationWarning. It is not AIRL, Fu, Luo & Levine 2018: AIRL shapes D as
   exp(f) / (exp(f) + pi(a|s)) and rewards f - log pi; here D is an unstructured network.)
 
