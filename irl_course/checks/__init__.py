@@ -205,6 +205,25 @@ def mean_return(agent: Any, env_id: str, *, episodes: int = 5, seed: int = 10_00
     return float(np.mean(returns))
 
 
+def k_of_n(run: Callable[[int], float], seeds: tuple[int, ...], *, k: int,
+           threshold: float) -> tuple[bool, list[float]]:
+    """The k-of-n rule of every learning check: ``run(seed)`` trains and scores one seed; seeds are tried in order
+    until ``k`` scores reach ``threshold`` (passed) or the seeds left cannot make up the count (failed). Returns
+    whether it passed and the scores seen, so the check can say what it measured.
+
+    A seeded training run is only repeatable on one machine (another CPU picks other float kernels), so a check
+    asks for k of n seeds, not for one lucky seed."""
+    scores, hits = [], 0
+    for s in seeds:
+        scores.append(float(run(s)))
+        hits += scores[-1] >= threshold
+        if hits >= k:
+            return True, scores
+        if hits + len(seeds) - len(scores) < k:      # the remaining seeds cannot make up the count
+            break
+    return False, scores
+
+
 def check_learns(exercise: str, fn: Callable, *, env_id: str, total_steps: int, seeds: tuple[int, ...], k: int,
                  threshold: float, random_level: float, hints: str, step_slack: int = 0,
                  sample: bool = False) -> list[float]:
@@ -221,8 +240,7 @@ def check_learns(exercise: str, fn: Callable, *, env_id: str, total_steps: int, 
 
     import gymnasium as gym
 
-    means, passed_runs = [], 0
-    for s in seeds:
+    def run(s: int) -> float:
         env = _StepCounter(gym.make(env_id))
         start = time.perf_counter()
         agent = call(exercise, fn, env, total_steps, s)
@@ -241,14 +259,13 @@ def check_learns(exercise: str, fn: Callable, *, env_id: str, total_steps: int, 
         except Exception as exc:
             fail(exercise, f"could not act greedily with what your function returned ({type(exc).__name__}: {exc}); "
                            "it should map a (1, obs_dim) float tensor to Q-values or an action distribution")
-        means.append(mean)
         print(f"  seed {s}: {'sampled' if sample else 'greedy'} mean return {mean:.1f} after {env.steps} steps "
               f"({seconds:.0f} s)")
-        passed_runs += mean >= threshold
-        if passed_runs >= k:
-            return means
-        if passed_runs + len(seeds) - len(means) < k:      # the remaining seeds cannot make up the count
-            break
+        return mean
+
+    ok, means = k_of_n(run, seeds, k=k, threshold=threshold)
+    if ok:
+        return means
     fail(exercise, f"the trained policy did not learn: {'sampled' if sample else 'greedy'} mean returns {[round(m, 1) for m in means]} over seeds "
                    f"{list(seeds)[:len(means)]}; {k} of them should reach {threshold:g} (random play scores about "
                    f"{random_level:g}). {hints}")

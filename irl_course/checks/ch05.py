@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from irl_course.checks import call, exercise, expect_array, expect_scalar, fail, passed
+from irl_course.checks import call, exercise, expect_array, expect_scalar, fail, k_of_n, passed
 
 
 def _nets(scale: float):
@@ -309,8 +309,8 @@ def train_sac(fn, *, seeds=(0, 1, 2, 3)) -> None:
 
     ex, k = "Exercise 5.6 (assemble SAC)", 2
     name = getattr(fn, "__name__", "your function")
-    means, passed_runs = [], 0
-    for s in seeds:
+
+    def run(s: int) -> float:
         env = _StepCounter(gym.make("Pendulum-v1"))
         threads = torch.get_num_threads()
         torch.set_num_threads(1)
@@ -333,14 +333,13 @@ def train_sac(fn, *, seeds=(0, 1, 2, 3)) -> None:
         except Exception as exc:
             fail(ex, f"could not act with what your function returned ({type(exc).__name__}: {exc}); return the "
                      "actor, which maps a (1, 3) float tensor to (action, log_prob)")
-        means.append(mean)
         print(f"  seed {s}: held-out deterministic mean return {mean:.0f} after {env.steps} steps ({seconds:.0f} s)")
-        passed_runs += mean >= SAC_THRESHOLD
-        if passed_runs >= k:
-            passed(ex, len(means))
-            return
-        if passed_runs + len(seeds) - len(means) < k:      # the remaining seeds cannot make up the count
-            break
+        return mean
+
+    ok, means = k_of_n(run, tuple(seeds), k=k, threshold=SAC_THRESHOLD)
+    if ok:
+        passed(ex, len(means))
+        return
     fail(ex, f"the trained actor did not learn: held-out mean returns {[round(m) for m in means]} over seeds "
              f"{list(seeds)[:len(means)]}; {k} of them should reach {SAC_THRESHOLD:g} (random play scores about "
              "-1200, an untrained actor -1200 to -1700). The usual causes: the actor's optimizer never steps (or "

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from irl_course.checks import call, exercise, expect_array, expect_scalar, fail, passed
+from irl_course.checks import call, exercise, expect_array, expect_scalar, fail, k_of_n, passed
 
 
 @exercise("Exercise 7.1 (discriminator loss)")
@@ -105,8 +105,8 @@ def train_dagger(fn, *, seeds=(0, 1, 2)) -> None:
     ex, k = "Exercise 7.4 (assemble DAgger)", 2
     name = getattr(fn, "__name__", "your function")
     demos, budget = pendulum_demos(1), DAGGER_ROUNDS * 200
-    means, passed_runs = [], 0
-    for s in seeds:
+
+    def run(s: int) -> float:
         expert = _CountingExpert(ActorPolicy(pretrained_pendulum_actor(), deterministic=True))
         threads = torch.get_num_threads()
         torch.set_num_threads(1)      # small networks and batches: one thread is fastest
@@ -131,15 +131,14 @@ def train_dagger(fn, *, seeds=(0, 1, 2)) -> None:
         except Exception as exc:
             fail(ex, f"could not act with what your function returned ({type(exc).__name__}: {exc}); return a "
                      "function from an observation (3,) to an action (1,)")
-        means.append(mean)
         print(f"  seed {s}: held-out mean return {mean:.0f}, {expert.labelled} states labelled by the expert "
               f"({seconds:.0f} s)")
-        passed_runs += mean >= DAGGER_THRESHOLD
-        if passed_runs >= k:
-            passed(ex, len(means))
-            return
-        if passed_runs + len(seeds) - len(means) < k:      # the remaining seeds cannot make up the count
-            break
+        return mean
+
+    ok, means = k_of_n(run, tuple(seeds), k=k, threshold=DAGGER_THRESHOLD)
+    if ok:
+        passed(ex, len(means))
+        return
     fail(ex, f"the final policy did not learn: held-out mean returns {[round(m) for m in means]} over seeds "
              f"{list(seeds)[:len(means)]}; {k} of them should reach {DAGGER_THRESHOLD:g} (BC on the one expert "
              "episode scores about -1300, a random policy about -1200). The usual causes: the new states are "
