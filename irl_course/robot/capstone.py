@@ -649,8 +649,16 @@ def demo_step(seed: int = 0) -> None:
     try:
         rows = [r for r in load_results()["summary"] if r["method"] == "lp_irl" and r["mu_source"] == "demos"]
         for r in rows:
-            pick = f", {r['setting']}" if r["setting"] else ""
-            print(f"  shipped grid, LP IRL with the planner in the loop{pick}, N = {r['viapoints']} ({r['seeds']} seeds): "
+            # the setting names the solver when it is not the planner: "DDPG thesis in the loop" (lp_irl_run)
+            # means DDPG with the thesis's networks; "nearest iterate" is a planner run with another pick
+            setting = r["setting"]
+            if setting.startswith("DDPG ") and setting.endswith(" in the loop"):
+                network = setting[len("DDPG "):-len(" in the loop")]
+                how = f"LP IRL with DDPG in the loop ({network} networks)"
+            else:
+                how = "LP IRL with the planner in the loop" + (f", {setting}" if setting else "")
+            seeds = f"{r['seeds']} seed" + ("s" if r["seeds"] != 1 else "")
+            print(f"  shipped grid, {how}, N = {r['viapoints']} ({seeds}): "
                   f"success {100 * r['success_rate'][0]:.0f} %, Fréchet {100 * r['frechet'][0]:.1f} cm")
     except (OSError, ValueError) as exc:
         print(f"  (the shipped grid could not be read: {exc})")
