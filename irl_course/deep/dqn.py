@@ -413,12 +413,12 @@ def greedy_returns(q: nn.Module, envs: list[gym.Env], *, seed: int, device="cpu"
     return returns
 
 
-def demo_step(seed: int = 0) -> np.ndarray:
-    """A short DQN run on CartPole-v1: print the greedy return, save the learning curve, return the 10 returns."""
+def demo_step(seed: int = 0, steps: int = 12_000) -> np.ndarray:
+    """A short DQN run (``QUICK_CARTPOLE``) on CartPole-v1: print the greedy return, save the learning curve,
+    return the 10 returns."""
     from irl_course.utils.envs import evaluate
     from irl_course.utils import plotting
 
-    steps = 12_000
     result = dqn("CartPole-v1", total_steps=steps, seed=seed, progress=False, device="cpu", torch_threads=1,
                  **QUICK_CARTPOLE)
     greedy = evaluate("CartPole-v1", result.policy, episodes=10, seed=1000)
@@ -438,3 +438,19 @@ def demo_step(seed: int = 0) -> np.ndarray:
     plotting.save_figure(fig, "ch03_dqn_cartpole")
     plt.close(fig)
     return greedy
+
+
+def pretrained_cartpole_q() -> QNetwork:
+    """The ``QUICK_CARTPOLE`` Q-network shipped in ``irl_course/data/dqn_cartpole_q.npz`` (in eval mode).
+
+    Regenerate it with ``python benchmarks/make_dqn_cartpole.py``; loaded without pickle, and
+    ``load_state_dict`` refuses a file whose layer names or shapes differ from the network built here.
+    """
+    from pathlib import Path
+
+    from irl_course.deep.actor_critic_nets import load_state_npz
+
+    state, meta = load_state_npz(Path(__file__).resolve().parents[1] / "data" / "dqn_cartpole_q.npz")
+    q = QNetwork(int(meta["obs_dim"]), int(meta["n_actions"]), tuple(int(h) for h in meta["hidden"]))
+    q.load_state_dict(state)
+    return q.eval()
