@@ -54,7 +54,7 @@ def chapter_01(seed: int) -> None:
     goal = int(np.flatnonzero(desc == b"G")[0])
     p_goal_100 = float(state_distributions(mdp, policy, 100)[-1, goal])
 
-    n = 2000
+    n = 1000   # episodes per limit: 1 s.e. of a measured P(goal) about 0.013, about 3 s of play
     print(f"  FrozenLake-v1 (4x4, slippery), {mdp}")
     print(f"  value iteration vs policy iteration: max |V_vi - V_pi| = {gap:.2e}, same policy: {np.array_equal(policy, policy_pi)}")
     print(f"  V*(start) with gamma = 0.99: {V @ mdp.initial:.4f}")
@@ -84,7 +84,7 @@ def chapter_02(seed: int) -> None:
     from irl_course.tabular import q_learning, sarsa
     from irl_course.utils import plotting, rollout
 
-    runs, episodes = 10, 500
+    runs, episodes = 5, 500   # 5 seeds per method: about 7 s, and the mean curve already separates them
     curves = {}
     for name, method in (("Sarsa", sarsa), ("Q-learning", q_learning)):
         results = [method("CliffWalking-v1", episodes=episodes, alpha=0.5, gamma=1.0, epsilon=0.1, seed=seed + i)
@@ -112,17 +112,43 @@ def chapter_02(seed: int) -> None:
 
 
 def chapter_03(seed: int) -> None:
-    """A short DQN run on CartPole-v1, judged by a greedy evaluation."""
-    from irl_course.deep.dqn import demo_step
+    """DQN on CartPole-v1: a short live run, then the shipped Q-network of a full 12,000-step run, evaluated now."""
+    import torch
 
-    demo_step(seed)
+    from irl_course.deep.dqn import GreedyPolicy, demo_step, pretrained_cartpole_q
+    from irl_course.utils import evaluate
+
+    live = 3_000   # env steps: about 11 s on one core; the shipped run's 12,000 take about 45 s
+    print(f"  live, short run ({live:,} env steps of the shipped run's 12,000, same settings):")
+    _indented(lambda s: demo_step(s, steps=live), seed)
+    # The shipped network: the same QUICK_CARTPOLE settings, 12,000 steps, seed 0 (benchmarks/make_dqn_cartpole.py),
+    # greedy on fresh episodes that neither its training nor the script's held-out check used.
+    with _data("dqn_cartpole_q.npz") as shipped:
+        steps, trained_seed = int(shipped["meta/total_steps"]), int(shipped["meta/seed"])
+    q = pretrained_cartpole_q()
+    returns = evaluate("CartPole-v1", GreedyPolicy(q, 4, torch.device("cpu")), episodes=10, seed=60_000 + seed)
+    print(f"  shipped Q-network (64x64, {steps:,} steps, seed {trained_seed}, benchmarks/make_dqn_cartpole.py), "
+          f"evaluated now: greedy return {returns.mean():.1f} +- {returns.std():.1f} over 10 fresh episodes "
+          f"(random play about 22; solved >= 475)")
 
 
 def chapter_04(seed: int) -> None:
-    """PPO on CartPole-v1, judged by deterministic evaluations during training."""
+    """PPO on CartPole-v1: a short live run judged by deterministic evaluations, then the shipped curves of
+    full-length runs."""
     from irl_course.deep.ppo import demo_step
 
-    demo_step(seed)
+    # The shipped runs below anneal the learning rate and clip range to 0 over ~100k steps: over the first
+    # 16k they stay above 83 % of their starting values, so the short live run holds them constant.
+    live = 16_384   # env steps: about 11 s on one core
+    print(f"  live, short run ({live:,} env steps, RL-Zoo settings, learning rate and clip range not annealed):")
+    _indented(lambda s: demo_step(s, steps=live, anneal=False), seed)
+    # The shipped curves: deterministic 5-episode evaluations every 4,096 steps, RL-Zoo settings, annealed.
+    with _data("pg_cartpole.npz") as curves:
+        steps, returns, seeds = curves["ppo_steps"], curves["ppo_returns"], curves["seeds"]
+    first = [f"{int(steps[np.argmax(r >= 500)]):,}" if (r >= 500).any() else "never" for r in returns]
+    print(f"  shipped runs (benchmarks/make_pg_curves.py: {int(steps[-1]):,} env steps, seeds "
+          f"{', '.join(str(s) for s in seeds)}): deterministic return 500 first at steps {', '.join(first)}; "
+          f"final {', '.join(f'{r[-1]:.0f}' for r in returns)} (solved: >= 475)")
 
 
 def chapter_05(seed: int) -> None:
@@ -131,8 +157,10 @@ def chapter_05(seed: int) -> None:
     from irl_course.deep.sac import demo_step, pretrained_pendulum_actor
     from irl_course.utils import evaluate
 
-    print("  live, short run (2,500 steps with 64x64 networks; some seeds swing up by then, some not yet):")
-    _indented(demo_step, seed)
+    live = 1_500   # env steps: about 14 s on one core
+    print(f"  live, short run ({live:,} steps with 64x64 networks: the first episodes of learning; the swing-up "
+          f"comes at 2,500-6,000 steps, as in the shipped run below):")
+    _indented(lambda s: demo_step(s, steps=live), seed)
     # The shipped actor: 256x256 networks, 6,000 steps (benchmarks/make_ac_curves.py), evaluated from fresh starts.
     with _data("ac_curves_pendulum.npz") as curves:
         steps, mean = curves["sac_v2/eval_steps"], curves["sac_v2/eval_mean"]
@@ -146,7 +174,7 @@ def chapter_05(seed: int) -> None:
 
 def chapter_06(seed: int) -> None:
     """LP IRL on Ng & Russell's windy gridworld and on CliffWalking, measured against the expert; then the
-    Pendulum features of thesis §8.1.3, with SAC trained on the recovered reward."""
+    Pendulum features of thesis §8.1.3: one projection step now, and the shipped full run with SAC in the loop."""
     from irl_course.irl.continuous_irl import demo_step as pendulum_step
     from irl_course.irl.irl_demo import demo_step as gridworld_step
 
@@ -155,14 +183,13 @@ def chapter_06(seed: int) -> None:
 
 
 def chapter_07(seed: int) -> None:
-    """Behaviour cloning from the shipped CartPole expert; a short live GAIL run against its control, then the
-    shipped full-length GAIL runs."""
+    """Behaviour cloning from the shipped CartPole expert, live; then the shipped full-length GAIL runs."""
     from irl_course.irl.bc import demo_step as bc_step
-    from irl_course.irl.gail import demo_step as gail_step
 
     bc_step(seed)
-    print("  live, short run (30k env steps; GAIL on CartPole needs 100k-200k, see chapter 07):")
-    _indented(gail_step, seed)
+    # No live GAIL here: on CartPole it needs 100k-200k env steps (minutes), and a short run's return is noise
+    # (measured at 10k steps: 71 for seed 0, 10 for seed 1, whose untrained-discriminator control scored 32).
+    # python -c "from irl_course.irl.gail import demo_step; demo_step(0)" runs 30k steps against the control.
     with _data("gail_curves.npz") as curves:
         j = list(curves["counts"]).index(10)
         gail_10, bc_10 = curves["cartpole_gail"][:, j], curves["cartpole_bc"][:, j]

@@ -187,11 +187,12 @@ def ppo_settings(**overrides) -> dict:
     return settings
 
 
-def demo_step(seed: int) -> None:
-    """Chapter 04 in the tour: PPO learns CartPole-v1 in 25k env steps (a few seconds on a CPU).
+def demo_step(seed: int, steps: int = 25_000, anneal: bool = True) -> None:
+    """Chapter 04 in the tour: PPO (RL-Zoo settings) on CartPole-v1 for ``steps`` env steps (seconds on a CPU).
 
-    The learning rate and clip range anneal to 0 over ``total_steps``, so the final evaluation is the
-    one to judge; single evaluations along the way can peak and collapse again.
+    With ``anneal`` the learning rate and clip range fall linearly to 0 over ``steps``, so the final
+    evaluation is the one to judge; single evaluations along the way can peak and collapse again. Without
+    it they keep their starting values, as they nearly do over the first steps of a much longer annealed run.
     """
     import matplotlib.pyplot as plt
 
@@ -200,7 +201,8 @@ def demo_step(seed: int) -> None:
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # tiny networks: one thread is fastest
     try:
-        result = ppo("CartPole-v1", total_steps=25_000, seed=seed, eval_every=4096, progress=False)
+        result = ppo("CartPole-v1", total_steps=steps, seed=seed, eval_every=4096, lr_anneal=anneal,
+                     clip_anneal=anneal, progress=False)
     finally:
         torch.set_num_threads(threads)
     h = result.history
@@ -217,7 +219,7 @@ def demo_step(seed: int) -> None:
     ax.axhline(475, color="k", ls=":", lw=1, label="solved (475)")
     ax.set_xlabel("environment steps (-)")
     ax.set_ylabel("episode return (-)")
-    ax.set_title(f"PPO on CartPole-v1 (RL-Zoo settings, seed {seed})")
+    ax.set_title(f"PPO on CartPole-v1 (RL-Zoo settings{'' if anneal else ', constant rate'}, seed {seed})")
     ax.legend()
     path = plotting.save_figure(fig, "ch04_ppo_cartpole")
     plt.close(fig)

@@ -222,13 +222,13 @@ def sac_alpha_loss(log_alpha: torch.Tensor, logp: torch.Tensor, target_entropy: 
     return -(log_alpha * (logp + target_entropy)).mean()
 
 
-def demo_step(seed: int = 0) -> None:
-    """A short SAC run on Pendulum-v1 (chapter 05): print its deterministic return; save the curve."""
+def demo_step(seed: int = 0, steps: int = 2_500) -> None:
+    """A short SAC run on Pendulum-v1 (chapter 05), small networks and batches: print its deterministic return
+    after 500 steps and at the end (evaluated every 500); save the curve."""
     import matplotlib.pyplot as plt
 
     from irl_course.utils import plotting
 
-    steps = 2_500   # small networks and batches so that the demo stays within ~10 CPU-seconds
     threads = torch.get_num_threads()
     torch.set_num_threads(1)    # tiny networks: one thread is fastest (restored, so callers keep theirs)
     try:
@@ -241,6 +241,8 @@ def demo_step(seed: int = 0) -> None:
           f"({result.steps_per_second:.0f} steps/s, 64x64, batch 64, 1 gradient step per env step)")
     print(f"deterministic return over 5 episodes: {h.eval_mean[0]:.0f} after 500 steps, "
           f"{h.eval_mean[-1]:.0f} +- {h.eval_std[-1]:.0f} after {steps} (random policy about -1200; solved >= -200)")
+    # the temperature is learned too (v2): it falls as the policy's entropy approaches the target
+    print(f"temperature alpha: {h.alpha[0]:.2f} at step {h.log_steps[0]}, {h.alpha[-1]:.2f} at step {h.log_steps[-1]}")
     plotting.use_style()
     fig, ax = plt.subplots(figsize=(6, 3.5))
     ax.plot(h.episode_steps, h.episode_returns, ".", alpha=0.6, label="training episode")

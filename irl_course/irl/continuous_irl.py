@@ -276,9 +276,11 @@ def pendulum_angles(policy, *, episodes: int = 20, seed: int = 50_000) -> np.nda
 
 
 def demo_step(seed: int = 0) -> None:
-    """Chapter 06 on Pendulum: one projection step of Algorithm 5 from two hand-made policies (brake, spin), the LP
-    step of Algorithm 4 from the same two, then SAC (4,000 steps) on the projection's reward, measured on the true
-    reward. Saves ``ch06_pendulum_reward.png`` (true vs recovered reward contours, thesis Fig. 8.7)."""
+    """Chapter 06 on Pendulum: one projection step of Algorithm 5 from two hand-made policies (brake, spin) and the
+    LP step of Algorithm 4 from the same two, computed now; then the shipped full run of Algorithm 5 with SAC in the
+    loop (``irl_course/data/irl_pendulum.npz``, from benchmarks/make_irl_continuous.py), whose policy trained on the
+    recovered reward was measured on the true reward. Saves ``ch06_pendulum_reward.png`` (true vs recovered reward
+    contours, thesis Fig. 8.7)."""
     import matplotlib.pyplot as plt
 
     from irl_course.irl.apprenticeship import projection_step
@@ -296,13 +298,19 @@ def demo_step(seed: int = 0) -> None:
     print(f"Pendulum, phi = [theta^2, theta_dot^2, u^2]: projection step from brake/spin policies w = {np.round(w, 3)} "
           f"(true direction {np.round(PENDULUM_TRUE_WEIGHTS / np.linalg.norm(PENDULUM_TRUE_WEIGHTS), 3)}); "
           f"LP step w/|w| = {np.round(w_lp / np.linalg.norm(w_lp), 3)}")
-    start = time.perf_counter()
-    # SAC seed 1 (measured -167 at 4,000 steps); seed 0 needs ~8k steps on this reward (-1203 at 4,000)
-    policy = sac_solver("Pendulum-v1", pendulum_features, total_steps=4_000, seed=seed + 1)(w)
-    seconds = time.perf_counter() - start
-    returns = evaluate_returns("Pendulum-v1", policy, episodes=5, seed=50_000)
-    print(f"SAC 4,000 steps on the recovered reward ({seconds:.1f} s): true return {returns.mean():.0f} +- "
-          f"{returns.std():.0f} over 5 episodes (expert about -136, random policy about -1200)")
+    # SAC on a recovered reward swings up after 4,000-8,000 steps (about 40 s per 4,000 on one core; the test
+    # test_sac_on_the_projection_reward_swings_the_pendulum_up trains it), so the tour reads the shipped full run.
+    from pathlib import Path
+
+    with np.load(Path(__file__).resolve().parents[1] / "data" / "irl_pendulum.npz", allow_pickle=False) as run:
+        w_run, returns = run["projection_w"], run["projection_returns"]
+        expert, true_sac = run["expert_returns"].mean(), run["true_reward_sac_returns"].mean()
+        iterations, sac_steps = int(run["iterations"]), int(run["sac_steps"])
+    print(f"shipped full run (benchmarks/make_irl_continuous.py: projection, {iterations} iterations with SAC "
+          f"{sac_steps:,} steps per solve, seed 0): w = {np.round(w_run / np.linalg.norm(w_run), 3)}; "
+          f"SAC trained on it: "
+          f"true return {returns.mean():.0f} +- {returns.std():.0f} over {returns.size} unseen episodes "
+          f"(expert {expert:.0f}, SAC on the true reward {true_sac:.0f}, random policy about -1200; solved >= -200)")
     theta, theta_dot = np.meshgrid(np.linspace(-np.pi, np.pi, 121), np.linspace(-8, 8, 121))
     plotting.use_style()
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
