@@ -112,11 +112,10 @@ def plan_feature_expectations(plan: Plan) -> np.ndarray:
 
 
 # -- measuring a result ------------------------------------------------------------------------------------
-def rollout_policy(policy: Callable, starts, viapoints=2) -> tuple[list[np.ndarray], np.ndarray]:
-    """Run an ``obs -> action`` policy in ``TCPMeatHookEnv`` from each start; the paths P_0 .. P_end and
-    the success flags. A policy with a ``reset()`` method has it called before every episode."""
-    env = TCPMeatHookEnv(viapoints=viapoints)
-    paths, success = [], []
+def meat_hook_episodes(env, policy: Callable, starts):
+    """Play one episode of an ``obs -> action`` policy from each start in a meat-hook env (TCP simulation or
+    UR5); yield each episode's TCP path P_0 .. P_end and its last ``info``. A policy with a ``reset()`` method
+    has it called before every episode."""
     for start in np.asarray(starts, dtype=float):
         obs, info = env.reset(options={"start": start})
         if hasattr(policy, "reset"):
@@ -125,9 +124,14 @@ def rollout_policy(policy: Callable, starts, viapoints=2) -> tuple[list[np.ndarr
         while not (done or trunc):
             obs, _, done, trunc, info = env.step(np.asarray(policy(obs), dtype=np.float32).reshape(3))
             path.append(env.tcp.copy())
-        paths.append(np.stack(path))
-        success.append(bool(info["is_success"]))
-    return paths, np.array(success)
+        yield np.stack(path), info
+
+
+def rollout_policy(policy: Callable, starts, viapoints=2) -> tuple[list[np.ndarray], np.ndarray]:
+    """Run an ``obs -> action`` policy in ``TCPMeatHookEnv`` from each start; the paths P_0 .. P_end and
+    the success flags."""
+    episodes = list(meat_hook_episodes(TCPMeatHookEnv(viapoints=viapoints), policy, starts))
+    return [path for path, _ in episodes], np.array([bool(info["is_success"]) for _, info in episodes])
 
 
 def human_reference() -> dict:
@@ -463,20 +467,14 @@ def ur5_rollout(policy: Callable, starts, viapoints=2, *, env=None) -> dict:
 
     own = env is None
     env = UR5MeatHookEnv(viapoints=viapoints) if own else env
-    success, contacts, final = [], [], []
     try:
-        for start in np.asarray(starts, dtype=float):
-            obs, info = env.reset(options={"start": start})
-            done = trunc = False
-            while not (done or trunc):
-                obs, _, done, trunc, info = env.step(np.asarray(policy(obs), dtype=np.float32).reshape(3))
-            success.append(bool(info["is_success"]))
-            contacts.append(int(info["contacts"]))
-            final.append(float(info["distance"]))
+        infos = [info for _, info in meat_hook_episodes(env, policy, starts)]
     finally:
         if own:
             env.close()
-    success, contacts = np.array(success), np.array(contacts)
+    success = np.array([bool(i["is_success"]) for i in infos])
+    contacts = np.array([int(i["contacts"]) for i in infos])
+    final = [float(i["distance"]) for i in infos]
     return {"ur5_success_rate": float(success.mean()), "ur5_contact_rate": float((contacts > 0).mean()),
             "ur5_contact_steps": float(contacts.mean()), "ur5_final_distance": float(np.mean(final)),
             "ur5_episodes": {"success": success.astype(float).tolist(), "contacts": contacts.astype(float).tolist(),
