@@ -105,8 +105,12 @@ def epsilon_greedy(q_row: np.ndarray, epsilon: float, rng: np.random.Generator) 
     """
     if rng.random() < epsilon:
         return int(rng.integers(q_row.size))
-    best = np.flatnonzero(q_row == q_row.max())
-    return int(best[0] if best.size == 1 else best[rng.integers(best.size)])
+    # A row holds a handful of actions, and this runs once per step: plain Python on a list is several
+    # times faster here than the numpy calls (max, ==, flatnonzero) on the array, with the same result.
+    values = q_row.tolist()
+    best_value = max(values)
+    best = [a for a, value in enumerate(values) if value == best_value]
+    return best[0] if len(best) == 1 else best[int(rng.integers(len(best)))]
 
 
 def epsilon_greedy_probs(q_row: np.ndarray, epsilon: float) -> np.ndarray:

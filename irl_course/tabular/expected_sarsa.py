@@ -33,18 +33,21 @@ def expected_sarsa(env, *, episodes: int = 500, alpha: Schedule = 0.5, gamma: fl
     for episode in progress_bar(range(episodes), desc="Expected Sarsa", disable=None if progress is None else not progress):
         lr, eps = alpha_at(episode), epsilon_at(episode)
         s, _ = env.reset(seed=seed if episode == 0 else None)
+        episode_return = 0.0
         for t in range(max_episode_steps):
             a = epsilon_greedy(q[s], eps, rng)
             s_next, r, terminated, truncated, _ = env.step(a)
             # E_pi[Q(S', A')]: epsilon spread evenly over all actions, 1 - epsilon on the greedy value
-            # (ties share that mass, but they all hold the max, so the sum is the same).
-            expected = eps * q[s_next].mean() + (1.0 - eps) * q[s_next].max()
+            # (ties share that mass, but they all hold the max, so the sum is the same). The row as a
+            # Python list gives the same mean and max as numpy's, in a fraction of the time.
+            row = q[s_next].tolist()
+            expected = eps * (sum(row) / len(row)) + (1.0 - eps) * max(row)
             target = r if terminated else r + gamma * expected
             q[s, a] += lr * (target - q[s, a])
-            returns[episode] += r
+            episode_return += r
             if terminated or truncated:
                 break
             s = s_next
-        lengths[episode] = t + 1
+        returns[episode], lengths[episode] = episode_return, t + 1
         snaps.maybe_take(episode, q)
     return snaps.result(q, returns, lengths)

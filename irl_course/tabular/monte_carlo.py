@@ -20,6 +20,7 @@ averages too (toward episodes that happen to end early). So they are averaged in
 
 from __future__ import annotations
 
+import bisect
 import warnings
 
 import numpy as np
@@ -59,7 +60,11 @@ def _policy_fn(policy, n_states: int, n_actions: int, rng: np.random.Generator):
     if table.shape == (n_states, n_actions):
         if np.any(table < 0) or np.any(np.abs(table.sum(axis=1) - 1) > 1e-6):
             raise ValueError("a stochastic policy (S, A) must have non-negative rows that sum to 1")
-        return lambda s: int(rng.choice(n_actions, p=table[s]))
+        # What rng.choice(n_actions, p=table[s]) does, one uniform draw against the row's cumulative
+        # probabilities, with those computed once instead of at every step (same actions, much faster).
+        cdf = table.cumsum(axis=1)
+        cdf = (cdf / cdf[:, -1:]).tolist()
+        return lambda s: bisect.bisect_right(cdf[s], rng.random())
     raise ValueError(f"policy must be callable, an int array ({n_states},) or probabilities ({n_states}, {n_actions}); "
                      f"got shape {table.shape}")
 

@@ -34,15 +34,17 @@ def q_learning(env, *, episodes: int = 500, alpha: Schedule = 0.5, gamma: float 
     for episode in progress_bar(range(episodes), desc="Q-learning", disable=None if progress is None else not progress):
         lr, eps = alpha_at(episode), epsilon_at(episode)
         s, _ = env.reset(seed=seed if episode == 0 else None)
+        episode_return = 0.0
         for t in range(max_episode_steps):
             a = epsilon_greedy(q[s], eps, rng)
             s_next, r, terminated, truncated, _ = env.step(a)
-            target = r if terminated else r + gamma * q[s_next].max()  # Eq. 2.10
-            q[s, a] += lr * (target - q[s, a])                          # Eq. 2.11
-            returns[episode] += r
+            # max over a short Python list: the same number as q[s_next].max(), in a fraction of the time
+            target = r if terminated else r + gamma * max(q[s_next].tolist())  # Eq. 2.10
+            q[s, a] += lr * (target - q[s, a])                                  # Eq. 2.11
+            episode_return += r
             if terminated or truncated:
                 break
             s = s_next
-        lengths[episode] = t + 1
+        returns[episode], lengths[episode] = episode_return, t + 1
         snaps.maybe_take(episode, q)
     return snaps.result(q, returns, lengths)

@@ -39,15 +39,16 @@ def sarsa(env, *, episodes: int = 500, alpha: Schedule = 0.5, gamma: float = 1.0
         lr, eps = alpha_at(episode), epsilon_at(episode)
         s, _ = env.reset(seed=seed if episode == 0 else None)
         a = epsilon_greedy(q[s], eps, rng)
+        episode_return = 0.0
         for t in range(max_episode_steps):
             s_next, r, terminated, truncated, _ = env.step(a)
             a_next = epsilon_greedy(q[s_next], eps, rng)
             target = r if terminated else r + gamma * q[s_next, a_next]  # no future after a terminal state
             q[s, a] += lr * (target - q[s, a])                            # Eq. 2.9
-            returns[episode] += r
+            episode_return += r
             if terminated or truncated:
                 break
             s, a = s_next, a_next
-        lengths[episode] = t + 1
+        returns[episode], lengths[episode] = episode_return, t + 1
         snaps.maybe_take(episode, q)
     return snaps.result(q, returns, lengths)
