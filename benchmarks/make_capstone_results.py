@@ -31,6 +31,7 @@ SPEC = ROOT / "benchmarks" / "capstone_grid.json"
 KEEP = ("method", "viapoints", "seed", "mu_source", "network", "variant", "n_actions", "planner", "stage", "weights", "weights_history", "mu_expert",
         "mu_history") + cap.SUMMARY_METRICS + ("steps", "train_env_steps", "before_ur5_success_rate",
                                                "before_ur5_contact_rate", "before_ur5_final_distance",
+                                               "before_ur5_contact_steps", "ur5_contact_steps", "ur5_final_distance",
                                                "finetune_steps", "contact_penalty")
 
 

@@ -229,3 +229,20 @@ def test_quick_dqn_learns_cartpole(capsys):
         return mean
     k_of_n((greedy_mean(s) for s in seeds(0, 1, 2, 3, 4)), lambda m: m >= 100, 2, "DQN greedy mean return")
     assert any(Path(os.environ["IRL_COURSE_OUTPUTS"]).rglob("ch03_dqn_cartpole*"))
+
+
+def test_the_shipped_cartpole_q_network_loads_and_a_file_for_another_env_is_refused(monkeypatch):
+    """The tour's Q-network (irl_course/data/dqn_cartpole_q.npz) is CartPole's: 4 inputs, 2 actions. A file whose
+    metadata says otherwise must be refused with a message naming the regenerating script, not break later."""
+    from pathlib import Path
+
+    from irl_course.deep import actor_critic_nets
+    from irl_course.deep.dqn import pretrained_cartpole_q
+
+    q = pretrained_cartpole_q()
+    assert q(torch.zeros(1, 4)).shape == (1, 2)
+    state, meta = actor_critic_nets.load_state_npz(Path(__file__).resolve().parents[1] / "irl_course" / "data"
+                                                   / "dqn_cartpole_q.npz")
+    monkeypatch.setattr(actor_critic_nets, "load_state_npz", lambda path: (state, {**meta, "obs_dim": np.array(3)}))
+    with pytest.raises(ValueError, match="make_dqn_cartpole"):
+        pretrained_cartpole_q()

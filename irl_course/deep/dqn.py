@@ -450,7 +450,13 @@ def pretrained_cartpole_q() -> QNetwork:
 
     from irl_course.deep.actor_critic_nets import load_state_npz
 
-    state, meta = load_state_npz(Path(__file__).resolve().parents[1] / "data" / "dqn_cartpole_q.npz")
-    q = QNetwork(int(meta["obs_dim"]), int(meta["n_actions"]), tuple(int(h) for h in meta["hidden"]))
+    path = Path(__file__).resolve().parents[1] / "data" / "dqn_cartpole_q.npz"
+    state, meta = load_state_npz(path)
+    shape = (int(meta["obs_dim"]), int(meta["n_actions"]), tuple(int(h) for h in meta["hidden"]))
+    if shape != (4, 2, tuple(QUICK_CARTPOLE["hidden"])):   # CartPole-v1: 4 observations, 2 actions
+        raise ValueError(f"{path} holds a Q-network for obs_dim {shape[0]}, {shape[1]} actions, hidden {shape[2]}; "
+                         f"the tour needs CartPole-v1's (4, 2) with hidden {tuple(QUICK_CARTPOLE['hidden'])}. "
+                         "Regenerate it with python benchmarks/make_dqn_cartpole.py")
+    q = QNetwork(*shape)
     q.load_state_dict(state)
     return q.eval()
