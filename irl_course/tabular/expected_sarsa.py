@@ -39,7 +39,8 @@ def expected_sarsa(env, *, episodes: int = 500, alpha: Schedule = 0.5, gamma: fl
             s_next, r, terminated, truncated, _ = env.step(a)
             # E_pi[Q(S', A')]: epsilon spread evenly over all actions, 1 - epsilon on the greedy value
             # (ties share that mass, but they all hold the max, so the sum is the same). The row as a
-            # Python list gives the same mean and max as numpy's, in a fraction of the time.
+            # Python list gives the same max as numpy's and, below 8 actions (numpy sums longer rows
+            # pairwise), the same mean, in a fraction of the time.
             row = q[s_next].tolist()
             expected = eps * (sum(row) / len(row)) + (1.0 - eps) * max(row)
             target = r if terminated else r + gamma * expected
