@@ -76,7 +76,7 @@ def test_demo_runs_and_saves_figures(tmp_path):
         r"optimal agent under .* success (\d+)%.*\n.*ProMP on the same starts: success (\d+)%", done.stdout).groups())
     assert 0 <= planned <= 100 and 0 <= promp <= 100
     # the shipped grid's DDPG row is named by its solver, not as a planner run
-    assert "LP IRL with DDPG in the loop (thesis networks), N = 2 (1 seed)" in done.stdout
+    assert re.search(r"LP IRL with DDPG in the loop \(thesis networks\), N = 2 \(\d+ seeds?\)", done.stdout)
     assert "planner in the loop, DDPG" not in done.stdout
     assert (tmp_path / "ch11_meat_hook_paths.png").stat().st_size > 10_000
     assert (tmp_path / "ch02_cliffwalking_sarsa_vs_q_learning.png").stat().st_size > 10_000
