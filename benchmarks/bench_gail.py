@@ -85,14 +85,14 @@ def run(case: str, seed: int, steps: int | None = None) -> dict:
                   eval_env=eval_env, eval_every=c["eval_every"], eval_episodes=5, progress=False,
                   **{**HYPERPARAMETERS[eval_env], "d_input": c.get("d_input", "state_action")})
     h = result.history
-    hit = np.flatnonzero(h["eval_returns"] >= goal["target"])
+    hit = np.flatnonzero(h["eval_mean"] >= goal["target"])
     final = evaluate(eval_env, result.policy, episodes=20, seed=60_000 + seed)
     return {"bench": "gail", "case": case, "seed": seed, "expert_trajectories": c["n_traj"],
             "d_input": c.get("d_input", "state_action"),
             "total_steps": result.env_steps, **goal,
             "steps_to_target": int(h["eval_steps"][hit[0]]) if hit.size else None,
             "final_return": round(float(final.mean()), 1), "final_return_std": round(float(final.std()), 1),
-            "best_eval_return": round(float(h["eval_returns"].max()), 1),
+            "best_eval_return": round(float(h["eval_mean"].max()), 1),
             "wall_s": round(result.train_seconds, 1), "cpu_s": round(result.cpu_seconds, 1)}
 
 

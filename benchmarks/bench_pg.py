@@ -49,16 +49,16 @@ def run(algorithm: str, env_id: str, seed: int) -> dict:
                                    eval_episodes=10, progress=False, **kwargs)
     wall = time.perf_counter() - start
     h = result.history
-    reached = np.flatnonzero(h["eval_returns"] >= THRESHOLD[env_id])
+    reached = np.flatnonzero(h["eval_mean"] >= THRESHOLD[env_id])
     final = evaluate(env_id, result.policy, episodes=20, seed=50_000 + seed)
     heldout = {k: None if p is None else round(float(evaluate_heldout(env_id, p, episodes=20).mean()), 1)
                for k, p in (("final_heldout", result.policy), ("best_heldout", result.best_policy))}
     return {"benchmark": "pg", "algorithm": algorithm, "env": env_id, "seed": seed, "total_steps": result.env_steps,
             "threshold": THRESHOLD[env_id],
             "first_step_at_threshold": int(h["eval_steps"][reached[0]]) if reached.size else None,
-            "best_eval": round(float(h["eval_returns"].max()), 1),
+            "best_eval": round(float(h["eval_mean"].max()), 1),
             "final_mean": round(float(final.mean()), 1), "final_std": round(float(final.std()), 1),
-            **heldout, "best_eval_step": int(h["best_eval_step"]),
+            **heldout, "best_eval_step": h["best_eval_step"],
             "train_seconds": round(result.train_seconds, 2), "wall_seconds_with_evals": round(wall, 2),
             "env_steps_per_s": round(result.env_steps / result.train_seconds), "reference": reference,
             "torch_threads": torch.get_num_threads()}

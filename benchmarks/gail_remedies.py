@@ -59,7 +59,7 @@ def trial(variant: str, seed: int, total_steps: int = 200_000, n_demos: int = 10
                   eval_env="CartPole-v1", eval_every=eval_every, eval_episodes=eval_episodes, progress=False,
                   **{**HYPERPARAMETERS["CartPole-v1"], **VARIANTS[variant]})
     h = result.history
-    hit = np.flatnonzero(h["eval_returns"] >= TARGET)
+    hit = np.flatnonzero(h["eval_mean"] >= TARGET)
     final = evaluate_heldout("CartPole-v1", result.policy)
     best = evaluate_heldout("CartPole-v1", result.best_policy)
     tail = slice(-10, None)  # the last 10 iterations: is D still rejecting every policy pair?
@@ -67,8 +67,8 @@ def trial(variant: str, seed: int, total_steps: int = 200_000, n_demos: int = 10
             "final_return": float(final.mean()), "best_return": float(best.mean()),
             "solved_final": bool(final.mean() >= TARGET), "solved_best": bool(best.mean() >= TARGET),
             "first_solve_step": int(h["eval_steps"][hit[0]]) if hit.size else None,
-            "best_eval_step": int(h["best_eval_step"]), "best_eval_return": float(h["best_eval_return"]),
-            "eval_steps": h["eval_steps"], "eval_returns": h["eval_returns"],
+            "best_eval_step": h["best_eval_step"], "best_eval_return": float(h["best_eval_return"]),
+            "eval_steps": h["eval_steps"], "eval_returns": h["eval_mean"],
             "late_d_acc_policy": float(np.mean(h["d_acc_policy"][tail])),
             "late_gail_reward": float(np.mean(h["gail_reward"][tail])),
             "wall_s": round(result.train_seconds, 1), "cpu_s": round(result.cpu_seconds, 1)}

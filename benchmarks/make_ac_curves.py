@@ -48,8 +48,8 @@ def main(names: list[str]) -> None:
         h = result.history
         arrays.update({f"{name}/eval_steps": h.eval_steps, f"{name}/eval_mean": h.eval_mean,
                        f"{name}/eval_std": h.eval_std, f"{name}/episode_steps": h.episode_steps,
-                       f"{name}/episode_returns": h.episode_returns, f"{name}/log_steps": h.log_steps,
-                       f"{name}/alpha": h.alpha, f"{name}/entropy": h.entropy,
+                       f"{name}/episode_returns": h.episode_returns, f"{name}/log_steps": h["log_steps"],
+                       f"{name}/alpha": h["alpha"], f"{name}/entropy": h["entropy"],
                        f"{name}/steps_per_second": np.array(result.steps_per_second)})
         print(f"{name}: final eval {h.eval_mean[-1]:.0f} +- {h.eval_std[-1]:.0f}, "
               f"{result.steps_per_second:.0f} steps/s", flush=True)

@@ -34,7 +34,9 @@ RUNS = {   # name: (fixed horizon?, train D?)
     "untrained_fixed": (True, False),
     "untrained_variable": (False, False),
 }
-KEYS = ("eval_steps", "eval_returns", "steps", "d_acc_expert", "d_acc_policy")
+# file key -> history key (the file's eval_returns are the mean of each evaluation's 5 episodes)
+KEYS = {"eval_steps": "eval_steps", "eval_returns": "eval_mean", "steps": "steps", "d_acc_expert": "d_acc_expert",
+        "d_acc_policy": "d_acc_policy"}
 
 
 def run(name: str) -> dict[str, np.ndarray]:
@@ -45,9 +47,9 @@ def run(name: str) -> dict[str, np.ndarray]:
     result = gail(env, first_episodes(load_expert("cartpole"), TRAJECTORIES), total_steps=STEPS, seed=SEED,
                   train_discriminator=train, eval_env="CartPole-v1", eval_every=EVERY, eval_episodes=5,
                   progress=False)
-    print(f"{name}: final greedy return {result.history['eval_returns'][-1]:.1f} ({result.cpu_seconds:.0f} CPU s, "
+    print(f"{name}: final greedy return {result.history['eval_mean'][-1]:.1f} ({result.cpu_seconds:.0f} CPU s, "
           f"{time.perf_counter() - start:.0f} s wall)", flush=True)
-    out = {f"{name}_{k}": np.asarray(result.history[k], dtype=float) for k in KEYS}
+    out = {f"{name}_{k}": np.asarray(result.history[key], dtype=float) for k, key in KEYS.items()}
     out[f"{name}_cpu_seconds"] = np.array(result.cpu_seconds)
     return out
 

@@ -69,8 +69,8 @@ def pendulum(seed: int = 0) -> dict[str, np.ndarray]:
         result = gail(env, demos, total_steps=PENDULUM_STEPS, seed=seed, eval_env=env, eval_every=12_288,
                       eval_episodes=5, progress=False, **HYPERPARAMETERS["Pendulum-v1"])
         out["pendulum_steps"] = result.history["eval_steps"]
-        out[f"pendulum_{name}"] = result.history["eval_returns"]
-        print(f"Pendulum {name}: final greedy return {result.history['eval_returns'][-1]:.1f} "
+        out[f"pendulum_{name}"] = result.history["eval_mean"]
+        print(f"Pendulum {name}: final greedy return {result.history['eval_mean'][-1]:.1f} "
               f"({time.perf_counter() - start:.0f} s)", flush=True)
     out["pendulum_expert_return"] = np.array(load_expert("pendulum").rewards.sum() / 25)
     out["pendulum_random_return"] = np.array(evaluate("Pendulum-v1", None, episodes=20, seed=5_000).mean())

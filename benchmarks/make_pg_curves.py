@@ -53,7 +53,7 @@ def curves(env_id: str, settings: dict, total_steps: int, eval_every: int, seeds
             result = fn(env_id, total_steps=total_steps, seed=seed, eval_every=eval_every, eval_episodes=5,
                         progress=False, **kwargs)
             steps.append(result.history["eval_steps"])
-            returns.append(result.history["eval_returns"])
+            returns.append(result.history["eval_mean"])
             print(f"{env_id} {name} seed {seed}: best {returns[-1].max():.1f}, last {returns[-1][-1]:.1f} "
                   f"({time.perf_counter() - start:.0f} s)", flush=True)
         out[f"{name}_steps"] = np.asarray(steps[0], dtype=np.int64)

@@ -140,7 +140,7 @@ def _course(algorithm: str, env_id: str, seed: int, total_steps: int, eval_every
         result = {"ppo": ppo, "trpo": trpo}[algorithm](env_id, total_steps=total_steps, seed=seed,
                                                        eval_every=eval_every, eval_episodes=EVAL_EPISODES,
                                                        progress=False)
-        eval_steps, eval_means = result.history["eval_steps"], result.history["eval_returns"]
+        eval_steps, eval_means = result.history["eval_steps"], result.history["eval_mean"]
         train_s, steps, exact_cpu = result.train_seconds, result.env_steps, None
         eval_s = None  # the wall-clock left after training is the evaluations' (and the set-up's)
     else:
@@ -332,7 +332,17 @@ def speed_ratios(records) -> str:
         ours, theirs = rows.get((algorithm, "course")), rows.get((algorithm, "sb3"))
         if ours and theirs:
             parts.append(f"{algorithm.upper()} {ours / theirs:.2f}x")
-    return "course / SB3 env steps/s: " + ", ".join(parts) if parts else ""
+    line = "course / SB3 env steps/s: " + ", ".join(parts) if parts else ""
+    # CPU seconds of training per env step: on a shared machine the fairer speed figure, since the wall
+    # clock also counts the time other processes held the cores
+    cpu = {(r["algorithm"], r["library"]): r["mean"] for r in aggregate(records, by=["algorithm", "library"],
+                                                                        metric="train_cpu_s")}
+    parts = [f"{a.upper()} {cpu[(a, 'sb3')] / cpu[(a, 'course')]:.2f}x" for a in ALGORITHMS
+             if cpu.get((a, "course")) and cpu.get((a, "sb3"))]
+    if parts:
+        line += "\nSB3 / course training CPU s (the same env steps; above 1: the course uses less CPU): " + \
+            ", ".join(parts)
+    return line
 
 
 def main(argv=None) -> int:

@@ -142,7 +142,7 @@ def test_ddpg_runs_and_is_reproducible():
     kw = dict(total_steps=220, seed=3, actor_hidden=(16, 16, 16), critic_hidden=(32, 32, 32), learning_starts=100,
               batch_size=32, eval_every=0, noise="ou", progress=False)
     r1, r2 = ddpg("Pendulum-v1", **kw), ddpg("Pendulum-v1", **kw)
-    assert np.array_equal(r1.history.critic_loss, r2.history.critic_loss)
+    assert np.array_equal(r1.history["critic_loss"], r2.history["critic_loss"])
     assert r1.history.episode_returns.shape == (1,)
     a = r1.policy(np.zeros(3, dtype=np.float32))
     assert a.shape == (1,) and -2.0 <= a[0] <= 2.0
@@ -151,7 +151,7 @@ def test_ddpg_runs_and_is_reproducible():
 def test_td3_runs():
     r = td3("Pendulum-v1", total_steps=250, seed=0, hidden=(16, 16), learning_starts=100, batch_size=32,
             eval_every=0, log_every=10, progress=False)
-    assert np.all(np.isfinite(r.history.critic_loss)) and np.all(np.isfinite(r.history.actor_loss))
+    assert np.all(np.isfinite(r.history["critic_loss"])) and np.all(np.isfinite(r.history["actor_loss"]))
     assert r.critic(torch.zeros(4, 3), torch.zeros(4, 1)).shape == (2, 4)
 
 
@@ -196,8 +196,8 @@ def test_truncation_is_bootstrapped_and_termination_is_not():
 def test_sac_v1_runs():
     r = sac("Pendulum-v1", total_steps=300, seed=0, variant="v1", hidden=(16, 16), learning_starts=100,
             batch_size=32, eval_every=0, progress=False)
-    assert "value" in r.extra and np.all(np.isfinite(r.history.critic_loss))
-    assert np.all(r.history.alpha == pytest.approx(0.2))
+    assert "value" in r.extra and np.all(np.isfinite(r.history["critic_loss"]))
+    assert np.all(r.history["alpha"] == pytest.approx(0.2))
 
 
 @pytest.mark.learning
@@ -215,7 +215,7 @@ def test_quick_sac_beats_a_random_policy_on_pendulum():
     def gain(s):
         r = sac("Pendulum-v1", total_steps=2_500, seed=s, hidden=(64, 64), lr=3e-3, batch_size=64, eval_every=0,
                 progress=False)
-        assert r.history.alpha[-1] < 1.0    # the learned temperature moved down from its start at 1, in every run
+        assert r.history["alpha"][-1] < 1.0    # the learned temperature moved down from its start at 1, in every run
         return evaluate("Pendulum-v1", r.policy, episodes=5, seed=100).mean() - baseline
     k_of_n((gain(s) for s in seeds(0, 1, 2, 3, 4)), lambda g: g > 120, 2,
            f"SAC return gain over random ({baseline:.0f})")

@@ -110,7 +110,7 @@ def test_actor_critic_best_policy_is_the_snapshot_of_its_best_evaluation(train, 
     assert h.best_eval_mean == h.eval_mean.max()
     assert h.best_eval_step == h.eval_steps[np.argmax(h.eval_mean)]
     replay, _ = play_episodes(result.best_actor, eval_env_copies(make_env("Pendulum-v1"), TINY_AC["eval_episodes"]),
-                              seed=EVAL_SEED)
+                              seed=1 + EVAL_SEED)   # the run's seed + EVAL_SEED: the one rule
     assert replay.mean() == pytest.approx(h.best_eval_mean, rel=1e-12, abs=1e-9)
 
     obs = np.random.default_rng(0).normal(size=(64, 3)).astype(np.float32)

@@ -181,12 +181,12 @@ def _short(**flags):
 def test_same_seed_same_numbers(flags):
     a, b = _short(**flags), _short(**flags)
     np.testing.assert_array_equal(a.history.episode_returns, b.history.episode_returns)
-    np.testing.assert_array_equal(a.history.losses, b.history.losses)
+    np.testing.assert_array_equal(a.history["losses"], b.history["losses"])
     np.testing.assert_array_equal(a.history.eval_returns, b.history.eval_returns)
     h = a.history
-    assert h.losses.size == (600 - 200) // 50 * 10 + 10        # bursts at 200, 250, ..., 600
+    assert h["losses"].size == (600 - 200) // 50 * 10 + 10        # bursts at 200, 250, ..., 600
     assert h.eval_returns.shape == (2, 2) and h.episode_steps.size == h.episode_returns.size
-    late = h.epsilons[h.episode_steps > 200]                  # after the warm-up of learning_starts = 200 steps
+    late = h["epsilons"][h.episode_steps > 200]                  # after the warm-up of learning_starts = 200 steps
     assert late.size and (late == 0).all() == flags.get("noisy", False)
 
 

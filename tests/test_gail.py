@@ -129,7 +129,8 @@ def test_gail_trpo_normalisation_and_evaluation_options_run():
                   n_steps=512, normalize_obs=True, normalize_reward=True, grad_penalty=1.0, vf_batch_size=128,
                   eval_env="CartPole-v1", eval_every=1024, eval_episodes=2, progress=False)
     h = result.history
-    assert h["eval_steps"].tolist() == [1024, 2048] and h["eval_returns"].shape == (2,)
+    assert h["eval_steps"].tolist() == [1024, 2048]
+    assert h["eval_returns"].shape == (2, 2) and h["eval_mean"].shape == (2,)
     assert result.obs_normalizer is not None and result.cpu_seconds > 0 and result.env_steps == 2048
     assert np.all(np.isfinite(h["policy_loss"])) and np.all(np.isfinite(h["value_loss"]))
     with pytest.raises(ValueError, match="policy_optimizer must be one of"):

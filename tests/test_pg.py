@@ -225,7 +225,7 @@ def test_ppo_learns_cartpole_on_a_quick_budget():
         assert h["eval_steps"].tolist() == list(range(2048, 16_385, 2048))
         assert len(h["policy_loss"]) == len(h["steps"]) == 64 and np.all(np.isfinite(h["approx_kl"]))
         assert h["lr"][0] == 1e-3 and h["lr"][-1] < 5e-5                 # linear annealing
-        return h["eval_returns"].max(), h["episode_returns"][-20:].mean() / h["episode_returns"][:20].mean()
+        return h["eval_mean"].max(), h["episode_returns"][-20:].mean() / h["episode_returns"][:20].mean()
     k_of_n((best_and_ratio(s) for s in seeds(0, 1, 2, 3)), lambda br: br[0] >= 120 and br[1] > 3, 2,
            "PPO (best evaluation, late/early ratio)")
 

@@ -26,12 +26,12 @@ def balance(obs):  # a hand-made controller: push towards the side the pole fall
 def test_evaluator_keeps_the_first_policy_with_the_highest_mean():
     # evaluations of: bad, good, bad, good again (a tie with step 2): best is step 2's copy, not the last or the first
     current = {}
-    evaluator = Evaluator(None, "CartPole-v1", 1, 3, seed=0, snapshot=lambda: current["label"])
+    evaluator = Evaluator(None, "CartPole-v1", 1, 3, eval_seed=10_000, snapshot=lambda: current["label"])
     for step, (label, policy) in enumerate([("left", push_left), ("balance", balance), ("left", push_left),
                                             ("balance", balance)], start=1):
         current["label"] = f"{label}@{step}"
         evaluator.maybe(step, policy)
-    returns = np.array(evaluator.returns)
+    returns = np.array(evaluator.returns).mean(axis=1)   # evaluator.returns: each evaluation's 3 episode returns
     assert returns[1] == returns[3] > returns[0] == returns[2]
     assert evaluator.best_policy == "balance@2" and evaluator.best_step == 2
     assert evaluator.best_return == returns.max()
@@ -58,14 +58,15 @@ def test_heldout_seeds_are_not_training_evaluation_seeds():
 
 
 RUNS = {
-    "ppo": lambda: (ppo("CartPole-v1", total_steps=3072, seed=1, eval_every=512, eval_episodes=3, progress=False), 1),
+    "ppo": lambda: (ppo("CartPole-v1", total_steps=3072, seed=1, eval_every=512, eval_episodes=3, progress=False),
+                    1 + 10_000),
     "trpo": lambda: (trpo("CartPole-v1", total_steps=2048, seed=0, n_steps=256, eval_every=512, eval_episodes=3,
-                          progress=False), 0),
+                          progress=False), 10_000),
     "vpg": lambda: (vpg("CartPole-v1", total_steps=2048, seed=0, n_envs=4, n_steps=128, eval_every=512,
-                        eval_episodes=3, progress=False), 0),
+                        eval_episodes=3, progress=False), 10_000),
     "gail": lambda: (gail("CartPole-v1", first_episodes(load_expert("cartpole"), 2), total_steps=2048, seed=2,
                           n_envs=2, n_steps=256, eval_every=512, eval_episodes=3, progress=False),
-                     EVAL_SEEDS_FROM - 10_000 + 2),
+                     2 + EVAL_SEEDS_FROM),
 }
 
 
@@ -73,13 +74,14 @@ RUNS = {
 def test_best_policy_is_the_policy_of_the_best_evaluation(name):
     result, eval_seed = RUNS[name]()
     h = result.history
-    returns, steps = h["eval_returns"], h["eval_steps"]
+    assert h["eval_returns"].shape == (len(h["eval_steps"]), 3)   # (evaluations, episodes), as in every trainer
+    returns, steps = h["eval_mean"], h["eval_steps"]
     assert len(returns) >= 4 and result.best_policy is not None
     best = int(np.argmax(returns))  # the first of the highest
     assert float(h["best_eval_return"]) == returns.max() and int(h["best_eval_step"]) == steps[best]
     # replaying the training evaluation gives back the recorded numbers: best_policy is that evaluation's policy
     def replay(policy):
-        return evaluate("CartPole-v1", policy, episodes=3, seed=eval_seed + 10_000).mean()
+        return evaluate("CartPole-v1", policy, episodes=3, seed=eval_seed).mean()
     assert replay(result.best_policy) == returns.max()
     assert replay(result.policy) == returns[-1]
     obs = np.random.default_rng(0).normal(size=(256, 4)).astype(np.float32)
@@ -92,7 +94,7 @@ def test_best_policy_is_the_policy_of_the_best_evaluation(name):
 def test_no_evaluations_no_best_policy():
     result = ppo("CartPole-v1", total_steps=256, n_envs=2, n_steps=128, progress=False)
     assert result.best_policy is None
-    assert int(result.history["best_eval_step"]) == -1 and np.isnan(result.history["best_eval_return"])
+    assert result.history["best_eval_step"] is None and np.isnan(result.history["best_eval_return"])
 
 
 def test_gails_old_trpo_batch_size_keyword_still_means_the_value_fit():

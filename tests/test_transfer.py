@@ -16,6 +16,7 @@ from irl_course.robot.envs.transfer import (
     make_reach,
     pretrain_finetune,
 )
+from irl_course.utils.envs import EVAL_SEED
 from portable import k_of_n, seeds
 
 
@@ -84,9 +85,9 @@ def test_same_seed_same_weights_and_different_seed_differs():
 def test_init_from_continues_all_four_networks_and_leaves_the_original_alone(tcp_trained, ur5):
     before = state_dicts(tcp_trained)
     fine = ddpg(make_reach("pybullet"), total_steps=300, seed=1, init_from=tcp_trained, progress=False,
-                eval_every=300, eval_at_start=True, eval_info=("is_success", "distance"),
+                eval_every=300, eval_at_start=True, eval_info=("is_success", "distance"), eval_seed=EVAL_SEED,
                 **{**STUDY_DDPG, "learning_starts": 0, "noise_sigma": 0.05})
-    # step 0 of the fine-tuning run is exactly the TCP-trained policy, on the same evaluation goals
+    # step 0 of the fine-tuning run is exactly the TCP-trained policy, on the same evaluation goals (eval_seed)
     success, ret, dist = evaluate_success(tcp_trained.actor, ur5)
     assert list(fine.history.eval_steps) == [0, 300]
     assert fine.history.eval_mean[0] == pytest.approx(ret)

@@ -1,7 +1,7 @@
 """DDPG, TD3 and SAC start their gradient steps by one rule (issue 15): after the ``learning_starts``
 random steps, and only once the replay buffer holds one minibatch (``batch_size`` transitions).
 
-Every update is logged with ``log_every=1``, so ``history.log_steps`` lists the env steps that were
+Every update is logged with ``log_every=1``, so ``history["log_steps"]`` lists the env steps that were
 followed by an update. Step t has stored t transitions (the buffer is larger than the run).
 """
 
@@ -24,7 +24,7 @@ def updated_steps(name: str, *, total_steps: int, learning_starts: int, batch_si
     algorithm, kw = TINY[name]
     result = algorithm("Pendulum-v1", total_steps=total_steps, seed=0, learning_starts=learning_starts,
                        batch_size=batch_size, buffer_size=1_000, eval_every=0, log_every=1, progress=False, **kw)
-    return result.history.log_steps
+    return result.history["log_steps"]
 
 
 @pytest.mark.parametrize("name", sorted(TINY))

@@ -5,6 +5,7 @@ prioritised replay, noisy nets), the replay buffers and the Q-networks.
 Chapter 05, actor-critic for continuous control: :func:`~irl_course.deep.ddpg.ddpg`,
 :func:`~irl_course.deep.sac.sac` (v1 and v2), :func:`~irl_course.deep.td3.td3`, their networks and noise, and
 the loop and evaluation helpers they share (:mod:`irl_course.deep.off_policy`).
+Every trainer returns its ``result.history`` as one :class:`~irl_course.utils.history.TrainingHistory`.
 Chapter 04, policy gradients: :func:`~irl_course.deep.vpg.vpg`, :func:`~irl_course.deep.trpo.trpo`,
 :func:`~irl_course.deep.ppo.ppo`, the policy heads, the rollout buffer with GAE and the normalisers.
 """
@@ -12,7 +13,7 @@ Chapter 04, policy gradients: :func:`~irl_course.deep.vpg.vpg`, :func:`~irl_cour
 from irl_course.deep.actor_critic_nets import (DeterministicActor, EnsembleQ, QCritic, SquashedGaussianActor, ValueNet,
                                              squashed_log_prob)
 from irl_course.deep.buffers import Batch, ReplayBuffer
-from irl_course.deep.ddpg import ACHistory, ACResult, ActorPolicy, ddpg, ddpg_update
+from irl_course.deep.ddpg import ACResult, ActorPolicy, ddpg, ddpg_update
 from irl_course.deep.distributions import CategoricalPolicy, GaussianPolicy, make_critic, make_policy
 from irl_course.deep.dqn import DQNResult, dqn, dqn_loss
 from irl_course.deep.n_step import NStepCollector
@@ -29,10 +30,11 @@ from irl_course.deep.sac import pretrained_pendulum_actor, sac, sac_actor_loss, 
 from irl_course.deep.td3 import td3, td3_update
 from irl_course.deep.trpo import conjugate_gradient, fisher_vector_product, trpo, trpo_step, trpo_update
 from irl_course.deep.vpg import vpg
+from irl_course.utils.history import TrainingHistory  # every trainer's result.history
 
 __all__ = [
-    "ACHistory",
     "ACResult",
+    "TrainingHistory",
     "ActorPolicy",
     "DeterministicActor",
     "EnsembleQ",

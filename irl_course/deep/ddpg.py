@@ -47,7 +47,7 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
          gamma: float = 0.98, tau: float = 0.005, batch_size: int = 256, buffer_size: int = 100_000,
          learning_starts: int = 1_000, noise: str = "gaussian", noise_sigma: float = 0.1,
          eval_every: int = 1_000, eval_episodes: int = 10, eval_info: Sequence[str] = (),
-         eval_at_start: bool = False, log_every: int = 100, init_from: ACResult | None = None,
+         eval_at_start: bool = False, eval_seed: int | None = None, log_every: int = 100, init_from: ACResult | None = None,
          device="auto", progress: bool | None = None) -> ACResult:
     """Train DDPG on ``env`` (flat Box observations and a bounded Box action space).
 
@@ -60,7 +60,9 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
     uniform-random steps, once the buffer holds ``batch_size`` transitions. ``eval_info`` names keys of
     the evaluation episodes' final ``info`` to average and record in
     ``history.eval_info`` (e.g. ``("is_success", "distance")`` for the reach tasks; nan where absent);
-    ``eval_at_start`` adds an evaluation at step 0, before any training.
+    ``eval_at_start`` adds an evaluation at step 0, before any training. Evaluation episode i resets with
+    ``eval_seed + i``, by default ``seed + 10_000 + i`` (the course's one rule,
+    :func:`~irl_course.utils.envs.training_eval_seed`).
 
     ``init_from``: an earlier DDPG result whose four networks (actor, critic and both targets) are copied
     and trained further, instead of new ones: pre-training in one simulator and fine-tuning in another
@@ -108,7 +110,7 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
     return run_off_policy(
         "DDPG", env, seed=seed, total_steps=total_steps, learning_starts=learning_starts, buffer=buffer,
         act=act, update=update, on_reset=explore.reset, actor=actor, critic=critic, batch_size=batch_size,
-        eval_every=eval_every, eval_episodes=eval_episodes, eval_info=eval_info, eval_at_start=eval_at_start,
+        eval_every=eval_every, eval_episodes=eval_episodes, eval_info=eval_info, eval_at_start=eval_at_start, eval_seed=eval_seed,
         log_every=log_every, device=device, progress=progress,
         config=dict(**architecture, actor_lr=actor_lr, critic_lr=critic_lr, gamma=gamma, tau=tau, batch_size=batch_size,
                     learning_starts=learning_starts, noise=noise, noise_sigma=noise_sigma, updates_per_step=1,

@@ -41,11 +41,12 @@ from torch import nn
 from irl_course.deep.buffers import ReplayBuffer
 from irl_course.deep.n_step import NStepCollector
 from irl_course.deep.nets import make_adam, polyak_update
-from irl_course.deep.off_policy import EVAL_SEED, BestSnapshot
+from irl_course.deep.off_policy import BestSnapshot
 from irl_course.deep.prioritized_replay import PrioritizedReplayBuffer
 from irl_course.deep.q_networks import QNetwork, double_dqn_next_values, td_targets
 from irl_course.utils.device import resolve_device
-from irl_course.utils.envs import make_env
+from irl_course.utils.envs import EVAL_SEED, make_env, play_lockstep, training_eval_seed  # noqa: F401
+from irl_course.utils.history import TrainingHistory
 from irl_course.utils.progress import progress as progress_bar
 from irl_course.utils.validation import check_gamma, check_nonneg_int, check_positive, check_positive_int, check_probability
 
@@ -67,24 +68,8 @@ QUICK_CARTPOLE = dict(hidden=(64, 64), learning_rate=1e-3, tau=0.01, target_upda
                       double=True)
 
 
-@dataclass
-class DQNHistory:
-    """What happened during training, as NumPy arrays."""
-
-    episode_steps: np.ndarray      # env step at which each episode ended
-    episode_returns: np.ndarray    # its undiscounted return
-    episode_lengths: np.ndarray
-    epsilons: np.ndarray           # epsilon when it ended (noisy nets: 1 during the random warm-up, then 0)
-    losses: np.ndarray             # one per gradient step
-    eval_steps: np.ndarray         # env step of each greedy evaluation (if eval_every was set)
-    eval_returns: np.ndarray       # (evaluations, eval_episodes) greedy returns
-    best_eval_step: int | None = None     # the evaluation with the highest mean return (the first such);
-    best_eval_mean: float = float("nan")  # None / nan without evaluations
-
-    @property
-    def best_eval_return(self) -> float:
-        """``best_eval_mean`` under the policy-gradient histories' name."""
-        return self.best_eval_mean
+# Kept for old imports: every trainer's history is now the one TrainingHistory (irl_course.utils.history).
+DQNHistory = TrainingHistory
 
 
 @dataclass
@@ -92,7 +77,7 @@ class DQNResult:
     q_network: QNetwork            # the online network, in eval mode (noisy layers use their means)
     target_network: QNetwork
     policy: "GreedyPolicy"         # obs -> argmax_a Q(obs, a)
-    history: DQNHistory
+    history: TrainingHistory       # logs: "losses" (per gradient step), "episode_lengths", "epsilons"
     config: dict = field(default_factory=dict)
     train_seconds: float = 0.0     # wall-clock of the training loop, greedy evaluations excluded
     eval_seconds: float = 0.0
@@ -105,9 +90,7 @@ class DQNResult:
 
     def first_solved_step(self, threshold: float) -> int | None:
         """The first evaluation step whose mean greedy return reached ``threshold`` (None if never)."""
-        means = self.history.eval_returns.mean(axis=1) if self.history.eval_returns.size else np.array([])
-        hits = np.flatnonzero(means >= threshold)
-        return int(self.history.eval_steps[hits[0]]) if hits.size else None
+        return self.history.first_step_reaching(threshold)
 
 
 class GreedyPolicy:
@@ -187,7 +170,7 @@ def dqn(env, *, total_steps: int = 50_000, seed: int = 0,
         exploration_final_eps: float = 0.04, hidden: Sequence[int] = (256, 256), loss: str = "huber",
         max_grad_norm: float | None = 10.0,
         per_alpha: float = 0.6, per_beta0: float = 0.4, noisy_sigma0: float = 0.5,
-        eval_every: int | None = None, eval_episodes: int = 10, eval_env=None,
+        eval_every: int | None = None, eval_episodes: int = 10, eval_env=None, eval_seed: int | None = None,
         torch_threads: int | None = 1, device="auto", progress: bool | None = None) -> DQNResult:
     """Train a DQN (with any subset of its improvements) for ``total_steps`` environment steps.
 
@@ -217,9 +200,11 @@ def dqn(env, *, total_steps: int = 50_000, seed: int = 0,
     per_alpha, per_beta0:
         Prioritized replay's exponent alpha and initial importance-sampling exponent beta (annealed
         linearly to 1 at ``total_steps``).
-    eval_every, eval_episodes, eval_env:
-        Every ``eval_every`` steps, run ``eval_episodes`` greedy episodes (seeds ``seed + 10_000 + i``,
-        the same at every evaluation) on copies of ``eval_env`` (default: ``env``'s registered spec).
+    eval_every, eval_episodes, eval_env, eval_seed:
+        Every ``eval_every`` steps, run ``eval_episodes`` greedy episodes (episode i reset with
+        ``eval_seed + i``, default ``seed + 10_000 + i``: the course's one rule,
+        :func:`~irl_course.utils.envs.training_eval_seed`) on copies of ``eval_env`` (default: ``env``'s
+        registered spec).
         The network of the evaluation with the highest mean return is kept as ``result.best_policy``
         (``result.policy`` is the last one); judge either with
         :func:`~irl_course.deep.off_policy.evaluate_heldout`, on starts these evaluations never use.
@@ -240,7 +225,7 @@ def dqn(env, *, total_steps: int = 50_000, seed: int = 0,
             exploration_fraction=exploration_fraction, exploration_final_eps=exploration_final_eps, hidden=hidden,
             loss=loss, max_grad_norm=max_grad_norm, per_alpha=per_alpha, per_beta0=per_beta0,
             noisy_sigma0=noisy_sigma0, eval_every=eval_every, eval_episodes=eval_episodes, eval_env=eval_env,
-            device=device, progress=progress)
+            eval_seed=eval_seed, device=device, progress=progress)
     finally:
         torch.set_num_threads(previous_threads)
 
@@ -248,7 +233,7 @@ def dqn(env, *, total_steps: int = 50_000, seed: int = 0,
 def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy, learning_rate, learning_rate_final,
          batch_size, buffer_size, learning_starts, gamma, target_update_interval, tau, train_freq, gradient_steps,
          exploration_initial_eps, exploration_fraction, exploration_final_eps, hidden, loss, max_grad_norm,
-         per_alpha, per_beta0, noisy_sigma0, eval_every, eval_episodes, eval_env, device, progress) -> DQNResult:
+         per_alpha, per_beta0, noisy_sigma0, eval_every, eval_episodes, eval_env, eval_seed, device, progress) -> DQNResult:
     env = make_env(env)
     obs_dim, n_actions = check_dqn_env(env)
     check_positive_int(total_steps=total_steps, batch_size=batch_size, buffer_size=buffer_size, train_freq=train_freq,
@@ -268,7 +253,7 @@ def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy,
         exploration_initial_eps=exploration_initial_eps, exploration_fraction=exploration_fraction,
         exploration_final_eps=exploration_final_eps, hidden=hidden, loss=loss, max_grad_norm=max_grad_norm,
         per_alpha=per_alpha, per_beta0=per_beta0, noisy_sigma0=noisy_sigma0, eval_every=eval_every,
-        eval_episodes=eval_episodes, device=device, progress=progress)
+        eval_episodes=eval_episodes, eval_seed=training_eval_seed(seed, eval_seed), device=device, progress=progress)
     device = resolve_device(device)
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
@@ -360,7 +345,7 @@ def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy,
         if eval_every and step % eval_every == 0:
             t0 = time.perf_counter()
             eval_steps.append(step)
-            eval_returns.append(greedy_returns(q, eval_envs, seed=seed + EVAL_SEED, device=device))
+            eval_returns.append(greedy_returns(q, eval_envs, seed=config["eval_seed"], device=device))
             best.offer(step, eval_returns[-1].mean(), q)
             eval_seconds += time.perf_counter() - t0
         if step % 100 == 0:
@@ -369,12 +354,12 @@ def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy,
     train_seconds = time.perf_counter() - start - eval_seconds
 
     q.eval()
-    history = DQNHistory(
-        episode_steps=np.array(ep_steps, dtype=np.int64), episode_returns=np.array(ep_returns, dtype=float),
-        episode_lengths=np.array(ep_lengths, dtype=np.int64), epsilons=np.array(ep_eps, dtype=float),
-        losses=np.array(losses, dtype=np.float32), eval_steps=np.array(eval_steps, dtype=np.int64),
-        eval_returns=np.array(eval_returns, dtype=float).reshape(len(eval_steps), eval_episodes if eval_every else 0),
-        best_eval_step=best.step, best_eval_mean=best.mean)
+    history = TrainingHistory(
+        ep_steps, ep_returns, eval_steps,
+        np.array(eval_returns, dtype=float).reshape(len(eval_steps), eval_episodes if eval_every else 0),
+        best_eval_step=best.step, best_eval_mean=best.mean,
+        logs={"losses": np.array(losses, dtype=np.float32), "episode_lengths": np.array(ep_lengths, dtype=np.int64),
+              "epsilons": np.array(ep_eps, dtype=float)})
     best_policy = None if best.module is None else GreedyPolicy(best.module, obs_dim, device)
     return DQNResult(q, target, act, history, config, train_seconds, eval_seconds, best.module, best_policy)
 
@@ -394,23 +379,15 @@ def _eval_envs(env: gym.Env, eval_env, episodes: int) -> list[gym.Env]:
 
 @torch.no_grad()
 def greedy_returns(q: nn.Module, envs: list[gym.Env], *, seed: int, device="cpu") -> np.ndarray:
-    """Undiscounted returns of one greedy episode in each of ``envs`` (seeded ``seed + i``), stepping all
-    of them together so the network sees one batch per time step instead of one observation."""
+    """Undiscounted returns of one greedy episode in each of ``envs`` (seeded ``seed + i``), all stepped
+    together (:func:`~irl_course.utils.envs.play_lockstep`): one batch through the network per time step."""
     was_training = q.training
     q.eval()                                     # noisy layers: the mean network
-    obs = np.stack([np.asarray(e.reset(seed=seed + i)[0], dtype=np.float32) for i, e in enumerate(envs)])
-    returns, active = np.zeros(len(envs)), np.ones(len(envs), dtype=bool)
-    while active.any():
-        idx = np.flatnonzero(active)
-        actions = q(torch.from_numpy(obs[idx]).to(device)).argmax(1).cpu().numpy()
-        for j, a in zip(idx, actions):
-            o, r, terminated, truncated, _ = envs[j].step(int(a))
-            returns[j] += r
-            obs[j] = o
-            if terminated or truncated:
-                active[j] = False
-    q.train(was_training)
-    return returns
+    try:
+        return play_lockstep(lambda obs: q(torch.from_numpy(obs).to(device)).argmax(1).cpu().numpy(), envs,
+                             seed=seed)[0]
+    finally:
+        q.train(was_training)
 
 
 def demo_step(seed: int = 0, steps: int = 12_000) -> np.ndarray:

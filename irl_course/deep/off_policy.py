@@ -5,10 +5,12 @@ the warm-up one gradient step per env step (:func:`update_due`), with a determin
 ``eval_every`` steps. Each trainer passes in only what differs: how it explores (``act``) and how it
 learns from a minibatch (``update``).
 
-Evaluation seeds, one rule for DQN, DDPG, TD3 and SAC:
+Evaluation seeds, the rule of every trainer in the course (:func:`~irl_course.utils.envs.training_eval_seed`):
 
-* **training evaluations** (which choose the best policy) reset evaluation episode ``i`` with
-  ``EVAL_SEED + i`` (DDPG/TD3/SAC) or ``seed + EVAL_SEED + i`` (DQN, a set per training seed);
+* **training evaluations** (which draw the learning curve and choose the best policy) reset evaluation
+  episode ``i`` with ``eval_seed + i``, by default ``seed + EVAL_SEED + i``: a set per training seed, the
+  same at every evaluation of the run. Pass one ``eval_seed`` to several runs to evaluate them all on the
+  same starts (chapter 10 does, for the pre-trained and the from-scratch arm);
 * **held-out evaluations** (:func:`evaluate_heldout`, which judge a policy) use ``HELDOUT_SEED + i``,
   a range no training evaluation reaches as long as ``seed + EVAL_SEED + eval_episodes <= HELDOUT_SEED``,
   so a policy picked as best is never scored on the episodes that picked it.
@@ -30,39 +32,14 @@ from torch import nn
 
 from irl_course.deep.actor_critic_nets import ActorPolicy, box_bounds, freeze
 from irl_course.deep.buffers import ReplayBuffer
-from irl_course.utils.envs import HELDOUT_SEED, evaluate, evaluate_heldout, make_env  # noqa: F401 (re-exported)
+from irl_course.utils.envs import (EVAL_SEED, HELDOUT_SEED, evaluate, evaluate_heldout, make_env,  # noqa: F401
+                                   play_lockstep, training_eval_seed)
+from irl_course.utils.history import TrainingHistory
 from irl_course.utils.progress import progress as progress_bar
 from irl_course.utils.validation import check_nonneg_int, check_positive_int
 
-# Evaluation episode i is reset with seed EVAL_SEED + i at every evaluation of every run, whatever the training
-# seed: all runs and all arms of a comparison are evaluated on the same start states (DQN and the policy-gradient
-# code use seed + 10_000 instead, a different set per training seed).
-EVAL_SEED = 10_000
-
-
-@dataclass
-class ACHistory:
-    """Per-episode, per-evaluation and per-logging-step records, as NumPy arrays."""
-
-    episode_steps: np.ndarray       # env step at which each training episode ended
-    episode_returns: np.ndarray     # its undiscounted return (with exploration)
-    eval_steps: np.ndarray          # env step of each deterministic evaluation
-    eval_mean: np.ndarray           # mean return of ``eval_episodes`` deterministic episodes
-    eval_std: np.ndarray
-    log_steps: np.ndarray           # env step of each logged update
-    critic_loss: np.ndarray
-    actor_loss: np.ndarray
-    alpha: np.ndarray               # SAC's temperature (0 for DDPG/TD3)
-    entropy: np.ndarray             # SAC: -mean log pi of the sampled actions (nan for DDPG/TD3)
-    eval_info: dict = field(default_factory=dict)  # key -> mean over the evaluation episodes of that key of
-                                                   # their final ``info`` (e.g. "is_success"), per evaluation
-    best_eval_step: int | None = None  # the evaluation whose mean return was highest (the first such); None
-    best_eval_mean: float = float("nan")  # without evaluations
-
-    @property
-    def best_eval_return(self) -> float:
-        """``best_eval_mean`` under the policy-gradient histories' name."""
-        return self.best_eval_mean
+# Kept for old imports: every trainer's history is now the one TrainingHistory (irl_course.utils.history).
+ACHistory = TrainingHistory
 
 
 @dataclass
@@ -74,7 +51,7 @@ class ACResult:
     critic: nn.Module
     policy: ActorPolicy                     # deterministic; ``stochastic_policy`` samples
     stochastic_policy: ActorPolicy
-    history: ACHistory
+    history: TrainingHistory                # logs: "log_steps", "critic_loss", "actor_loss", "alpha", "entropy"
     train_seconds: float                    # wall-clock of the training loop, without evaluations
     cpu_seconds: float                      # CPU time of this process over the same loop (less noisy when shared)
     total_steps: int
@@ -150,34 +127,23 @@ def evaluate_actor(actor: nn.Module, envs: list[gym.Env], *, seed: int, determin
 
 def play_episodes(actor: nn.Module, envs: list[gym.Env], *, seed: int, deterministic: bool = True,
                   device="cpu") -> tuple[np.ndarray, list[dict]]:
-    """:func:`evaluate_actor`, also returning each episode's final ``info`` dict."""
-    policy = ActorPolicy(actor, deterministic=deterministic, device=device)
-    obs = np.stack([e.reset(seed=seed + i)[0] for i, e in enumerate(envs)]).astype(np.float32)
-    returns, done = np.zeros(len(envs)), np.zeros(len(envs), dtype=bool)
-    final_infos: list[dict] = [{} for _ in envs]
-    while not done.all():
-        actions = policy(obs)
-        for i, e in enumerate(envs):
-            if done[i]:
-                continue
-            o, r, term, trunc, final_infos[i] = e.step(actions[i])
-            returns[i] += r
-            obs[i] = o
-            done[i] = term or trunc
-    return returns, final_infos
+    """:func:`evaluate_actor`, also returning each episode's final ``info`` dict
+    (:func:`~irl_course.utils.envs.play_lockstep` with the actor's policy)."""
+    return play_lockstep(ActorPolicy(actor, deterministic=deterministic, device=device), envs, seed=seed)
 
 
 def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, learning_starts: int,
                    buffer: ReplayBuffer, act, update, on_reset, actor: nn.Module, critic: nn.Module,
                    eval_every: int, eval_episodes: int, log_every: int, device, progress,
                    config: dict, extra: dict, batch_size: int, logged=None, eval_info: Sequence[str] = (),
-                   eval_at_start: bool = False) -> ACResult:
+                   eval_at_start: bool = False, eval_seed: int | None = None) -> ACResult:
     """The interaction loop shared by DDPG, TD3 and SAC (Algorithm 3, lines 3-7, then ``update``).
 
     ``act(obs) -> action`` explores, ``update() -> (critic_loss, actor_loss)`` does one gradient step,
     ``on_reset()`` runs at every episode start, ``logged()`` returns extra ``(alpha, entropy)``,
     ``eval_info`` names final-``info`` keys to average over each evaluation's episodes; ``eval_at_start``
-    also evaluates before the first step. After each evaluation a better mean return than any before
+    also evaluates before the first step; evaluation episode i resets with ``eval_seed + i`` (default
+    ``seed + EVAL_SEED + i``). After each evaluation a better mean return than any before
     replaces the result's ``best_actor`` / ``best_policy`` (:class:`BestSnapshot`). ``update`` runs by one
     rule for all three algorithms,
     :func:`update_due`: after the ``learning_starts`` random steps and once the buffer holds ``batch_size``
@@ -197,7 +163,9 @@ def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, lear
     obs = np.asarray(obs, dtype=np.float32)
     on_reset()
     eval_envs = eval_env_copies(env, eval_episodes) if eval_every > 0 else []
-    ep_steps, ep_returns, ev_steps, ev_mean, ev_std = [], [], [], [], []
+    first_eval_seed = training_eval_seed(seed, eval_seed)
+    config = {**config, "eval_seed": first_eval_seed}
+    ep_steps, ep_returns, ev_steps, ev_returns = [], [], [], []
     ev_info: dict[str, list] = {k: [] for k in eval_info}
     logs: dict[str, list] = {k: [] for k in ("step", "critic", "actor", "alpha", "entropy")}
     ep_ret = 0.0
@@ -207,8 +175,8 @@ def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, lear
 
     def evaluate(t: int) -> None:   # deterministic policy, fixed seeds; its time is not training time
         e0, c0 = time.perf_counter(), time.process_time()
-        returns, infos = play_episodes(actor, eval_envs, seed=EVAL_SEED, device=device)
-        ev_steps.append(t), ev_mean.append(returns.mean()), ev_std.append(returns.std())
+        returns, infos = play_episodes(actor, eval_envs, seed=first_eval_seed, device=device)
+        ev_steps.append(t), ev_returns.append(returns)
         best.offer(t, returns.mean(), actor)
         for k in eval_info:
             ev_info[k].append(np.mean([float(i.get(k, np.nan)) for i in infos]))
@@ -250,10 +218,13 @@ def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, lear
         bar.close()
         for e in eval_envs:
             e.close()
-    history = ACHistory(np.array(ep_steps), np.array(ep_returns), np.array(ev_steps), np.array(ev_mean),
-                        np.array(ev_std), np.array(logs["step"]), np.array(logs["critic"]),
-                        np.array(logs["actor"]), np.array(logs["alpha"]), np.array(logs["entropy"]),
-                        {k: np.array(v) for k, v in ev_info.items()}, best.step, best.mean)
+    history = TrainingHistory(
+        ep_steps, ep_returns, ev_steps, np.array(ev_returns, dtype=float).reshape(len(ev_steps), eval_episodes),
+        best_eval_step=best.step, best_eval_mean=best.mean,
+        logs={"log_steps": np.array(logs["step"]), "critic_loss": np.array(logs["critic"]),
+              "actor_loss": np.array(logs["actor"]), "alpha": np.array(logs["alpha"]),
+              "entropy": np.array(logs["entropy"])},
+        eval_info={k: np.array(v) for k, v in ev_info.items()})
     best_policy = None if best.module is None else ActorPolicy(best.module, deterministic=True, device=device)
     return ACResult(name, actor, critic, ActorPolicy(actor, deterministic=True, device=device),
                     ActorPolicy(actor, deterministic=False, device=device), history, train_time, cpu_time, total_steps,
@@ -271,8 +242,7 @@ def update_due(t: int, stored: int, *, learning_starts: int, batch_size: int) ->
     return t > learning_starts and stored >= batch_size
 
 
-def first_step_reaching(history: ACHistory, threshold: float) -> int | None:
+def first_step_reaching(history: TrainingHistory, threshold: float) -> int | None:
     """The first evaluation step whose mean return is ``>= threshold`` (None if never)."""
-    hits = np.flatnonzero(history.eval_mean >= threshold)
-    return int(history.eval_steps[hits[0]]) if hits.size else None
+    return history.first_step_reaching(threshold)
 

@@ -7,8 +7,8 @@ rule; the loop that plays the current policy in ``n_envs`` environment copies an
 Evaluation seeds (the rule chapter 05's off-policy trainers follow too):
 
 * **training evaluations**, every ``eval_every`` env steps, reset evaluation episode ``i`` with
-  ``seed + 10_000 + i`` (GAIL: ``seed + 50_000 + i``, away from the expert demonstrations' 10_000 ..
-  10_024). They draw the learning curve and choose ``result.best_policy``, the policy of the first
+  ``eval_seed + i``, by default ``seed + 10_000 + i`` (GAIL: ``seed + 50_000 + i``, away from the expert
+  demonstrations' 10_000 .. 10_024): :func:`~irl_course.utils.envs.training_eval_seed`. They draw the learning curve and choose ``result.best_policy``, the policy of the first
   evaluation with the highest mean return.
 * **held-out evaluations** (:func:`evaluate_heldout`), which judge a trained policy, reset episode ``i``
   with ``HELDOUT_SEED + i`` = 1_000_000 + i, which no training evaluation reaches while
@@ -34,6 +34,7 @@ from irl_course.deep.nets import make_adam as _make_adam
 from irl_course.deep.normalization import ObsNormalizer, RewardScaler
 from irl_course.deep.rollout_buffer import RolloutBuffer
 from irl_course.utils.envs import HELDOUT_SEED, evaluate, evaluate_heldout, make_env  # noqa: F401 (re-exported)
+from irl_course.utils.history import TrainingHistory
 from irl_course.utils.validation import check_positive as _check_positive
 
 
@@ -88,11 +89,12 @@ class PolicyGradientResult:
 
     ``policy(obs, deterministic=True)`` maps one observation (or a batch) to an env action:
     deterministic uses the distribution's mode (argmax, or the Gaussian mean, clipped to the bounds).
-    ``history`` holds numpy arrays: per update ``steps``, ``policy_loss``, ``value_loss``, ``entropy``,
-    ``approx_kl`` (and the algorithm's own diagnostics); per finished training episode ``episode_steps``
-    and ``episode_returns``; per evaluation ``eval_steps`` and ``eval_returns`` (mean of the episodes);
-    and, as 0-d arrays, ``best_eval_step`` and ``best_eval_return``: the first evaluation with the highest
-    mean return (-1 and NaN without evaluations).
+    ``history`` is the course's :class:`~irl_course.utils.history.TrainingHistory`: per finished training
+    episode ``episode_steps`` and ``episode_returns``; per evaluation ``eval_steps``, ``eval_returns``
+    (evaluations x episodes) and ``eval_mean``; ``best_eval_step`` / ``best_eval_mean``, the first evaluation
+    with the highest mean return (None and NaN without evaluations); and in its ``logs``, per update
+    ``steps``, ``policy_loss``, ``value_loss``, ``entropy``, ``approx_kl`` (and the algorithm's own
+    diagnostics), read as ``history["policy_loss"]``.
 
     ``policy`` is the policy at the end of training; ``best_policy`` a frozen copy of the policy at
     ``best_eval_step`` (``None`` without evaluations). Judge either with :func:`evaluate_heldout`.
@@ -102,7 +104,7 @@ class PolicyGradientResult:
     actor: nn.Module
     critic: nn.Module
     obs_normalizer: ObsNormalizer | None
-    history: dict[str, np.ndarray]
+    history: TrainingHistory
     train_seconds: float = 0.0
     env_steps: int = 0
     info: dict = field(default_factory=dict)
@@ -213,18 +215,19 @@ class Collector:
 class Evaluator:
     """Deterministic evaluation every ``every`` env steps (its time is not counted as training time).
 
-    Episode i of each evaluation resets with seed ``seed + 10_000 + i``. With ``snapshot`` (a function
+    Episode i of each evaluation resets with seed ``eval_seed + i`` (the trainers pass
+    :func:`~irl_course.utils.envs.training_eval_seed`). With ``snapshot`` (a function
     returning a frozen copy of the current policy, e.g. ``lambda: frozen_policy(actor, normalizer, device)``)
     it keeps ``best_policy``: the copy taken at the first evaluation with the highest mean return, as RL Zoo's
     ``EvalCallback`` keeps ``best_model``.
     """
 
-    def __init__(self, eval_env, train_env, every: int, episodes: int, seed: int,
+    def __init__(self, eval_env, train_env, every: int, episodes: int, eval_seed: int,
                  snapshot: Callable[[], Callable] | None = None):
-        self.every, self.episodes, self.seed, self.snapshot = int(every), int(episodes), seed, snapshot
+        self.every, self.episodes, self.eval_seed, self.snapshot = int(every), int(episodes), int(eval_seed), snapshot
         self.env = single_env(eval_env, train_env) if every > 0 else None
         self.next_at, self.steps, self.returns, self.seconds = int(every), [], [], 0.0
-        self.best_step, self.best_return, self.best_policy = -1, float("nan"), None
+        self.best_step, self.best_return, self.best_policy = None, float("nan"), None
 
     def maybe(self, step: int, policy: Callable, *, force: bool = False) -> None:
         """Evaluate when ``step`` has reached the next evaluation point (or always with ``force``,
@@ -232,10 +235,11 @@ class Evaluator:
         if self.env is None or (step < self.next_at and not force) or (self.steps and self.steps[-1] == step):
             return
         start = time.perf_counter()
-        mean = float(np.mean(evaluate(self.env, policy, episodes=self.episodes, seed=self.seed + 10_000)))
+        returns = evaluate(self.env, policy, episodes=self.episodes, seed=self.eval_seed)
+        mean = float(np.mean(returns))
         self.steps.append(step)
-        self.returns.append(mean)
-        if self.best_step < 0 or mean > self.best_return:  # a new highest mean; a tie keeps the earlier
+        self.returns.append(returns)
+        if self.best_step is None or mean > self.best_return:  # a new highest mean; a tie keeps the earlier
             self.best_step, self.best_return = step, mean
             self.best_policy = None if self.snapshot is None else self.snapshot()
         self.seconds += time.perf_counter() - start
@@ -245,15 +249,13 @@ class Evaluator:
 
 
 
-def finish_history(logs: dict[str, list], collector: Collector, evaluator: Evaluator) -> dict[str, np.ndarray]:
-    history = {k: np.asarray(v, dtype=np.float64) for k, v in logs.items()}
-    history["episode_steps"] = np.asarray(collector.ep_steps, dtype=np.int64)
-    history["episode_returns"] = np.asarray(collector.ep_returns, dtype=np.float64)
-    history["eval_steps"] = np.asarray(evaluator.steps, dtype=np.int64)
-    history["eval_returns"] = np.asarray(evaluator.returns, dtype=np.float64)
-    history["best_eval_step"] = np.asarray(evaluator.best_step, dtype=np.int64)
-    history["best_eval_return"] = np.asarray(evaluator.best_return, dtype=np.float64)
-    return history
+def finish_history(logs: dict[str, list], collector: Collector, evaluator: Evaluator) -> TrainingHistory:
+    """The run's :class:`TrainingHistory`: the collector's episodes, the evaluator's evaluations, ``logs``."""
+    return TrainingHistory(collector.ep_steps, collector.ep_returns, evaluator.steps,
+                           np.asarray(evaluator.returns, dtype=np.float64).reshape(len(evaluator.steps), -1)
+                           if evaluator.steps else np.zeros((0, 0)),
+                           best_eval_step=evaluator.best_step, best_eval_mean=evaluator.best_return,
+                           logs={k: np.asarray(v, dtype=np.float64) for k, v in logs.items()})
 
 
 def fit_value_function(critic: nn.Module, optimizer: torch.optim.Optimizer, obs: torch.Tensor, returns: torch.Tensor,
@@ -274,7 +276,8 @@ def fit_value_function(critic: nn.Module, optimizer: torch.optim.Optimizer, obs:
 
 
 # keywords of ppo() / trpo() / vpg() that describe one run rather than the algorithm's settings
-RUN_KEYWORDS = ("env", "total_steps", "seed", "eval_env", "eval_every", "eval_episodes", "progress", "device")
+RUN_KEYWORDS = ("env", "total_steps", "seed", "eval_env", "eval_every", "eval_episodes", "eval_seed", "progress",
+                "device")
 
 
 def trainer_settings(trainer: Callable, overrides: dict, *, name: str) -> dict:

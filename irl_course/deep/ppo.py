@@ -31,6 +31,7 @@ from irl_course.deep.distributions import make_critic, make_policy
 from irl_course.deep.pg_common import (Collector, Evaluator, PolicyGradientResult, check_positive, finish_history,
                                        frozen_policy, make_adam, make_policy_fn, make_vector_env, trainer_settings)
 from irl_course.utils.device import resolve_device
+from irl_course.utils.envs import training_eval_seed
 from irl_course.utils.progress import progress as progress_bar
 from irl_course.utils.validation import check_gamma, check_nonneg, check_positive_int, check_probability
 
@@ -110,7 +111,8 @@ def ppo(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
         ent_coef: float = 0.0, max_grad_norm: float = 0.5, target_kl: float | None = None,
         normalize_advantages: bool = True, normalize_obs: bool = False, normalize_reward: bool = False,
         hidden: Sequence[int] = (64, 64), activation: str = "tanh", log_std_init: float = 0.0,
-        eval_env=None, eval_every: int = 0, eval_episodes: int = 10, progress: bool | None = None,
+        eval_env=None, eval_every: int = 0, eval_episodes: int = 10, eval_seed: int | None = None,
+        progress: bool | None = None,
         device="auto") -> PolicyGradientResult:
     """Train PPO-clip on ``env`` (a Gymnasium id, a factory, or a NEXT_STEP VectorEnv) for ``total_steps`` env steps.
 
@@ -118,7 +120,8 @@ def ppo(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
     n_steps=1024, batch_size=256, n_epochs=10, gamma=0.9, gae_lambda=0.95, clip_anneal=False,
     lr_anneal=False, normalize_obs=True, normalize_reward=True`` (as in ``benchmarks/bench_pg.py``).
     ``eval_every > 0`` runs a deterministic ``eval_episodes`` evaluation every that many env steps
-    (``eval_env`` defaults to a fresh copy of ``env``), recorded in ``history``.
+    (``eval_env`` defaults to a fresh copy of ``env``; episode i resets with ``eval_seed + i``, by default
+    ``seed + 10_000 + i``), recorded in ``history``.
     ``result.best_policy`` is a frozen copy of the policy at the best of them (``result.policy`` the last).
     """
     check_positive_int(total_steps=total_steps)
@@ -135,7 +138,7 @@ def ppo(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
     collector = Collector(envs, n_steps, seed=seed, device=device, normalize_obs=normalize_obs,
                           normalize_reward=normalize_reward, gamma=gamma)
     policy = make_policy_fn(actor, collector.obs_normalizer, device)
-    evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, seed,  # keeps the best policy too
+    evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, training_eval_seed(seed, eval_seed),  # keeps best
                           snapshot=lambda: frozen_policy(actor, collector.obs_normalizer, device))
     generator = torch.Generator().manual_seed(seed)
 
@@ -207,15 +210,15 @@ def demo_step(seed: int, steps: int = 25_000, anneal: bool = True) -> None:
         torch.set_num_threads(threads)
     h = result.history
     random_return = evaluate("CartPole-v1", None, episodes=10, seed=seed).mean()
-    best = int(np.argmax(h["eval_returns"]))
-    print(f"  PPO on CartPole-v1: final deterministic 10-episode evaluation {h['eval_returns'][-1]:.1f} after "
-          f"{h['eval_steps'][-1]} env steps; best {h['eval_returns'][best]:.1f} at step {h['eval_steps'][best]} "
+    best = int(np.argmax(h["eval_mean"]))
+    print(f"  PPO on CartPole-v1: final deterministic 10-episode evaluation {h['eval_mean'][-1]:.1f} after "
+          f"{h['eval_steps'][-1]} env steps; best {h['eval_mean'][best]:.1f} at step {h['eval_steps'][best]} "
           f"(random policy: {random_return:.1f}; solved: >= 475); {result.env_steps / result.train_seconds:,.0f} env steps/s")
 
     plotting.use_style()
     fig, ax = plt.subplots()
     ax.plot(h["episode_steps"], h["episode_returns"], ".", alpha=0.3, label="training episodes (stochastic)")
-    ax.plot(h["eval_steps"], h["eval_returns"], "o-", label="evaluation (deterministic, mean of 10)")
+    ax.plot(h["eval_steps"], h["eval_mean"], "o-", label="evaluation (deterministic, mean of 10)")
     ax.axhline(475, color="k", ls=":", lw=1, label="solved (475)")
     ax.set_xlabel("environment steps (-)")
     ax.set_ylabel("episode return (-)")

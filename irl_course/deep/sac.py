@@ -59,15 +59,15 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
         gamma: float = 0.99, tau: float = 0.005, batch_size: int = 256, buffer_size: int = 100_000,
         learning_starts: int = 100, alpha: float | str | None = None, target_entropy: float | None = None,
         n_critics: int = 2, eval_every: int = 1_000, eval_episodes: int = 10, eval_info: Sequence[str] = (),
-        eval_at_start: bool = False, log_every: int = 100,
+        eval_at_start: bool = False, eval_seed: int | None = None, log_every: int = 100,
         device="auto", progress: bool | None = None) -> ACResult:
     """Train SAC on ``env`` (flat Box observations, bounded Box actions).
 
     ``alpha``: ``"auto"`` (learned; the default of v2), or a fixed number (the default of v1 is 0.2;
     ``alpha=0`` removes the entropy term). ``n_critics`` Q-networks (2: the clipped double-Q min).
     One gradient step per env step after ``learning_starts`` uniform-random steps, once the buffer holds
-    ``batch_size`` transitions (the rule of :func:`~irl_course.deep.off_policy.update_due`). ``eval_info`` and
-    ``eval_at_start`` as in :func:`~irl_course.deep.ddpg.ddpg`.
+    ``batch_size`` transitions (the rule of :func:`~irl_course.deep.off_policy.update_due`). ``eval_info``,
+    ``eval_at_start`` and ``eval_seed`` as in :func:`~irl_course.deep.ddpg.ddpg`.
     """
     check_positive_int(total_steps=total_steps, batch_size=batch_size, buffer_size=buffer_size, n_critics=n_critics)
     check_nonneg_int(learning_starts=learning_starts, eval_every=eval_every, eval_episodes=eval_episodes)
@@ -156,7 +156,8 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
         f"SAC-{variant}", env, seed=seed, total_steps=total_steps, learning_starts=learning_starts, buffer=buffer,
         act=act, update=update, on_reset=lambda: None, actor=actor, critic=critic, batch_size=batch_size,
         eval_every=eval_every,
-        eval_episodes=eval_episodes, eval_info=eval_info, eval_at_start=eval_at_start, log_every=log_every,
+        eval_episodes=eval_episodes, eval_info=eval_info, eval_at_start=eval_at_start, eval_seed=eval_seed,
+        log_every=log_every,
         device=device, progress=progress, logged=logged,
         config=dict(variant=variant, hidden=tuple(hidden), activation=activation, lr=lr, gamma=gamma, tau=tau,
                     batch_size=batch_size, learning_starts=learning_starts, alpha=alpha,
@@ -242,7 +243,8 @@ def demo_step(seed: int = 0, steps: int = 2_500) -> None:
     print(f"deterministic return over 5 episodes: {h.eval_mean[0]:.0f} after 500 steps, "
           f"{h.eval_mean[-1]:.0f} +- {h.eval_std[-1]:.0f} after {steps} (random policy about -1200; solved >= -200)")
     # the temperature is learned too (v2): it falls as the policy's entropy approaches the target
-    print(f"temperature alpha: {h.alpha[0]:.2f} at step {h.log_steps[0]}, {h.alpha[-1]:.2f} at step {h.log_steps[-1]}")
+    print(f"temperature alpha: {h['alpha'][0]:.2f} at step {h['log_steps'][0]}, {h['alpha'][-1]:.2f} at step "
+          f"{h['log_steps'][-1]}")
     plotting.use_style()
     fig, ax = plt.subplots(figsize=(6, 3.5))
     ax.plot(h.episode_steps, h.episode_returns, ".", alpha=0.6, label="training episode")

@@ -34,10 +34,11 @@ def td3(env, *, total_steps: int = 15_000, seed: int = 0, hidden: Sequence[int] 
         batch_size: int = 256, buffer_size: int = 100_000, learning_starts: int = 1_000,
         noise: str = "gaussian", noise_sigma: float = 0.1, target_noise: float = 0.2, target_noise_clip: float = 0.5,
         policy_delay: int = 2, eval_every: int = 1_000, eval_episodes: int = 10, eval_info: Sequence[str] = (),
-        eval_at_start: bool = False, log_every: int = 100,
+        eval_at_start: bool = False, eval_seed: int | None = None, log_every: int = 100,
         device="auto", progress: bool | None = None) -> ACResult:
     """Train TD3 on ``env``; noises are in units of the action box's half-width, and ``eval_info`` /
-    ``eval_at_start`` and the start of the updates (:func:`~irl_course.deep.off_policy.update_due`) work, as in
+    ``eval_at_start`` / ``eval_seed`` and the start of the updates
+    (:func:`~irl_course.deep.off_policy.update_due`) work, as in
     :func:`ddpg`."""
     check_positive_int(total_steps=total_steps, batch_size=batch_size, buffer_size=buffer_size,
                        policy_delay=policy_delay)
@@ -83,7 +84,8 @@ def td3(env, *, total_steps: int = 15_000, seed: int = 0, hidden: Sequence[int] 
         "TD3", env, seed=seed, total_steps=total_steps, learning_starts=learning_starts, buffer=buffer, act=act,
         update=update, on_reset=explore.reset, actor=actor, critic=critic, batch_size=batch_size,
         eval_every=eval_every,
-        eval_episodes=eval_episodes, eval_info=eval_info, eval_at_start=eval_at_start, log_every=log_every,
+        eval_episodes=eval_episodes, eval_info=eval_info, eval_at_start=eval_at_start, eval_seed=eval_seed,
+        log_every=log_every,
         device=device, progress=progress,
         config=dict(hidden=tuple(hidden), activation=activation, lr=lr, gamma=gamma, tau=tau, batch_size=batch_size,
                     learning_starts=learning_starts, noise=noise, noise_sigma=noise_sigma, target_noise=target_noise,

@@ -28,6 +28,7 @@ from irl_course.deep.pg_common import (Collector, Evaluator, PolicyGradientResul
                                        fit_value_function, frozen_policy, make_adam, make_policy_fn, make_vector_env,
                                        trainer_settings)
 from irl_course.utils.device import resolve_device
+from irl_course.utils.envs import training_eval_seed
 from irl_course.utils.progress import progress as progress_bar
 from irl_course.utils.validation import check_gamma, check_nonneg, check_positive_int, check_probability
 
@@ -136,7 +137,8 @@ def trpo(env, *, total_steps: int, seed: int = 0, n_envs: int = 2, n_steps: int 
          backtrack_iters: int = 10, vf_lr: float = 1e-3, vf_epochs: int = 20, vf_batch_size: int = 128,
          normalize_advantages: bool = True, normalize_obs: bool = False, normalize_reward: bool = False,
          hidden: Sequence[int] = (64, 64), activation: str = "tanh", log_std_init: float = 0.0,
-         eval_env=None, eval_every: int = 0, eval_episodes: int = 10, progress: bool | None = None,
+         eval_env=None, eval_every: int = 0, eval_episodes: int = 10, eval_seed: int | None = None,
+        progress: bool | None = None,
          device="auto") -> PolicyGradientResult:
     """Train TRPO on ``env`` for ``total_steps`` env steps (defaults: sb3-contrib / RL-Zoo's CartPole-v1).
 
@@ -159,7 +161,7 @@ def trpo(env, *, total_steps: int, seed: int = 0, n_envs: int = 2, n_steps: int 
     collector = Collector(envs, n_steps, seed=seed, device=device, normalize_obs=normalize_obs,
                           normalize_reward=normalize_reward, gamma=gamma)
     policy = make_policy_fn(actor, collector.obs_normalizer, device)
-    evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, seed,  # keeps the best policy too
+    evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, training_eval_seed(seed, eval_seed),  # keeps best
                           snapshot=lambda: frozen_policy(actor, collector.obs_normalizer, device))
     generator = torch.Generator().manual_seed(seed)
 

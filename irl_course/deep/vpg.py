@@ -28,6 +28,7 @@ from irl_course.deep.distributions import make_critic, make_policy
 from irl_course.deep.pg_common import (Collector, Evaluator, PolicyGradientResult, check_positive, finish_history,
                                        fit_value_function, frozen_policy, make_adam, make_policy_fn, make_vector_env)
 from irl_course.utils.device import resolve_device
+from irl_course.utils.envs import training_eval_seed
 from irl_course.utils.progress import progress as progress_bar
 from irl_course.utils.validation import check_gamma, check_nonneg, check_positive_int, check_probability
 
@@ -37,7 +38,8 @@ def vpg(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
         vf_lr: float = 1e-3, vf_epochs: int = 10, vf_batch_size: int = 256, ent_coef: float = 0.0,
         normalize_advantages: bool = True, normalize_obs: bool = False, normalize_reward: bool = False,
         hidden: Sequence[int] = (64, 64), activation: str = "tanh", log_std_init: float = 0.0,
-        eval_env=None, eval_every: int = 0, eval_episodes: int = 10, progress: bool | None = None,
+        eval_env=None, eval_every: int = 0, eval_episodes: int = 10, eval_seed: int | None = None,
+        progress: bool | None = None,
         device="auto") -> PolicyGradientResult:
     """Train VPG (Algorithm 2) on ``env`` for ``total_steps`` env steps; see the module docstring.
 
@@ -63,7 +65,7 @@ def vpg(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
     collector = Collector(envs, n_steps, seed=seed, device=device, normalize_obs=normalize_obs,
                           normalize_reward=normalize_reward, gamma=gamma)
     policy = make_policy_fn(actor, collector.obs_normalizer, device)
-    evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, seed,  # keeps the best policy too
+    evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, training_eval_seed(seed, eval_seed),  # keeps best
                           snapshot=lambda: frozen_policy(actor, collector.obs_normalizer, device))
     generator = torch.Generator().manual_seed(seed)
 

@@ -50,7 +50,7 @@ from __future__ import annotations
 import time
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
@@ -76,7 +76,8 @@ from irl_course.irl.bc import check_spaces, state_action_pairs
 from irl_course.irl.demonstrations import Trajectories
 from irl_course.utils.device import resolve_device
 from irl_course.utils.validation import check_nonneg, check_positive_int
-from irl_course.utils.envs import make_env
+from irl_course.utils.envs import make_env, training_eval_seed
+from irl_course.utils.history import TrainingHistory
 from irl_course.utils.progress import progress as progress_bar
 
 REWARDS = ("gail", "log_d", "logit")
@@ -119,7 +120,7 @@ class GAILResult:
     critic: nn.Module
     discriminator: nn.Module
     obs_normalizer: ObsNormalizer | None = None
-    history: dict[str, np.ndarray] = field(default_factory=dict)
+    history: TrainingHistory | None = None
     train_seconds: float = 0.0
     cpu_seconds: float = 0.0
     env_steps: int = 0
@@ -259,7 +260,7 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
          reward: str = "gail", train_discriminator: bool = True, d_input: str = "state_action",
          d_hidden: Sequence[int] = (64, 64), d_lr: float = 1e-3, d_steps: int = 5, d_batch_size: int = 256,
          grad_penalty: float = 0.0, d_label_smoothing: float = 0.0, d_spectral_norm: bool = False,
-         eval_env=None, eval_every: int = 0, eval_episodes: int = 10,
+         eval_env=None, eval_every: int = 0, eval_episodes: int = 10, eval_seed: int | None = None,
          progress: bool | None = None, device="auto", **policy_kwargs) -> GAILResult:
     """Imitate ``expert`` in ``env`` (an id or a zero-argument factory, e.g. ``fixed_horizon("CartPole-v1", 500)``).
 
@@ -278,14 +279,14 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
     Remedies for a D that saturates (all off by default): ``grad_penalty`` (WGAN-GP, :func:`gradient_penalty`),
     ``d_label_smoothing`` (eps of :func:`discriminator_loss`), ``d_spectral_norm`` (:func:`make_discriminator`);
     an entropy bonus on the policy is PPO's ``ent_coef``, the non-vanishing reward ``reward="logit"``.
-    ``eval_every > 0``: a greedy evaluation of ``eval_episodes`` episodes (reset seeds ``EVAL_SEEDS_FROM + seed
-    + i``, never the expert's) on ``eval_env`` (default: a copy of ``env``) every that many env steps; its time
+    ``eval_every > 0``: a greedy evaluation of ``eval_episodes`` episodes (episode i reset with ``eval_seed + i``,
+    by default ``seed + EVAL_SEEDS_FROM + i``, never the expert's) on ``eval_env`` (default: a copy of ``env``) every that many env steps; its time
     is not counted in ``train_seconds``.
 
-    ``history`` per iteration: ``steps``, ``true_return`` (mean env return of the episodes finished in the
+    ``history`` (a :class:`~irl_course.utils.history.TrainingHistory`) per iteration in its logs: ``steps``, ``true_return`` (mean env return of the episodes finished in the
     iteration, NaN if none), ``d_loss``, ``d_acc_expert``, ``d_acc_policy`` (fraction classified right,
     measured before the update), ``gail_reward`` (mean reward from D), ``policy_loss``, ``value_loss``,
-    ``entropy``, ``approx_kl``; per evaluation ``eval_steps``, ``eval_returns``; per training episode
+    ``entropy``, ``approx_kl``; per evaluation ``eval_steps``, ``eval_returns``, ``eval_mean``; per training episode
     ``episode_steps``, ``episode_returns``.
     """
     s = policy_settings(policy_optimizer, **policy_kwargs)
@@ -327,8 +328,9 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
     collector = Collector(envs, n_steps, seed=seed, device=device, normalize_obs=s["normalize_obs"], gamma=gamma)
     reward_scaler = RewardScaler(n_envs, gamma) if s["normalize_reward"] else None
     policy_fn = make_policy_fn(actor, collector.obs_normalizer, device)
-    # evaluation resets use seeds EVAL_SEEDS_FROM + seed + i, never the shipped experts' 10_000 .. 10_024
-    evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, EVAL_SEEDS_FROM - 10_000 + seed,
+    # evaluation resets use seeds seed + EVAL_SEEDS_FROM + i, never the shipped experts' 10_000 .. 10_024
+    evaluator = Evaluator(eval_env, env, eval_every, eval_episodes,
+                          training_eval_seed(seed, eval_seed, base=EVAL_SEEDS_FROM),
                           snapshot=lambda: frozen_policy(actor, collector.obs_normalizer, device))
 
     def d_logits(x: torch.Tensor) -> torch.Tensor:
@@ -431,13 +433,13 @@ def demo_step(seed: int) -> None:
                 for label, train in (("GAIL", True), ("untrained D", False))}
     finally:
         torch.set_num_threads(threads)
-    g, c = (runs[k].history["eval_returns"][-1] for k in ("GAIL", "untrained D"))
+    g, c = (runs[k].history["eval_mean"][-1] for k in ("GAIL", "untrained D"))
     print(f"  GAIL on CartPole-v1 (fixed 500-step horizon, {runs['GAIL'].env_steps} env steps, 10 expert "
           f"trajectories): greedy return {g:.1f}; untrained-discriminator control {c:.1f} (expert 500)")
     plotting.use_style()
     fig, ax = plt.subplots()
     for label, run in runs.items():
-        ax.plot(run.history["eval_steps"], run.history["eval_returns"], "o-", label=label)
+        ax.plot(run.history["eval_steps"], run.history["eval_mean"], "o-", label=label)
     ax.set(xlabel="environment steps (-)", ylabel="greedy episode return (-)",
            title=f"GAIL vs. an untrained discriminator, CartPole-v1 fixed horizon (seed {seed})")
     ax.legend()

@@ -253,7 +253,7 @@ def run_gail(viapoints=2, seed: int = 0, *, total_steps: int | None = None, vari
                    "curve_true_return": np.asarray(h["true_return"], dtype=float).tolist(),
                    "curve_d_acc_policy": np.asarray(h["d_acc_policy"], dtype=float).tolist(),
                    "eval_steps": np.asarray(h.get("eval_steps", []), dtype=float).tolist(),
-                   "eval_returns": np.asarray(h.get("eval_returns", []), dtype=float).tolist(),
+                   "eval_returns": np.asarray(h.get("eval_mean", []), dtype=float).tolist(),
                    "final_points": [p[-1].tolist() for p in paths]})
     if variant == "discrete":
         out["n_actions"] = int(n_actions)

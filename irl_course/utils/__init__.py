@@ -8,12 +8,14 @@ Each helper lives in a module of its own so that a reader can open the one they 
 ``device``         ``resolve_device("auto")`` for torch code
 ``progress``       a progress bar that is silent when nobody is watching
 ``plotting``       the course's matplotlib house style and figure saving
-``envs``           ``make_env`` (id, factory or instance) and ``rollout``
+``envs``           ``make_env`` (id, factory or instance), ``rollout``, the evaluation seeds
+``history``        ``TrainingHistory``: the one record every deep-RL / GAIL trainer returns
 =================  ==========================================================
 """
 
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import Episode, evaluate, make_env, rollout
+from irl_course.utils.history import TrainingHistory
 from irl_course.utils.progress import progress
 from irl_course.utils.runmode import QUICK_ENV_VAR, budget, quick_mode
 from irl_course.utils.seeding import seed_everything
@@ -21,6 +23,7 @@ from irl_course.utils.seeding import seed_everything
 __all__ = [
     "QUICK_ENV_VAR",
     "Episode",
+    "TrainingHistory",
     "budget",
     "evaluate",
     "make_env",

@@ -117,8 +117,41 @@ def evaluate(env, policy, *, episodes: int = 10, seed: int = 0, max_steps: int |
         raise ValueError(f"episodes must be at least 1, got {episodes}")
     env = make_env(env)
     return np.array([rollout(env, policy, seed=seed + i, max_steps=max_steps).total_reward for i in range(episodes)])
-# Seeds that *judge* a trained policy: no training evaluation of the course reaches them (those reset with
-# 10_000 + i, seed + 10_000 + i or, in GAIL, seed + 50_000 + i), so a policy picked as best by its training evaluations is never scored on the episodes that picked it.
+# Seeds of the *training* evaluations, one rule for every trainer (dqn, vpg/trpo/ppo, ddpg/td3/sac, gail):
+# evaluation episode i of a run with training seed s resets with s + EVAL_SEED + i, unless the run is given
+# its own ``eval_seed`` (several runs evaluated on the same starts, as chapter 10's transfer study does).
+# GAIL counts from seed + 50_000 instead, past the starts its shipped expert demonstrations were recorded on.
+EVAL_SEED = 10_000
+
+
+def training_eval_seed(seed: int, eval_seed: int | None = None, *, base: int = EVAL_SEED) -> int:
+    """The reset seed of training-evaluation episode 0 (episode i adds i): ``eval_seed`` when given, else
+    ``seed + base``."""
+    return int(seed) + int(base) if eval_seed is None else int(eval_seed)
+
+
+def play_lockstep(act, envs: list[gym.Env], *, seed: int) -> tuple[np.ndarray, list[dict]]:
+    """One episode in each of ``envs`` (env i reset with ``seed + i``), all stepped together: ``act`` maps the
+    (m, obs_dim) batch of the m episodes still running to their m actions, one forward pass per time step.
+    Returns the undiscounted returns and each episode's final ``info``. The batched counterpart of
+    :func:`evaluate`, used by the trainers' periodic evaluations."""
+    obs = np.stack([np.asarray(e.reset(seed=seed + i)[0], dtype=np.float32) for i, e in enumerate(envs)])
+    returns, running = np.zeros(len(envs)), np.ones(len(envs), dtype=bool)
+    final_infos: list[dict] = [{} for _ in envs]
+    while running.any():
+        idx = np.flatnonzero(running)
+        actions = act(obs[idx])
+        for j, a in zip(idx, actions):
+            o, r, terminated, truncated, final_infos[j] = envs[j].step(a)
+            returns[j] += r
+            obs[j] = o
+            running[j] = not (terminated or truncated)
+    return returns, final_infos
+
+
+# Seeds that *judge* a trained policy: no training evaluation of the course reaches them (those reset from
+# seed + 10_000, or seed + 50_000 in GAIL), so a policy picked as best by its training evaluations is never
+# scored on the episodes that picked it.
 HELDOUT_SEED = 1_000_000
 
 

@@ -83,7 +83,8 @@ def curve_of(result: ACResult) -> dict:
 def evaluate_success(actor, env, *, episodes: int = 10, seed: int = EVAL_SEED) -> tuple[float, float, float]:
     """(success rate, mean return, mean final distance in m) of the deterministic actor over ``episodes``
     episodes with seeds ``seed, seed + 1, ...`` on copies of ``env``: ``ddpg``'s own evaluation
-    (:func:`~irl_course.deep.ddpg.play_episodes`), so the same goals as in every ``ddpg`` evaluation."""
+    (:func:`~irl_course.deep.ddpg.play_episodes`); with the default ``seed`` the same goals as every
+    evaluation of this study's ``ddpg`` runs, which all pass ``eval_seed=EVAL_SEED``."""
     copies = eval_env_copies(env, episodes)
     try:
         returns, infos = play_episodes(actor, copies, seed=seed)
@@ -100,7 +101,7 @@ def pretrain_finetune(*, pretrain_steps: int = 6_000, finetune_steps: int = 4_00
     """Thesis §7.4: DDPG in the TCP simulation for ``pretrain_steps``, then the same networks continue in
     PyBullet for ``finetune_steps`` with no random warm-up and exploration noise ``finetune_sigma``."""
     settings = {**STUDY_DDPG, "eval_every": eval_every, "eval_episodes": eval_episodes, "progress": False,
-                **ddpg_kwargs, "eval_info": INFO}
+                "eval_seed": EVAL_SEED, **ddpg_kwargs, "eval_info": INFO}   # every arm judged on the same goals
     tcp, ur5 = make_reach("tcp", tolerance=tolerance), make_reach("pybullet", tolerance=tolerance)
     try:
         pre = ddpg(tcp, total_steps=pretrain_steps, seed=seed, **settings)
@@ -118,7 +119,7 @@ def train_from_scratch(*, steps: int = 10_000, seed: int = 0, tolerance: float =
                        eval_every: int = 1_000, eval_episodes: int = 10, **ddpg_kwargs) -> History:
     """The baseline: DDPG in PyBullet only, from freshly initialised networks."""
     settings = {**STUDY_DDPG, "eval_every": eval_every, "eval_episodes": eval_episodes, "progress": False,
-                **ddpg_kwargs, "eval_info": INFO}
+                "eval_seed": EVAL_SEED, **ddpg_kwargs, "eval_info": INFO}   # every arm judged on the same goals
     ur5 = make_reach("pybullet", tolerance=tolerance)
     try:
         result = ddpg(ur5, total_steps=steps, seed=seed, eval_at_start=True, **settings)
