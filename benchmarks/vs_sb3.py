@@ -84,9 +84,13 @@ ZOO = {
 
 
 def _eval_seed(env_id: str, seed: int) -> int:
-    """The periodic evaluation's first episode seed, as the course's trainers pick it (DQN and the policy
-    gradients: seed + 10_000; the actor-critic trainers: 10_000 for every run)."""
-    return 10_000 if env_id == "Pendulum-v1" else seed + 10_000
+    """The periodic evaluation's first episode seed, as the course's trainers pick it: seed + 10_000
+    (:func:`irl_course.utils.envs.training_eval_seed`). Before commit d83c13d the actor-critic trainers used
+    10_000 for every run, and so did this function for Pendulum: the records of the README's table, made at
+    cc057ef, evaluate both libraries on 10_000 + i there."""
+    from irl_course.utils.envs import training_eval_seed
+
+    return training_eval_seed(seed)
 
 
 def _final_seed(seed: int) -> int:

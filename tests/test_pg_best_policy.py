@@ -37,6 +37,19 @@ def test_evaluator_keeps_the_first_policy_with_the_highest_mean():
     assert evaluator.best_return == returns.max()
 
 
+def test_evaluator_replaces_a_nan_first_evaluation_with_the_first_number(monkeypatch):
+    # a diverged first evaluation (NaN returns) is best only until a number arrives, as in BestSnapshot
+    import irl_course.deep.pg_common as pg
+
+    evaluator = Evaluator(None, "CartPole-v1", 1, 2, eval_seed=10_000, snapshot=lambda: "snapshot")
+    real = pg.evaluate
+    monkeypatch.setattr(pg, "evaluate", lambda *a, **k: np.array([np.nan, np.nan]))
+    evaluator.maybe(1, push_left)
+    monkeypatch.setattr(pg, "evaluate", real)
+    evaluator.maybe(2, push_left)
+    assert evaluator.best_step == 2 and np.isfinite(evaluator.best_return)
+
+
 def test_frozen_policy_does_not_follow_further_training():
     import gymnasium as gym
 

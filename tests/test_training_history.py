@@ -90,6 +90,8 @@ def test_history_reads_like_a_dict_and_says_what_it_has():
     assert h.first_step_reaching(4.0) == 10 and h.first_step_reaching(4.5) is None
     with pytest.raises(KeyError, match="losses"):      # the message lists what there is
         h["policy_loss"]
+    assert list(h) == h.keys() and "losses" in list(h)
+    assert np.isnan(TrainingHistory([], [], [10], np.zeros((1, 0))).eval_mean).all()   # no episodes: no mean
     empty = TrainingHistory([], [], [], [])
     assert empty.eval_returns.shape == (0, 0) and empty.best_eval_step is None and np.isnan(empty.best_eval_mean)
 

@@ -13,7 +13,7 @@ Chapter 04, policy gradients: :func:`~irl_course.deep.vpg.vpg`, :func:`~irl_cour
 from irl_course.deep.actor_critic_nets import (DeterministicActor, EnsembleQ, QCritic, SquashedGaussianActor, ValueNet,
                                              squashed_log_prob)
 from irl_course.deep.buffers import Batch, ReplayBuffer
-from irl_course.deep.ddpg import ACResult, ActorPolicy, ddpg, ddpg_update
+from irl_course.deep.ddpg import ACHistory, ACResult, ActorPolicy, ddpg, ddpg_update  # noqa: F401 (old imports)
 from irl_course.deep.distributions import CategoricalPolicy, GaussianPolicy, make_critic, make_policy
 from irl_course.deep.dqn import DQNResult, dqn, dqn_loss
 from irl_course.deep.n_step import NStepCollector

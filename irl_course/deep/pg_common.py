@@ -239,7 +239,8 @@ class Evaluator:
         mean = float(np.mean(returns))
         self.steps.append(step)
         self.returns.append(returns)
-        if self.best_step is None or mean > self.best_return:  # a new highest mean; a tie keeps the earlier
+        # a new highest mean (a tie keeps the earlier); a NaN is kept only until the first number, as BestSnapshot does
+        if self.best_step is None or mean > self.best_return or (np.isnan(self.best_return) and not np.isnan(mean)):
             self.best_step, self.best_return = step, mean
             self.best_policy = None if self.snapshot is None else self.snapshot()
         self.seconds += time.perf_counter() - start

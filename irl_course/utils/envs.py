@@ -135,6 +135,8 @@ def play_lockstep(act, envs: list[gym.Env], *, seed: int) -> tuple[np.ndarray, l
     (m, obs_dim) batch of the m episodes still running to their m actions, one forward pass per time step.
     Returns the undiscounted returns and each episode's final ``info``. The batched counterpart of
     :func:`evaluate`, used by the trainers' periodic evaluations."""
+    if not envs:
+        return np.zeros(0), []
     obs = np.stack([np.asarray(e.reset(seed=seed + i)[0], dtype=np.float32) for i, e in enumerate(envs)])
     returns, running = np.zeros(len(envs)), np.ones(len(envs), dtype=bool)
     final_infos: list[dict] = [{} for _ in envs]

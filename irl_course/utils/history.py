@@ -17,8 +17,8 @@ Whatever trained the policy (``dqn``, ``vpg`` / ``trpo`` / ``ppo``, ``ddpg`` / `
 ``eval_info``            per evaluation, the mean of a final-``info`` key over its episodes (``ddpg(eval_info=...)``)
 =======================  =====================================================================================
 
-Read any of them as ``h["name"]`` (the common fields and the ``logs`` alike) or the common ones as
-``h.name``. The IRL loops (LP IRL, apprenticeship learning, MaxEnt) record per IRL *iteration*, not per env
+Read any of them as ``h["name"]`` (the common fields and the ``logs`` alike; ``list(h)`` names them all) or
+the common ones and ``eval_info`` as ``h.name``. The IRL loops (LP IRL, apprenticeship learning, MaxEnt) record per IRL *iteration*, not per env
 step, and keep their own histories.
 """
 
@@ -65,13 +65,13 @@ class TrainingHistory:
 
     @property
     def eval_mean(self) -> np.ndarray:
-        """(K,) mean return of each training evaluation."""
-        return self.eval_returns.mean(axis=1) if self.eval_returns.size else np.zeros(len(self.eval_steps))
+        """(K,) mean return of each training evaluation (NaN for an evaluation without episodes)."""
+        return self.eval_returns.mean(axis=1) if self.eval_returns.size else np.full(len(self.eval_steps), np.nan)
 
     @property
     def eval_std(self) -> np.ndarray:
         """(K,) standard deviation of the returns of each training evaluation."""
-        return self.eval_returns.std(axis=1) if self.eval_returns.size else np.zeros(len(self.eval_steps))
+        return self.eval_returns.std(axis=1) if self.eval_returns.size else np.full(len(self.eval_steps), np.nan)
 
     @property
     def best_eval_return(self) -> float:
@@ -96,6 +96,9 @@ class TrainingHistory:
         if key in self.keys(logs=False):
             return getattr(self, key)
         raise KeyError(f"{key!r}: this history has {', '.join(self.keys())}")
+
+    def __iter__(self):
+        return iter(self.keys())
 
     def __contains__(self, key: str) -> bool:
         return key in self.logs or key in self.keys(logs=False)
