@@ -104,6 +104,27 @@ def test_same_seed_same_numbers(fn):
     assert not np.array_equal(a.episode_lengths, c.episode_lengths)
 
 
+class ScaledReward(gym.Wrapper):
+    """CliffWalking with its reward times 0.1, returned as a numpy float32 or as the same value in float64."""
+
+    def __init__(self, dtype):
+        super().__init__(gym.make("CliffWalking-v1"))
+        self.dtype = dtype
+
+    def step(self, action):
+        obs, r, terminated, truncated, info = self.env.step(action)
+        return obs, self.dtype(np.float32(r) * np.float32(0.1)), terminated, truncated, info
+
+
+@pytest.mark.parametrize("fn", CONTROL)
+def test_a_float32_reward_is_learned_from_in_float64(fn):
+    # numpy 2 keeps float32 + Python float in float32: without float(r) the targets and returns lost digits
+    a = fn(ScaledReward(np.float32), episodes=20, seed=0)
+    b = fn(ScaledReward(np.float64), episodes=20, seed=0)
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.episode_returns, b.episode_returns)
+
+
 @pytest.mark.parametrize("fn", CONTROL)
 def test_result_shapes_and_snapshots(fn):
     res = fn("Taxi-v4", episodes=30, seed=0, snapshot_every=10, max_episode_steps=200)

@@ -37,6 +37,7 @@ def expected_sarsa(env, *, episodes: int = 500, alpha: Schedule = 0.5, gamma: fl
         for t in range(max_episode_steps):
             a = epsilon_greedy(q[s], eps, rng)
             s_next, r, terminated, truncated, _ = env.step(a)
+            r = float(r)   # a float32 reward would otherwise pull the target and the return down to float32
             # E_pi[Q(S', A')]: epsilon spread evenly over all actions, 1 - epsilon on the greedy value
             # (ties share that mass, but they all hold the max, so the sum is the same). The row as a
             # Python list gives the same max as numpy's and, below 8 actions (numpy sums longer rows

@@ -38,6 +38,7 @@ def q_learning(env, *, episodes: int = 500, alpha: Schedule = 0.5, gamma: float 
         for t in range(max_episode_steps):
             a = epsilon_greedy(q[s], eps, rng)
             s_next, r, terminated, truncated, _ = env.step(a)
+            r = float(r)   # a float32 reward would otherwise pull the target and the return down to float32
             # max over a short Python list: the same number as q[s_next].max(), in a fraction of the time
             target = r if terminated else r + gamma * max(q[s_next].tolist())  # Eq. 2.10
             q[s, a] += lr * (target - q[s, a])                                  # Eq. 2.11

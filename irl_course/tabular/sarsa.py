@@ -42,6 +42,7 @@ def sarsa(env, *, episodes: int = 500, alpha: Schedule = 0.5, gamma: float = 1.0
         episode_return = 0.0
         for t in range(max_episode_steps):
             s_next, r, terminated, truncated, _ = env.step(a)
+            r = float(r)   # a float32 reward would otherwise pull the target and the return down to float32
             a_next = epsilon_greedy(q[s_next], eps, rng)
             target = r if terminated else r + gamma * q[s_next, a_next]  # no future after a terminal state
             q[s, a] += lr * (target - q[s, a])                            # Eq. 2.9
