@@ -8,8 +8,9 @@ Evaluation seeds (the rule chapter 05's off-policy trainers follow too):
 
 * **training evaluations**, every ``eval_every`` env steps, reset evaluation episode ``i`` with
   ``eval_seed + i``, by default ``seed + 10_000 + i`` (GAIL: ``seed + 50_000 + i``, away from the expert
-  demonstrations' 10_000 .. 10_024): :func:`~irl_course.utils.envs.training_eval_seed`. They draw the learning curve and choose ``result.best_policy``, the policy of the first
-  evaluation with the highest mean return.
+  demonstrations' 10_000 .. 10_024): :func:`~irl_course.utils.envs.training_eval_seed`. They draw the
+  learning curve and choose ``result.best_policy``, the policy of the first evaluation with the highest
+  mean return.
 * **held-out evaluations** (:func:`evaluate_heldout`), which judge a trained policy, reset episode ``i``
   with ``HELDOUT_SEED + i`` = 1_000_000 + i, which no training evaluation reaches while
   ``seed + 50_000 + eval_episodes <= 1_000_000``: a best policy is never scored on the episodes that chose it.
@@ -239,7 +240,7 @@ class Evaluator:
         mean = float(np.mean(returns))
         self.steps.append(step)
         self.returns.append(returns)
-        # a new highest mean (a tie keeps the earlier); a NaN is kept only until the first number, as BestSnapshot does
+        # a new highest mean (a tie keeps the earlier); a NaN stays best only until the first number (BestSnapshot)
         if self.best_step is None or mean > self.best_return or (np.isnan(self.best_return) and not np.isnan(mean)):
             self.best_step, self.best_return = step, mean
             self.best_policy = None if self.snapshot is None else self.snapshot()
@@ -252,9 +253,7 @@ class Evaluator:
 
 def finish_history(logs: dict[str, list], collector: Collector, evaluator: Evaluator) -> TrainingHistory:
     """The run's :class:`TrainingHistory`: the collector's episodes, the evaluator's evaluations, ``logs``."""
-    return TrainingHistory(collector.ep_steps, collector.ep_returns, evaluator.steps,
-                           np.asarray(evaluator.returns, dtype=np.float64).reshape(len(evaluator.steps), -1)
-                           if evaluator.steps else np.zeros((0, 0)),
+    return TrainingHistory(collector.ep_steps, collector.ep_returns, evaluator.steps, evaluator.returns,
                            best_eval_step=evaluator.best_step, best_eval_mean=evaluator.best_return,
                            logs={k: np.asarray(v, dtype=np.float64) for k, v in logs.items()})
 

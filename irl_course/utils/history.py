@@ -18,8 +18,8 @@ Whatever trained the policy (``dqn``, ``vpg`` / ``trpo`` / ``ppo``, ``ddpg`` / `
 =======================  =====================================================================================
 
 Read any of them as ``h["name"]`` (the common fields and the ``logs`` alike; ``list(h)`` names them all) or
-the common ones and ``eval_info`` as ``h.name``. The IRL loops (LP IRL, apprenticeship learning, MaxEnt) record per IRL *iteration*, not per env
-step, and keep their own histories.
+the common ones and ``eval_info`` as ``h.name``. The IRL loops (LP IRL, apprenticeship learning, MaxEnt)
+record per IRL *iteration*, not per env step, and keep their own histories.
 """
 
 from __future__ import annotations
