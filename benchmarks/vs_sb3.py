@@ -20,6 +20,8 @@ Per trial:
   ``learn`` leaves it), its mean deterministic return over 20 fresh episodes, seeds
   ``1_000_000 + 1000 * seed + i`` (never used in training or in the periodic evaluations); ``solved``
   when that mean reaches the threshold;
+- ``best_policy_return`` / ``best_policy_solved`` (the course only): ``result.best_policy``, the snapshot at
+  the best periodic evaluation, on the same 20 fresh episodes;
 - ``steps_per_s``: env steps / training wall-clock, the periodic evaluations' time excluded (in both
   libraries); ``train_cpu_s``: process CPU seconds of training, evaluations excluded (exact for SB3 and the
   course's actor-critic trainers, which report it; for the course's DQN / PPO / TRPO the evaluations'
@@ -161,7 +163,8 @@ def _course(algorithm: str, env_id: str, seed: int, total_steps: int, eval_every
     if eval_s is None:
         eval_s = max(wall - train_s, 0.0)
     train_cpu = exact_cpu if exact_cpu is not None else max(cpu - eval_s * cpu / max(wall, 1e-9), 0.0)
-    return dict(policy=result.policy, eval_steps=eval_steps, eval_means=eval_means, train_s=train_s, eval_s=eval_s,
+    return dict(policy=result.policy, best_policy=result.best_policy, eval_steps=eval_steps, eval_means=eval_means,
+                train_s=train_s, eval_s=eval_s,
                 steps=steps, cpu_s=cpu, wall_s=wall, train_cpu_s=train_cpu, train_cpu_exact=exact_cpu is not None)
 
 
@@ -258,6 +261,10 @@ def trial(library: str, algorithm: str, seed: int, total_steps: int | None = Non
     else:
         final = evaluate(env_id, run["policy"], episodes=FINAL_EPISODES, seed=_final_seed(seed))
     threshold = THRESHOLD[env_id]
+    # the course's result.best_policy (the snapshot at its best periodic evaluation) on the same 20 fresh
+    # episodes as the final policy, which the periodic evaluations never used; not measured for SB3
+    best = (evaluate(env_id, run["best_policy"], episodes=FINAL_EPISODES, seed=_final_seed(seed))
+            if run.get("best_policy") is not None else None)
     means = np.asarray(run["eval_means"], dtype=float)
     return {"library": library, "algorithm": algorithm, "env": env_id, "total_steps": int(run["steps"]),
             "threshold": threshold,
@@ -266,6 +273,8 @@ def trial(library: str, algorithm: str, seed: int, total_steps: int | None = Non
             "best_eval": float(means.max()) if means.size else None,
             "final_return": float(final.mean()), "final_std": float(final.std()),
             "solved": bool(final.mean() >= threshold),
+            "best_policy_return": None if best is None else float(best.mean()),
+            "best_policy_solved": None if best is None else bool(best.mean() >= threshold),
             "steps_per_s": run["steps"] / run["train_s"], "train_s": run["train_s"], "eval_s": run["eval_s"],
             "train_cpu_s": run["train_cpu_s"], "train_cpu_exact": run["train_cpu_exact"], "cpu_s": run["cpu_s"],
             "wall_s": run["wall_s"], "eval_curve": [[int(s), round(float(m), 1)] for s, m in
