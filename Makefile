@@ -27,27 +27,27 @@ test: $(STAMP)
 	IRL_COURSE_QUICK=1 IRL_COURSE_OUTPUTS=$${TMPDIR:-/tmp}/irl_course_test_outputs $(PY) -m pytest tests notebooks --nbval-lax --nbval-current-env -p no:cacheprovider --durations=25
 
 # The learning tests (pytest -m learning) again on other floating-point paths, as another learner's CPU would
-# take them: no vector kernels, AVX2 kernels (where the CPU has AVX2), and one thread.
+# take them: no vector kernels, and AVX2 kernels (where the CPU has AVX2), each on one thread, against
+# `make test`'s native kernels (AVX-512 where the CPU has it) on all threads.
 # (numpy-only learning tests are left out: torch's kernels and threads cannot change them.)
-# The three variants run two at a time (make -j2; the learning tests are mostly single-threaded Python), each
-# writing to its own outputs folder; -k runs all three even when one fails (make still fails at the end).
+# The two variants run side by side (make -j2), each writing to its own outputs folder, and each on one thread:
+# two torch processes with a thread per core each would contend for the same two cores (OpenMP threads
+# spin while they wait), and ran 2.3 times slower that way (25 min each against 11 min on one thread, measured).
+# -k runs both even when one fails (make still fails at the end).
 # GNU make >= 4 (-O) prints each variant's report in one piece when it ends; make 3.81 (macOS) interleaves them.
 OUTPUT_SYNC := $(if $(filter 3.%,$(MAKE_VERSION)),,-O)
-LEARNING_TESTS = IRL_COURSE_PORTABLE=1 IRL_COURSE_QUICK=1 IRL_COURSE_OUTPUTS=$${TMPDIR:-/tmp}/irl_course_test_outputs_$@ $(PY) -m pytest tests -m "learning and not numpy_only" -q -p no:cacheprovider
-PORTABLE_VARIANTS := portable-generic portable-avx2 portable-one-thread
+LEARNING_TESTS = OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 IRL_COURSE_PORTABLE=1 IRL_COURSE_QUICK=1 IRL_COURSE_OUTPUTS=$${TMPDIR:-/tmp}/irl_course_test_outputs_$@ $(PY) -m pytest tests -m "learning and not numpy_only" -q -p no:cacheprovider
+PORTABLE_VARIANTS := portable-generic portable-avx2
 .PHONY: $(PORTABLE_VARIANTS)
 test-portable: $(STAMP)
 	$(MAKE) --no-print-directory -j2 -k $(OUTPUT_SYNC) $(PORTABLE_VARIANTS)
 portable-generic: $(STAMP)
-	@echo "== learning tests with generic kernels (ATEN_CPU_CAPABILITY=default)"
+	@echo "== learning tests with generic kernels (ATEN_CPU_CAPABILITY=default), one thread"
 	ATEN_CPU_CAPABILITY=default $(LEARNING_TESTS)
 portable-avx2: $(STAMP)
-	@echo "== learning tests with AVX2 kernels (ATEN_CPU_CAPABILITY=avx2)"
+	@echo "== learning tests with AVX2 kernels (ATEN_CPU_CAPABILITY=avx2), one thread"
 	if grep -qw avx2 /proc/cpuinfo 2>/dev/null; then ATEN_CPU_CAPABILITY=avx2 $(LEARNING_TESTS); \
 	else echo "this CPU has no AVX2: the avx2 variant is skipped"; fi
-portable-one-thread: $(STAMP)
-	@echo "== learning tests on one thread (OMP_NUM_THREADS=1)"
-	OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 $(LEARNING_TESTS)
 
 # How often each learning test passes over seed offsets and the variants above (slow: see the script's doc).
 pass-rates: $(STAMP)
