@@ -3,6 +3,7 @@
     pip install -e ".[bench]"                       # stable-baselines3 + sb3-contrib, into a separate venv
     nice -n 10 python -m benchmarks.vs_sb3 --spec benchmarks/vs_sb3_5seeds.json --out vs_sb3.jsonl --workers 2
     python -m benchmarks.vs_sb3 --out vs_sb3.jsonl --table-only     # the table again, from the records
+    python -m benchmarks.vs_sb3 --out a.jsonl b.jsonl --table-only   # several runs' records in one table
     python -m irl_course sweep benchmarks/vs_sb3_smoke.json --out /tmp/smoke.jsonl   # the sweep runner alone
 
 DQN, PPO and TRPO on CartPole-v1, DDPG, SAC and TD3 on Pendulum-v1: the same env ids, training seeds and
@@ -334,6 +335,19 @@ def table(records) -> str:
     return "\n".join(lines)
 
 
+def best_policy_summary(records) -> str:
+    """Per algorithm, how often the course's ``best_policy`` and its final ``policy`` are solved, over the trials
+    that judged both on the same 20 fresh episodes (trials recorded before 695097d did not judge best_policy)."""
+    counts: dict[str, list[tuple[bool, bool]]] = {}
+    for rec in records:
+        res = rec.get("result") or {}
+        if rec.get("status") == "ok" and res.get("library") == "course" and res.get("best_policy_solved") is not None:
+            counts.setdefault(res["algorithm"], []).append((res["best_policy_solved"], res["solved"]))
+    parts = [f"{a.upper()} best_policy {sum(b for b, _ in c)}/{len(c)} (final policy {sum(f for _, f in c)}/{len(c)})"
+             for a in ALGORITHMS if (c := counts.get(a))]
+    return "course best_policy solved (the same trials' final policy): " + ", ".join(parts) if parts else ""
+
+
 def speed_ratios(records) -> str:
     """The course's env steps/s over SB3's, per algorithm (means over seeds)."""
     from irl_course.sweep import aggregate
@@ -361,7 +375,9 @@ def speed_ratios(records) -> str:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--spec", default=str(ROOT / "benchmarks" / "vs_sb3_5seeds.json"))
-    parser.add_argument("--out", default="vs_sb3.jsonl", help="JSON-lines records (rerun to resume)")
+    parser.add_argument("--out", nargs="+", default=["vs_sb3.jsonl"],
+                        help="JSON-lines records (rerun to resume); with --table-only, several files' records together "
+                             "(a trial in more than one: the last file's record)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--backend", default="auto")
     parser.add_argument("--table-only", action="store_true", help="print the table of --out, run nothing")
@@ -369,12 +385,19 @@ def main(argv=None) -> int:
     from irl_course.sweep import format_table, load_records, sweep
 
     if args.table_only:
-        records = load_records(args.out)
+        by_trial = {}                      # a trial recorded in several files: the last file's record counts
+        for path in args.out:
+            by_trial.update({rec["trial_id"]: rec for rec in load_records(path)})
+        records = list(by_trial.values())
+    elif len(args.out) > 1:
+        parser.error("a run writes to one --out file; several are for --table-only")
     else:
-        records = sweep(args.spec, out=args.out, workers=args.workers, backend=args.backend)
+        records = sweep(args.spec, out=args.out[0], workers=args.workers, backend=args.backend)
     print(table(records))
     print()
     print(speed_ratios(records))
+    if summary := best_policy_summary(records):
+        print(summary)
     from irl_course.sweep import aggregate
 
     print()
