@@ -42,14 +42,20 @@ def perturb(module: torch.nn.Module) -> None:
             p.add_(torch.randn_like(p))
 
 
+def last_argmax(values) -> int:
+    """The index of the last of the highest values: the evaluation a tie leaves best (BestSnapshot)."""
+    values = np.asarray(values)
+    return len(values) - 1 - int(np.argmax(values[::-1]))
+
+
 # -- the snapshot itself --------------------------------------------------------------------------------
-def test_best_snapshot_keeps_the_first_maximum_as_a_frozen_copy():
+def test_best_snapshot_keeps_the_last_maximum_as_a_frozen_copy():
     net = torch.nn.Linear(2, 1)
     best = BestSnapshot()
     assert best.offer(0, -5.0, net) and best.step == 0
     assert best.offer(1, 3.0, net) and best.step == 1
-    assert not best.offer(2, 3.0, net) and best.step == 1           # a tie keeps the earlier one
-    assert not best.offer(3, 2.0, net) and best.mean == 3.0
+    assert best.offer(2, 3.0, net) and best.step == 2               # a tie keeps the later one (a capped return)
+    assert not best.offer(3, 2.0, net) and best.mean == 3.0 and best.step == 2
     kept = best.module.weight.detach().clone()
     perturb(net)
     torch.testing.assert_close(best.module.weight, kept)
@@ -75,7 +81,7 @@ def test_dqn_best_policy_is_the_snapshot_of_its_best_evaluation():
     h = result.history
     means = h.eval_returns.mean(axis=1)
     assert h.best_eval_mean == means.max()
-    assert h.best_eval_step == h.eval_steps[np.argmax(means)]
+    assert h.best_eval_step == h.eval_steps[last_argmax(means)]
     # replaying the snapshot on the training evaluation's seeds reproduces the best mean exactly
     envs = [make_env("CartPole-v1") for _ in range(TINY_DQN["eval_episodes"])]
     assert greedy_returns(result.best_q_network, envs, seed=seed + EVAL_SEED).mean() == h.best_eval_mean
@@ -108,7 +114,7 @@ def test_actor_critic_best_policy_is_the_snapshot_of_its_best_evaluation(train, 
     result = train("Pendulum-v1", seed=1, **TINY_AC, **kwargs)
     h = result.history
     assert h.best_eval_mean == h.eval_mean.max()
-    assert h.best_eval_step == h.eval_steps[np.argmax(h.eval_mean)]
+    assert h.best_eval_step == h.eval_steps[last_argmax(h.eval_mean)]
     replay, _ = play_episodes(result.best_actor, eval_env_copies(make_env("Pendulum-v1"), TINY_AC["eval_episodes"]),
                               seed=1 + EVAL_SEED)   # the run's seed + EVAL_SEED: the one rule
     assert replay.mean() == pytest.approx(h.best_eval_mean, rel=1e-12, abs=1e-9)

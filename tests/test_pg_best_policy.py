@@ -23,17 +23,18 @@ def balance(obs):  # a hand-made controller: push towards the side the pole fall
     return int(obs[2] + obs[3] > 0)
 
 
-def test_evaluator_keeps_the_first_policy_with_the_highest_mean():
-    # evaluations of: bad, good, bad, good again (a tie with step 2): best is step 2's copy, not the last or the first
+def test_evaluator_keeps_the_last_policy_with_the_highest_mean():
+    # evaluations of: bad, good, bad, good again (a tie with step 2), bad: best is step 4's copy (a tie keeps the
+    # later one), not step 2's, and not the last evaluation's
     current = {}
     evaluator = Evaluator(None, "CartPole-v1", 1, 3, eval_seed=10_000, snapshot=lambda: current["label"])
     for step, (label, policy) in enumerate([("left", push_left), ("balance", balance), ("left", push_left),
-                                            ("balance", balance)], start=1):
+                                            ("balance", balance), ("left", push_left)], start=1):
         current["label"] = f"{label}@{step}"
         evaluator.maybe(step, policy)
     returns = np.array(evaluator.returns).mean(axis=1)   # evaluator.returns: each evaluation's 3 episode returns
-    assert returns[1] == returns[3] > returns[0] == returns[2]
-    assert evaluator.best_policy == "balance@2" and evaluator.best_step == 2
+    assert returns[1] == returns[3] > returns[0] == returns[2] == returns[4]
+    assert evaluator.best_policy == "balance@4" and evaluator.best_step == 4
     assert evaluator.best_return == returns.max()
 
 
@@ -90,7 +91,7 @@ def test_best_policy_is_the_policy_of_the_best_evaluation(name):
     assert h["eval_returns"].shape == (len(h["eval_steps"]), 3)   # (evaluations, episodes), as in every trainer
     returns, steps = h["eval_mean"], h["eval_steps"]
     assert len(returns) >= 4 and result.best_policy is not None
-    best = int(np.argmax(returns))  # the first of the highest
+    best = len(returns) - 1 - int(np.argmax(returns[::-1]))  # the last of the highest (a tie keeps the later)
     assert float(h["best_eval_return"]) == returns.max() and int(h["best_eval_step"]) == steps[best]
     # replaying the training evaluation gives back the recorded numbers: best_policy is that evaluation's policy
     def replay(policy):

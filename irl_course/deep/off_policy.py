@@ -68,8 +68,10 @@ class ACResult:
 class BestSnapshot:
     """A frozen copy of a network, taken at the evaluation with the highest mean return so far.
 
-    ``offer(step, mean, module)`` after each evaluation; a tie keeps the earlier copy, as RL Zoo's
-    ``EvalCallback`` does. A NaN mean (a diverged evaluation) is kept only while nothing better was offered:
+    ``offer(step, mean, module)`` after each evaluation; a tie keeps the *later* copy. RL Zoo's
+    ``EvalCallback`` keeps the earlier one, but where the return has a ceiling (CartPole's 500) many
+    evaluations tie at it, and the earliest is the least trained: kept that way, TRPO's best policy was solved
+    on 3 of 5 held-out checks against its final policy's 5 of 5 (benchmarks/vs_sb3.py). A NaN mean (a diverged evaluation) is kept only while nothing better was offered:
     the first finite mean replaces it, and a NaN never replaces a number. The copy is in eval mode with
     ``requires_grad`` off, so training the live network further leaves it untouched.
     """
@@ -81,7 +83,7 @@ class BestSnapshot:
 
     def offer(self, step: int, mean: float, module: nn.Module) -> bool:
         mean = float(mean)
-        if self.module is not None and not (mean > self.mean or (np.isnan(self.mean) and not np.isnan(mean))):
+        if self.module is not None and not (mean >= self.mean or (np.isnan(self.mean) and not np.isnan(mean))):
             return False
         self.step, self.mean = int(step), mean
         self.module = copy.deepcopy(module).eval()

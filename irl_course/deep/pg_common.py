@@ -9,8 +9,8 @@ Evaluation seeds (the rule chapter 05's off-policy trainers follow too):
 * **training evaluations**, every ``eval_every`` env steps, reset evaluation episode ``i`` with
   ``eval_seed + i``, by default ``seed + 10_000 + i`` (GAIL: ``seed + 50_000 + i``, away from the expert
   demonstrations' 10_000 .. 10_024): :func:`~irl_course.utils.envs.training_eval_seed`. They draw the
-  learning curve and choose ``result.best_policy``, the policy of the first evaluation with the highest
-  mean return.
+  learning curve and choose ``result.best_policy``, the policy of the evaluation with the highest mean
+  return (of tied ones, the last).
 * **held-out evaluations** (:func:`evaluate_heldout`), which judge a trained policy, reset episode ``i``
   with ``HELDOUT_SEED + i`` = 1_000_000 + i, which no training evaluation reaches while
   ``seed + 50_000 + eval_episodes <= 1_000_000``: a best policy is never scored on the episodes that chose it.
@@ -219,8 +219,8 @@ class Evaluator:
     Episode i of each evaluation resets with seed ``eval_seed + i`` (the trainers pass
     :func:`~irl_course.utils.envs.training_eval_seed`). With ``snapshot`` (a function
     returning a frozen copy of the current policy, e.g. ``lambda: frozen_policy(actor, normalizer, device)``)
-    it keeps ``best_policy``: the copy taken at the first evaluation with the highest mean return, as RL Zoo's
-    ``EvalCallback`` keeps ``best_model``.
+    it keeps ``best_policy``: the copy taken at the evaluation with the highest mean return, as RL Zoo's
+    ``EvalCallback`` keeps ``best_model``, except that a tie keeps the later copy (see ``BestSnapshot``).
     """
 
     def __init__(self, eval_env, train_env, every: int, episodes: int, eval_seed: int,
@@ -240,8 +240,8 @@ class Evaluator:
         mean = float(np.mean(returns))
         self.steps.append(step)
         self.returns.append(returns)
-        # a new highest mean (a tie keeps the earlier); a NaN stays best only until the first number (BestSnapshot)
-        if self.best_step is None or mean > self.best_return or (np.isnan(self.best_return) and not np.isnan(mean)):
+        # a new highest mean (a tie keeps the later); a NaN stays best only until the first number (BestSnapshot)
+        if self.best_step is None or mean >= self.best_return or (np.isnan(self.best_return) and not np.isnan(mean)):
             self.best_step, self.best_return = step, mean
             self.best_policy = None if self.snapshot is None else self.snapshot()
         self.seconds += time.perf_counter() - start

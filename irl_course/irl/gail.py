@@ -110,7 +110,7 @@ HYPERPARAMETERS = {
 @dataclass
 class GAILResult:
     """``policy(obs, deterministic=True) -> action`` at the end of training; ``best_policy`` a frozen copy at the
-    first greedy evaluation with the highest mean return (``history["best_eval_step"]``, ``"best_eval_return"``;
+    greedy evaluation with the highest mean return, of tied ones the last (``history["best_eval_step"]``, ``"best_eval_return"``;
     ``None`` without evaluations); ``discriminator(x)`` gives logits of D for x = [s, a] or
     [s, s'] (with ``obs_normalizer``, observations normalised by it; D stays on the CPU). ``train_seconds`` (wall clock) and ``cpu_seconds``
     (``time.process_time``) cover training only, evaluations excluded."""

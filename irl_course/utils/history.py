@@ -10,8 +10,9 @@ Whatever trained the policy (``dqn``, ``vpg`` / ``trpo`` / ``ppo``, ``ddpg`` / `
 ``eval_returns``         (K, n) the return of each of its ``n`` episodes (episode i reset with
                          ``eval_seed + i``, :func:`irl_course.utils.envs.training_eval_seed`)
 ``eval_mean``            (K,) their mean; ``eval_std`` their standard deviation
-``best_eval_step``       the first evaluation with the highest mean (``None`` without evaluations): where
-                         ``result.best_policy`` was copied; ``best_eval_mean`` that mean (NaN without)
+``best_eval_step``       the evaluation with the highest mean, of tied ones the last (``None`` without
+                         evaluations): where ``result.best_policy`` was copied; ``best_eval_mean`` that mean
+                         (NaN without)
 ``logs``                 the trainer's own diagnostics, e.g. DQN ``losses``, PPO ``policy_loss`` / ``approx_kl``,
                          SAC ``alpha``, GAIL ``d_acc_expert``; the docstring of each trainer lists its keys
 ``eval_info``            per evaluation, the mean of a final-``info`` key over its episodes (``ddpg(eval_info=...)``)
