@@ -3,12 +3,19 @@
     .venv/bin/python -m benchmarks.make_capstone_results                      # run (or resume) the grid, 2 workers
     .venv/bin/python -m benchmarks.make_capstone_results --workers 1
     .venv/bin/python -m benchmarks.make_capstone_results --trials T.jsonl --no-run   # only summarise T.jsonl
+    .venv/bin/python -m benchmarks.make_capstone_results --trials NEW.jsonl --no-run --shipped   # add to the shipped table
 
 The trials go to ``outputs/capstone_trials.jsonl`` (resumable: a rerun skips finished trials); the summary is
 written to ``irl_course/data/capstone_results.json`` (per-trial measures without the per-episode lists, one
 row per method x N x mu source with means and 95 % bootstrap intervals over seeds, the human reference, the
 machine and the command) and ``irl_course/data/capstone_results.md`` (the table). Measured on the 2-core
 machine of this course; the summed wall-clock of the trials is in the JSON (`meta.wall_s_total`).
+
+``--shipped`` starts from the trials already in the results file (``--out``), so that a few new cells can be
+added without the records files of the earlier runs (the sweep's records stay on the machine that ran them;
+the shipped JSON keeps every trial's measures). A new trial with the same identity (:data:`IDENTITY`: method,
+viapoints, seed, mu source, network, variant, ...) replaces the shipped one. The JSON is written one trial per
+line, so that a regenerated table reads as a short diff.
 """
 
 from __future__ import annotations
@@ -35,6 +42,47 @@ KEEP = ("method", "viapoints", "seed", "mu_source", "network", "variant", "n_act
                                                "finetune_steps", "contact_penalty")
 
 
+# what makes two trials the same cell and seed (the compact trials keep no settings dict)
+IDENTITY = ("method", "viapoints", "seed", "mu_source", "network", "variant", "n_actions", "planner", "stage")
+
+
+def identity(trial: dict) -> tuple:
+    return tuple(str(trial.get(k)) for k in IDENTITY)
+
+
+def merge_shipped(shipped: list[dict], new: list[dict]) -> list[dict]:
+    """The shipped trials with every one that a new trial of the same :func:`identity` replaces left out,
+    then the new trials."""
+    replaced = {identity(t) for t in new}
+    return [t for t in shipped if identity(t) not in replaced] + new
+
+
+def round_floats(value, digits: int = 6):
+    """``value`` with every float rounded to ``digits`` significant digits (a micrometre on a metre, a
+    millisecond on a 1,000-second run): the shipped JSON then holds what the table can show, at half the size."""
+    if isinstance(value, float):
+        return float(f"{value:.{digits}g}")
+    if isinstance(value, list):
+        return [round_floats(v, digits) for v in value]
+    if isinstance(value, dict):
+        return {k: round_floats(v, digits) for k, v in value.items()}
+    return value
+
+
+def dump_one_trial_per_line(out: dict, f) -> None:
+    """``json.dump(out, f, indent=1)``, but each trial on one line (its weight lists are long)."""
+    f.write("{\n")
+    keys = list(out)
+    for i, key in enumerate(keys):
+        end = ",\n" if i < len(keys) - 1 else "\n"
+        if key == "trials":
+            body = ",\n".join("  " + json.dumps(t) for t in out[key])
+            f.write(f' "trials": [\n{body}\n ]{end}')
+        else:
+            f.write(f" {json.dumps(key)}: " + json.dumps(out[key], indent=1).replace("\n", "\n ") + end)
+    f.write("}\n")
+
+
 def compact(records: list[dict]) -> list[dict]:
     """The ok trials' results, without the per-episode lists."""
     return [{k: r["result"][k] for k in KEEP if k in r["result"]} for r in records if r["status"] == "ok"]
@@ -52,6 +100,9 @@ def main(argv=None) -> int:
                          "cells are kept as separate rows marked 'planner v1' where the current planner has fewer "
                          "than 3 seeds")
     ap.add_argument("--out", default=str(cap.RESULTS_PATH))
+    ap.add_argument("--shipped", action="store_true",
+                    help="start from the trials in --out (the shipped table); new trials of the same cell and seed "
+                         "replace them")
     args = ap.parse_args(argv)
     Path(args.trials[0]).parent.mkdir(parents=True, exist_ok=True)
     if not args.no_run:
@@ -73,16 +124,21 @@ def main(argv=None) -> int:
             if r["status"] == "ok" and res.get("method") in planner_based and key not in current:
                 res["planner"] = "planner v1"
                 records.append(r)
-    trials = compact(records)
+    trials = [round_floats(t) for t in compact(records)]
+    wall_before = 0.0
+    if args.shipped:
+        before = json.loads(Path(args.out).read_text())
+        trials = merge_shipped([round_floats(t) for t in before["trials"]], trials)
+        wall_before = before["meta"].get("wall_s_total", 0.0)
     failed = [r for r in records if r["status"] != "ok"]
     out = {"trials": trials, "summary": cap.summarise(trials), "human": cap.human_reference(),
            "failed": [{"settings": r["settings"], "seed": r["seed"], "error": (r["error"] or "")[-300:]} for r in failed],
            "meta": {"date": datetime.date.today().isoformat(), "machine": machine(),
                     "command": "python -m benchmarks.make_capstone_results", "spec": json.loads(Path(args.spec).read_text()),
-                    "wall_s_total": round(sum(r["wall_s"] for r in records), 1)}}
+                    "wall_s_total": round(wall_before + sum(r["wall_s"] for r in records), 1)}}
     path = Path(args.out)
     with atomic_write(path, "w") as f:
-        json.dump(out, f, indent=1)
+        dump_one_trial_per_line(out, f)
     with atomic_write(path.with_suffix(".md"), "w") as f:
         f.write(cap.markdown_table(out["summary"]) + "\n")
     print(cap.markdown_table(out["summary"]))
