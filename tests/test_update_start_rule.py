@@ -52,3 +52,19 @@ def test_a_buffer_smaller_than_a_batch_is_refused(name):
     algorithm, kw = TINY[name]
     with pytest.raises(ValueError, match="batch_size <= buffer_size"):
         algorithm("Pendulum-v1", total_steps=10, batch_size=64, buffer_size=32, eval_every=0, progress=False, **kw)
+
+
+@pytest.mark.parametrize("name", sorted(TINY))
+def test_train_every_k_updates_on_every_kth_step_only(name):
+    """train_every=3 after a warm-up of 20 (batch 8): updates follow steps 21, 24, 27, 30 (t % 3 == 0)."""
+    algorithm, kw = TINY[name]
+    result = algorithm("Pendulum-v1", total_steps=31, seed=0, learning_starts=20, batch_size=8, buffer_size=1_000,
+                       eval_every=0, log_every=1, train_every=3, progress=False, **kw)
+    assert result.history["log_steps"].tolist() == [21, 24, 27, 30], name
+    assert result.config["updates_per_step"] == pytest.approx(1 / 3)
+
+
+def test_train_every_must_be_a_positive_int():
+    with pytest.raises(ValueError, match="train_every"):
+        ddpg("Pendulum-v1", total_steps=10, train_every=0, eval_every=0, progress=False)
+    assert [t for t in range(1, 13) if update_due(t, t, learning_starts=0, batch_size=1, train_every=4)] == [4, 8, 12]

@@ -48,7 +48,7 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
          learning_starts: int = 1_000, noise: str = "gaussian", noise_sigma: float = 0.1,
          eval_every: int = 1_000, eval_episodes: int = 10, eval_info: Sequence[str] = (),
          eval_at_start: bool = False, eval_seed: int | None = None, log_every: int = 100, init_from: ACResult | None = None,
-         device="auto", progress: bool | None = None) -> ACResult:
+         train_every: int = 1, device="auto", progress: bool | None = None) -> ACResult:
     """Train DDPG on ``env`` (flat Box observations and a bounded Box action space).
 
     ``noise`` is ``"gaussian"``, ``"ou"`` (Ornstein-Uhlenbeck, the thesis's choice) or ``"none"``, with
@@ -56,8 +56,9 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
     the per-step sigma of the OU process (whose stationary standard deviation is sigma / sqrt(2 theta),
     about 1.8 sigma for theta = 0.15). ``eval_every`` env steps
     (0: never) the deterministic policy plays ``eval_episodes`` episodes on a copy of the env; those
-    steps are not counted in ``train_seconds``. One gradient step per env step after ``learning_starts``
-    uniform-random steps, once the buffer holds ``batch_size`` transitions. ``eval_info`` names keys of
+    steps are not counted in ``train_seconds``. One gradient step per env step (per ``train_every`` env
+    steps if > 1) after ``learning_starts`` uniform-random steps, once the buffer holds ``batch_size``
+    transitions. ``eval_info`` names keys of
     the evaluation episodes' final ``info`` to average and record in
     ``history.eval_info`` (e.g. ``("is_success", "distance")`` for the reach tasks; nan where absent);
     ``eval_at_start`` adds an evaluation at step 0, before any training. Evaluation episode i resets with
@@ -70,7 +71,7 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
     (``config`` records ``init_from``'s), and the observation and action spaces must match the ones it was
     trained on. Only the weights carry over: the replay buffer and the Adam moments start afresh.
     """
-    check_positive_int(total_steps=total_steps, batch_size=batch_size, buffer_size=buffer_size)
+    check_positive_int(total_steps=total_steps, batch_size=batch_size, buffer_size=buffer_size, train_every=train_every)
     check_nonneg_int(learning_starts=learning_starts, eval_every=eval_every, eval_episodes=eval_episodes)
     check_gamma(gamma), check_probability(tau=tau), check_positive(actor_lr=actor_lr, critic_lr=critic_lr)
     check_nonneg(noise_sigma=noise_sigma)
@@ -111,9 +112,9 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
         "DDPG", env, seed=seed, total_steps=total_steps, learning_starts=learning_starts, buffer=buffer,
         act=act, update=update, on_reset=explore.reset, actor=actor, critic=critic, batch_size=batch_size,
         eval_every=eval_every, eval_episodes=eval_episodes, eval_info=eval_info, eval_at_start=eval_at_start, eval_seed=eval_seed,
-        log_every=log_every, device=device, progress=progress,
+        log_every=log_every, device=device, progress=progress, train_every=train_every,
         config=dict(**architecture, actor_lr=actor_lr, critic_lr=critic_lr, gamma=gamma, tau=tau, batch_size=batch_size,
-                    learning_starts=learning_starts, noise=noise, noise_sigma=noise_sigma, updates_per_step=1,
+                    learning_starts=learning_starts, noise=noise, noise_sigma=noise_sigma, updates_per_step=1 / train_every,
                     init_from=None if init_from is None else init_from.config),
         extra={"actor_target": actor_targ, "critic_target": critic_targ})
 

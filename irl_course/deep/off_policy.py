@@ -1,7 +1,7 @@
 """The off-policy machinery DDPG, TD3 and SAC share (chapter 05), and the best-policy snapshot DQN uses too.
 
 :func:`run_off_policy` is the interaction loop of Algorithm 3 (thesis §3.3.1): act, step, store, and after
-the warm-up one gradient step per env step (:func:`update_due`), with a deterministic evaluation every
+the warm-up one gradient step per env step, or per ``train_every`` env steps (:func:`update_due`), with a deterministic evaluation every
 ``eval_every`` steps. Each trainer passes in only what differs: how it explores (``act``) and how it
 learns from a minibatch (``update``).
 
@@ -138,7 +138,7 @@ def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, lear
                    buffer: ReplayBuffer, act, update, on_reset, actor: nn.Module, critic: nn.Module,
                    eval_every: int, eval_episodes: int, log_every: int, device, progress,
                    config: dict, extra: dict, batch_size: int, logged=None, eval_info: Sequence[str] = (),
-                   eval_at_start: bool = False, eval_seed: int | None = None) -> ACResult:
+                   eval_at_start: bool = False, eval_seed: int | None = None, train_every: int = 1) -> ACResult:
     """The interaction loop shared by DDPG, TD3 and SAC (Algorithm 3, lines 3-7, then ``update``).
 
     ``act(obs) -> action`` explores, ``update() -> (critic_loss, actor_loss)`` does one gradient step,
@@ -149,9 +149,10 @@ def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, lear
     replaces the result's ``best_actor`` / ``best_policy`` (:class:`BestSnapshot`). ``update`` runs by one
     rule for all three algorithms,
     :func:`update_due`: after the ``learning_starts`` random steps and once the buffer holds ``batch_size``
-    transitions. Evaluation copies of the env are closed at the end, also on errors.
+    transitions, at every ``train_every``-th env step. Evaluation copies of the env are closed at the end, also on errors.
     """
-    check_positive_int(total_steps=total_steps, log_every=log_every), check_nonneg_int(learning_starts=learning_starts)
+    check_positive_int(total_steps=total_steps, log_every=log_every, train_every=train_every)
+    check_nonneg_int(learning_starts=learning_starts)
     if eval_every > 0:
         check_positive_int(eval_episodes=eval_episodes)   # 0 episodes would record NaN means
     if batch_size < 1 or buffer.capacity < batch_size:
@@ -204,7 +205,8 @@ def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, lear
                 on_reset()
             else:
                 obs = next_obs
-            if update_due(t, len(buffer), learning_starts=learning_starts, batch_size=batch_size):
+            if update_due(t, len(buffer), learning_starts=learning_starts, batch_size=batch_size,
+                          train_every=train_every):
                 critic_loss, actor_loss = update()
                 if t % log_every == 0:
                     logs["step"].append(t), logs["critic"].append(critic_loss.item())
@@ -233,15 +235,17 @@ def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, lear
                     config, extra, best.module, best_policy)
 
 
-def update_due(t: int, stored: int, *, learning_starts: int, batch_size: int) -> bool:
+def update_due(t: int, stored: int, *, learning_starts: int, batch_size: int, train_every: int = 1) -> bool:
     """Whether env step ``t`` (1-based) is followed by a gradient step, for DDPG, TD3 and SAC alike.
 
     Not during the ``learning_starts`` uniform-random steps (Algorithm 3's buffer warm-up), and not before
     the buffer holds ``stored >= batch_size`` transitions: a minibatch drawn with replacement from fewer
     would repeat transitions and overfit the first few. So the first update follows step
-    ``max(learning_starts + 1, batch_size)``.
+    ``max(learning_starts + 1, batch_size)``. With ``train_every = k > 1`` only every k-th env step
+    (``t % k == 0``) is followed by one: 1/k gradient steps per env step (SB3's ``train_freq``), k times
+    fewer backward passes, which is where DDPG spends most of its time.
     """
-    return t > learning_starts and stored >= batch_size
+    return t > learning_starts and stored >= batch_size and t % train_every == 0
 
 
 def first_step_reaching(history: TrainingHistory, threshold: float) -> int | None:

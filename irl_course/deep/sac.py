@@ -59,7 +59,7 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
         gamma: float = 0.99, tau: float = 0.005, batch_size: int = 256, buffer_size: int = 100_000,
         learning_starts: int = 100, alpha: float | str | None = None, target_entropy: float | None = None,
         n_critics: int = 2, eval_every: int = 1_000, eval_episodes: int = 10, eval_info: Sequence[str] = (),
-        eval_at_start: bool = False, eval_seed: int | None = None, log_every: int = 100,
+        eval_at_start: bool = False, eval_seed: int | None = None, log_every: int = 100, train_every: int = 1,
         device="auto", progress: bool | None = None) -> ACResult:
     """Train SAC on ``env`` (flat Box observations, bounded Box actions).
 
@@ -67,9 +67,10 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
     ``alpha=0`` removes the entropy term). ``n_critics`` Q-networks (2: the clipped double-Q min).
     One gradient step per env step after ``learning_starts`` uniform-random steps, once the buffer holds
     ``batch_size`` transitions (the rule of :func:`~irl_course.deep.off_policy.update_due`). ``eval_info``,
-    ``eval_at_start`` and ``eval_seed`` as in :func:`~irl_course.deep.ddpg.ddpg`.
+    ``eval_at_start``, ``eval_seed`` and ``train_every`` as in :func:`~irl_course.deep.ddpg.ddpg`.
     """
-    check_positive_int(total_steps=total_steps, batch_size=batch_size, buffer_size=buffer_size, n_critics=n_critics)
+    check_positive_int(total_steps=total_steps, batch_size=batch_size, buffer_size=buffer_size, n_critics=n_critics,
+                       train_every=train_every)
     check_nonneg_int(learning_starts=learning_starts, eval_every=eval_every, eval_episodes=eval_episodes)
     check_gamma(gamma), check_probability(tau=tau), check_positive(lr=lr)
     if variant not in ("v1", "v2"):
@@ -157,11 +158,11 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
         act=act, update=update, on_reset=lambda: None, actor=actor, critic=critic, batch_size=batch_size,
         eval_every=eval_every,
         eval_episodes=eval_episodes, eval_info=eval_info, eval_at_start=eval_at_start, eval_seed=eval_seed,
-        log_every=log_every,
+        log_every=log_every, train_every=train_every,
         device=device, progress=progress, logged=logged,
         config=dict(variant=variant, hidden=tuple(hidden), activation=activation, lr=lr, gamma=gamma, tau=tau,
                     batch_size=batch_size, learning_starts=learning_starts, alpha=alpha,
-                    target_entropy=target_entropy, n_critics=n_critics, updates_per_step=1),
+                    target_entropy=target_entropy, n_critics=n_critics, updates_per_step=1 / train_every),
         extra=extra)
 
 

@@ -34,14 +34,14 @@ def td3(env, *, total_steps: int = 15_000, seed: int = 0, hidden: Sequence[int] 
         batch_size: int = 256, buffer_size: int = 100_000, learning_starts: int = 1_000,
         noise: str = "gaussian", noise_sigma: float = 0.1, target_noise: float = 0.2, target_noise_clip: float = 0.5,
         policy_delay: int = 2, eval_every: int = 1_000, eval_episodes: int = 10, eval_info: Sequence[str] = (),
-        eval_at_start: bool = False, eval_seed: int | None = None, log_every: int = 100,
+        eval_at_start: bool = False, eval_seed: int | None = None, log_every: int = 100, train_every: int = 1,
         device="auto", progress: bool | None = None) -> ACResult:
     """Train TD3 on ``env``; noises are in units of the action box's half-width, and ``eval_info`` /
-    ``eval_at_start`` / ``eval_seed`` and the start of the updates
-    (:func:`~irl_course.deep.off_policy.update_due`) work, as in
-    :func:`ddpg`."""
+    ``eval_at_start`` / ``eval_seed``, the start of the updates
+    (:func:`~irl_course.deep.off_policy.update_due`) and ``train_every`` work as in
+    :func:`ddpg` (``policy_delay`` counts gradient steps, not env steps)."""
     check_positive_int(total_steps=total_steps, batch_size=batch_size, buffer_size=buffer_size,
-                       policy_delay=policy_delay)
+                       policy_delay=policy_delay, train_every=train_every)
     check_nonneg_int(learning_starts=learning_starts, eval_every=eval_every, eval_episodes=eval_episodes)
     check_gamma(gamma), check_probability(tau=tau), check_positive(lr=lr)
     check_nonneg(noise_sigma=noise_sigma, target_noise=target_noise, target_noise_clip=target_noise_clip)
@@ -85,11 +85,11 @@ def td3(env, *, total_steps: int = 15_000, seed: int = 0, hidden: Sequence[int] 
         update=update, on_reset=explore.reset, actor=actor, critic=critic, batch_size=batch_size,
         eval_every=eval_every,
         eval_episodes=eval_episodes, eval_info=eval_info, eval_at_start=eval_at_start, eval_seed=eval_seed,
-        log_every=log_every,
+        log_every=log_every, train_every=train_every,
         device=device, progress=progress,
         config=dict(hidden=tuple(hidden), activation=activation, lr=lr, gamma=gamma, tau=tau, batch_size=batch_size,
                     learning_starts=learning_starts, noise=noise, noise_sigma=noise_sigma, target_noise=target_noise,
-                    target_noise_clip=target_noise_clip, policy_delay=policy_delay, updates_per_step=1),
+                    target_noise_clip=target_noise_clip, policy_delay=policy_delay, updates_per_step=1 / train_every),
         extra={"actor_target": actor_targ, "critic_target": critic_targ})
 
 

@@ -359,23 +359,28 @@ def greedy_actor(result) -> Callable:
 
 
 def train_ddpg_policy(viapoints=2, seed: int = 0, *, total_steps: int = 40_000, network: str = "thesis",
-                      weights=None, progress: bool | None = False) -> tuple[Callable, float]:
+                      weights=None, progress: bool | None = False, **ddpg_kwargs) -> tuple[Callable, float]:
     """:func:`train_ddpg` in ``TCPMeatHookEnv``: the greedy actor as an ``obs -> action`` function, and the
     training seconds (wall-clock, evaluations included)."""
     t0 = time.perf_counter()
-    res = train_ddpg(viapoints, seed, total_steps=total_steps, network=network, weights=weights, progress=progress)
+    res = train_ddpg(viapoints, seed, total_steps=total_steps, network=network, weights=weights, progress=progress,
+                     **ddpg_kwargs)
     return greedy_actor(res), time.perf_counter() - t0
 
 
 def run_rl_ddpg(viapoints=2, seed: int = 0, *, total_steps: int = 40_000, network: str = "thesis",
-                n_eval: int = N_EVAL, weights=None, progress: bool | None = False) -> dict:
+                n_eval: int = N_EVAL, weights=None, train_every: int = 1, progress: bool | None = False) -> dict:
     """DDPG (thesis §8.2, Algorithm 3) on the hand-made reward. ``network="thesis"``: actor 3 x 16 ReLU with a
-    tanh output scaled to 0.02 m, critic 3 x 32 ReLU with a linear output; ``"large"``: 256 x 256 both."""
+    tanh output scaled to 0.02 m, critic 3 x 32 ReLU with a linear output; ``"large"``: 256 x 256 both.
+    ``train_every=k``: one gradient step per k env steps (the thesis's, and the default, is k = 1); a run with
+    k > 1 is its own row of the table (``variant``)."""
     policy, seconds = train_ddpg_policy(viapoints, seed, total_steps=total_steps, network=network, weights=weights,
-                                        progress=progress)
+                                        progress=progress, train_every=train_every)
     paths, success = rollout_policy(policy, evaluation_starts(seed, n_eval, viapoints), viapoints)
     out = evaluate_paths(paths, success)
     out.update(method="rl_ddpg", network=network, train_seconds=seconds, train_env_steps=int(total_steps))
+    if train_every != 1:
+        out["variant"] = f"1 update per {train_every} steps"
     return out
 
 
@@ -545,7 +550,10 @@ def summarise(records: Sequence[dict], metrics: Sequence[str] = SUMMARY_METRICS)
     bootstrap interval over the seeds (NaNs where a record lacks the metric, e.g. UR5 measures of a TCP run)."""
     groups: dict[tuple, list[dict]] = {}
     for r in records:
-        setting = r.get("network") or r.get("variant") or r.get("planner") or ""  # DDPG's net, GAIL's variant
+        # DDPG's net (and its update rate), GAIL's variant, LP IRL's pick, an older planner; the fine-tuning
+        # stage names itself
+        variant = None if r.get("stage") == "ur5_finetune" else r.get("variant")
+        setting = ", ".join(p for p in (r.get("network"), variant, r.get("planner")) if p)
         key = (str(r["viapoints"]), r["method"], r.get("mu_source", ""), setting, r.get("stage", "tcp"))
         groups.setdefault(key, []).append(r)
     rows = []
