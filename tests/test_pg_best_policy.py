@@ -119,3 +119,17 @@ def test_gails_old_trpo_batch_size_keyword_still_means_the_value_fit():
     with pytest.warns(DeprecationWarning, match="vf_batch_size"):
         old = policy_settings("trpo", batch_size=32)
     assert old == policy_settings("trpo", vf_batch_size=32)
+
+
+def test_batched_evaluation_plays_the_same_episodes_as_one_by_one():
+    """Evaluator(batched=True) steps its episodes side by side (one forward pass per step for all of them);
+    the returns are those of evaluate() on the same seeds, episode by episode, for a trained PPO policy."""
+    result = ppo("CartPole-v1", total_steps=2_048, seed=3, n_envs=4, n_steps=128, eval_every=0, progress=False)
+    one_by_one = Evaluator(None, "CartPole-v1", 1, 6, eval_seed=10_003)
+    batched = Evaluator(None, "CartPole-v1", 1, 6, eval_seed=10_003, batched=True)
+    assert len(batched.envs) == 6 and len(one_by_one.envs) == 1
+    one_by_one.maybe(1, result.policy), batched.maybe(1, result.policy)
+    expected = evaluate("CartPole-v1", result.policy, episodes=6, seed=10_003)
+    np.testing.assert_array_equal(batched.returns[0], expected)
+    np.testing.assert_array_equal(one_by_one.returns[0], expected)
+    assert len(set(expected)) > 1          # the episodes differ, so an order mix-up would show

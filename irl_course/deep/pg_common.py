@@ -34,7 +34,7 @@ from irl_course.deep.distributions import check_spaces
 from irl_course.deep.nets import make_adam as _make_adam
 from irl_course.deep.normalization import ObsNormalizer, RewardScaler
 from irl_course.deep.rollout_buffer import RolloutBuffer
-from irl_course.utils.envs import HELDOUT_SEED, evaluate, evaluate_heldout, make_env  # noqa: F401 (re-exported)
+from irl_course.utils.envs import HELDOUT_SEED, evaluate, evaluate_heldout, make_env, play_lockstep  # noqa: F401 (re-exported)
 from irl_course.utils.history import TrainingHistory
 from irl_course.utils.validation import check_positive as _check_positive
 
@@ -221,12 +221,24 @@ class Evaluator:
     returning a frozen copy of the current policy, e.g. ``lambda: frozen_policy(actor, normalizer, device)``)
     it keeps ``best_policy``: the copy taken at the evaluation with the highest mean return, as RL Zoo's
     ``EvalCallback`` keeps ``best_model``, except that a tie keeps the later copy (see ``BestSnapshot``).
+    ``batched=True``: the policy also maps a batch of observations to a batch of actions, and the episodes
+    are played side by side, one forward pass per step for all of them.
     """
 
     def __init__(self, eval_env, train_env, every: int, episodes: int, eval_seed: int,
-                 snapshot: Callable[[], Callable] | None = None):
+                 snapshot: Callable[[], Callable] | None = None, *, batched: bool = False):
         self.every, self.episodes, self.eval_seed, self.snapshot = int(every), int(episodes), int(eval_seed), snapshot
-        self.env = single_env(eval_env, train_env) if every > 0 else None
+        # batched=True (the trainers, whose policy functions take a batch of observations too): one env per
+        # episode, stepped in lockstep with one batched forward pass per step (utils.envs.play_lockstep), as the
+        # off-policy trainers evaluate, on the same episodes. An env *instance* passed as eval_env cannot be
+        # copied safely (a PyBullet env shares its physics client), so it plays the episodes in turn.
+        if every <= 0:
+            self.envs = []
+        elif not batched or isinstance(eval_env, (gym.Env, gym.vector.VectorEnv)):
+            self.envs = [single_env(eval_env, train_env)]
+        else:
+            self.envs = [single_env(eval_env, train_env) for _ in range(self.episodes)]
+        self.env = self.envs[0] if self.envs else None
         self.next_at, self.steps, self.returns, self.seconds = int(every), [], [], 0.0
         self.best_step, self.best_return, self.best_policy = None, float("nan"), None
 
@@ -236,7 +248,10 @@ class Evaluator:
         if self.env is None or (step < self.next_at and not force) or (self.steps and self.steps[-1] == step):
             return
         start = time.perf_counter()
-        returns = evaluate(self.env, policy, episodes=self.episodes, seed=self.eval_seed)
+        if len(self.envs) == self.episodes:     # the same episodes (env i reset with eval_seed + i), batched
+            returns, _ = play_lockstep(policy, self.envs, seed=self.eval_seed)
+        else:
+            returns = evaluate(self.env, policy, episodes=self.episodes, seed=self.eval_seed)
         mean = float(np.mean(returns))
         self.steps.append(step)
         self.returns.append(returns)

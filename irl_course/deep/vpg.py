@@ -66,7 +66,7 @@ def vpg(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
                           normalize_reward=normalize_reward, gamma=gamma)
     policy = make_policy_fn(actor, collector.obs_normalizer, device)
     evaluator = Evaluator(eval_env, env, eval_every, eval_episodes, training_eval_seed(seed, eval_seed),  # keeps best
-                          snapshot=lambda: frozen_policy(actor, collector.obs_normalizer, device))
+                          snapshot=lambda: frozen_policy(actor, collector.obs_normalizer, device), batched=True)
     generator = torch.Generator().manual_seed(seed)
 
     n_iters = max(1, int(np.ceil(total_steps / (n_envs * n_steps))))

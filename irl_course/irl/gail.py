@@ -331,7 +331,7 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
     # evaluation resets use seeds seed + EVAL_SEEDS_FROM + i, never the shipped experts' 10_000 .. 10_024
     evaluator = Evaluator(eval_env, env, eval_every, eval_episodes,
                           training_eval_seed(seed, eval_seed, base=EVAL_SEEDS_FROM),
-                          snapshot=lambda: frozen_policy(actor, collector.obs_normalizer, device))
+                          snapshot=lambda: frozen_policy(actor, collector.obs_normalizer, device), batched=True)
 
     def d_logits(x: torch.Tensor) -> torch.Tensor:
         return discriminator(x).squeeze(-1)
