@@ -10,7 +10,7 @@ and under the variants that change torch's floating-point path on one machine:
     one-thread   OMP_NUM_THREADS=1
 
 It prints one JSON line per (test, variant) with the test's pass count, and one per test with the pass rate
-of the single runs inside it (the values each ``k_of_n`` saw), from which the chance of the k-of-n rule
+of the single runs inside it (the values each ``assert_k_of_n`` saw), from which the chance of the k-of-n rule
 failing follows. Usage::
 
     python -m benchmarks.learning_pass_rates --offsets 0-9 --variants base generic one-thread

@@ -4,7 +4,7 @@ A seeded training run repeats exactly on one machine only: another CPU makes tor
 (AVX-512, AVX2 or generic) and another thread count other reduction orders, so the same seed can end
 somewhere else. A learning test therefore asserts what holds for the *algorithm*:
 
-* it trains on several seeds and asks that ``k`` of the ``n`` runs pass (``k_of_n``, which stops training
+* it trains on several seeds and asks that ``k`` of the ``n`` runs pass (``assert_k_of_n``, which stops training
   seeds once ``k`` have passed);
 * its thresholds keep a wide margin from both the random baseline and the solved level;
 * float comparisons carry a tolerance that fits the dtype (``float_tol``).
@@ -48,7 +48,7 @@ def rerun_only(what: str) -> None:
                     "(tests/test_exercise_machinery.py); it runs under make test-portable and other seed offsets")
 
 
-def k_of_n(runs, passes, k: int, what: str) -> None:
+def assert_k_of_n(runs, passes, k: int, what: str) -> None:
     """Assert that at least ``k`` of ``runs`` satisfy ``passes``; the message lists every value seen.
 
     ``runs`` may be a generator that trains one seed per item: it is consumed lazily and no further run is

@@ -19,7 +19,7 @@ from irl_course.deep.noise import GaussianNoise, OrnsteinUhlenbeckNoise
 from irl_course.deep.sac import sac
 from irl_course.deep.td3 import td3
 from irl_course.utils.envs import evaluate
-from portable import k_of_n, seeds
+from portable import assert_k_of_n, seeds
 
 
 @pytest.fixture(autouse=True)
@@ -217,7 +217,7 @@ def test_quick_sac_beats_a_random_policy_on_pendulum():
                 progress=False)
         assert r.history["alpha"][-1] < 1.0    # the learned temperature moved down from its start at 1, in every run
         return evaluate("Pendulum-v1", r.policy, episodes=5, seed=100).mean() - baseline
-    k_of_n((gain(s) for s in seeds(0, 1, 2, 3, 4)), lambda g: g > 120, 2,
+    assert_k_of_n((gain(s) for s in seeds(0, 1, 2, 3, 4)), lambda g: g > 120, 2,
            f"SAC return gain over random ({baseline:.0f})")
 
 

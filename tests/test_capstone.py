@@ -11,7 +11,7 @@ from irl_course.robot.envs import meat_hook as mh
 from irl_course.robot.envs.meat_hook import (STEP_SIZE, MeatHookTask, TCPMeatHookEnv, baseline_weights,
                                              expert_paths)
 from irl_course.robot.path_planner import plan_paths, rollout_knots
-from tests.portable import k_of_n, seeds
+from tests.portable import assert_k_of_n, seeds
 
 SMALL = dict(population=32, iterations=6)
 
@@ -114,7 +114,7 @@ def test_planner_hangs_the_meat_under_the_hand_made_reward():
         for s in seeds(0, 1, 2):
             plan = plan_paths(task, cap.evaluation_starts(s, 6), baseline_weights(2), seed=s)
             yield int(plan.success.sum())
-    k_of_n(runs(), lambda n_success: n_success >= 5, k=1, what="planner: successes of 6 unseen starts")
+    assert_k_of_n(runs(), lambda n_success: n_success >= 5, k=1, what="planner: successes of 6 unseen starts")
 
 
 def test_expert_feature_expectations_sources():

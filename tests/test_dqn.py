@@ -10,7 +10,7 @@ import torch
 from irl_course.deep.dqn import check_dqn_env, dqn, dqn_loss, greedy_returns
 from irl_course.deep.q_networks import NoisyLinear, QNetwork, double_dqn_next_values, td_targets
 from irl_course.utils.envs import evaluate
-from portable import k_of_n, seeds
+from portable import assert_k_of_n, seeds
 
 
 # -- networks ---------------------------------------------------------------------------------
@@ -227,7 +227,7 @@ def test_quick_dqn_learns_cartpole(capsys):
         assert "DQN (double, Polyak target) on CartPole-v1: 12000 env steps" in out
         assert f"greedy return over 10 episodes: {mean:.1f}" in out, out
         return mean
-    k_of_n((greedy_mean(s) for s in seeds(0, 1, 2, 3, 4)), lambda m: m >= 100, 2, "DQN greedy mean return")
+    assert_k_of_n((greedy_mean(s) for s in seeds(0, 1, 2, 3, 4)), lambda m: m >= 100, 2, "DQN greedy mean return")
     assert any(Path(os.environ["IRL_COURSE_OUTPUTS"]).rglob("ch03_dqn_cartpole*"))
 
 

@@ -23,7 +23,7 @@ from irl_course.irl.wrappers import (
     fixed_horizon,
 )
 from irl_course.utils.envs import evaluate
-from portable import k_of_n, seeds
+from portable import assert_k_of_n, seeds
 
 
 def test_fixed_horizon_passes_check_env_and_freezes_after_termination():
@@ -86,7 +86,7 @@ def test_gail_improves_true_return_on_fixed_horizon_cartpole():
         final = evaluate("CartPole-v1", result.policy, episodes=10, seed=123 + s).mean()
         return final, true[0], h["d_acc_policy"].max()
     # r[1] < 30: the initial, random-ish policy falls within ~20 steps
-    k_of_n((run(s) for s in seeds(0, 1, 2, 3)), lambda r: r[1] < 30 and r[0] >= max(40.0, 2 * r[1]) and r[2] > 0.7, 2,
+    assert_k_of_n((run(s) for s in seeds(0, 1, 2, 3)), lambda r: r[1] < 30 and r[0] >= max(40.0, 2 * r[1]) and r[2] > 0.7, 2,
            "GAIL (final true return, initial, best discriminator accuracy on policy data)")
 
 

@@ -6,7 +6,7 @@ import warnings
 
 import numpy as np
 import pytest
-from portable import k_of_n, seeds
+from portable import assert_k_of_n, seeds
 
 from irl_course.robot import meat_hook_demos as mhd
 from irl_course.robot import calibration, se3, vive
@@ -87,7 +87,7 @@ def test_calibration_error_target_holds_over_seeds():
     40 of 40 seeds, worst 2.69 mm; 12 poses missed on 2 of 40; over seed offsets 0-20, 84 of 85 single runs,
     so 4 of 5 fails about 0.15 % of the time)."""
     errors = (mhd.run_pipeline(s).error()["mean_mm"] for s in seeds(1, 2, 3, 4, 5))
-    k_of_n(errors, lambda e: e <= mhd.ERROR_TARGET_MM, 4, "mean error of the demonstrations (mm)")
+    assert_k_of_n(errors, lambda e: e <= mhd.ERROR_TARGET_MM, 4, "mean error of the demonstrations (mm)")
 
 
 def test_error_measures_distance_to_the_true_path():

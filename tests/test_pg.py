@@ -14,7 +14,7 @@ from irl_course.deep.normalization import ObsNormalizer, RunningMeanStd
 from irl_course.deep.ppo import ppo, ppo_clip_loss
 from irl_course.deep.trpo import conjugate_gradient, fisher_vector_product, flat_params, trpo, trpo_step
 from irl_course.deep.vpg import vpg
-from portable import float_tol, k_of_n, seed, seeds
+from portable import float_tol, assert_k_of_n, seed, seeds
 
 
 @pytest.fixture(autouse=True)
@@ -226,7 +226,7 @@ def test_ppo_learns_cartpole_on_a_quick_budget():
         assert len(h["policy_loss"]) == len(h["steps"]) == 64 and np.all(np.isfinite(h["approx_kl"]))
         assert h["lr"][0] == 1e-3 and h["lr"][-1] < 5e-5                 # linear annealing
         return h["eval_mean"].max(), h["episode_returns"][-20:].mean() / h["episode_returns"][:20].mean()
-    k_of_n((best_and_ratio(s) for s in seeds(0, 1, 2, 3)), lambda br: br[0] >= 120 and br[1] > 3, 2,
+    assert_k_of_n((best_and_ratio(s) for s in seeds(0, 1, 2, 3)), lambda br: br[0] >= 120 and br[1] > 3, 2,
            "PPO (best evaluation, late/early ratio)")
 
 
@@ -266,7 +266,7 @@ def test_vpg_learns_on_cartpole():
     def late_early(s):
         returns = vpg("CartPole-v1", total_steps=20_480, seed=s, progress=False).history["episode_returns"]
         return returns[-20:].mean(), returns[:20].mean()
-    k_of_n((late_early(s) for s in seeds(0, 1, 2)), lambda le: le[0] > 60 and le[0] > 2 * le[1], 2,
+    assert_k_of_n((late_early(s) for s in seeds(0, 1, 2)), lambda le: le[0] > 60 and le[0] > 2 * le[1], 2,
            "VPG (late, early) mean returns")
 
 

@@ -14,7 +14,7 @@ from irl_course.tabular import (FiniteMDP, bellman_backup, epsilon_greedy, epsil
                                 linear_decay, mc_prediction, monte_carlo_control, policy_evaluation, q_learning,
                                 sarsa, value_iteration)
 from irl_course.tabular.monte_carlo import accumulate, visit_mask
-from portable import k_of_n, seeds
+from portable import assert_k_of_n, seeds
 
 CONTROL = [sarsa, expected_sarsa, q_learning]
 
@@ -36,8 +36,8 @@ def test_cliffwalking_q_learning_is_optimal_and_sarsa_earns_more_online():
         ep = rollout("CliffWalking-v1", q_res.greedy_policy(), max_steps=100)
         optimal.append(ep.terminated and ep.length == 13 and ep.total_reward == -13)
         sarsa_wins.append(s_res.episode_returns[-100:].mean() - q_res.episode_returns[-100:].mean())
-    k_of_n(optimal, bool, 7, "Q-learning's greedy path is optimal")
-    k_of_n(sarsa_wins, lambda d: d > 0, 6, "Sarsa's online return minus Q-learning's")
+    assert_k_of_n(optimal, bool, 7, "Q-learning's greedy path is optimal")
+    assert_k_of_n(sarsa_wins, lambda d: d > 0, 6, "Sarsa's online return minus Q-learning's")
 
 
 @pytest.mark.learning
@@ -49,7 +49,7 @@ def test_sarsa_greedy_path_keeps_away_from_the_cliff():
     def safe(s):
         ep = rollout("CliffWalking-v1", cliff_run(sarsa, s).greedy_policy(), max_steps=100)
         return ep.terminated and ep.length > 13 and ep.total_reward > -100
-    k_of_n((safe(s) for s in seeds(*range(6))), bool, 2, "Sarsa's greedy path is safe")
+    assert_k_of_n((safe(s) for s in seeds(*range(6))), bool, 2, "Sarsa's greedy path is safe")
 
 
 @pytest.mark.learning
@@ -64,7 +64,7 @@ def test_frozenlake_q_learning_with_decaying_epsilon_is_near_optimal():
         res = q_learning("FrozenLake-v1", episodes=5000, alpha=0.1, gamma=0.99,
                          epsilon=linear_decay(1.0, 0.01, 4000), seed=s)
         return policy_evaluation(mdp, res.greedy_policy())[0] / V_star[0]
-    k_of_n((value_ratio(s) for s in seeds(0, 1, 2, 3)), lambda v: v >= 0.95, 2, "greedy value / optimal value")
+    assert_k_of_n((value_ratio(s) for s in seeds(0, 1, 2, 3)), lambda v: v >= 0.95, 2, "greedy value / optimal value")
 
 
 @pytest.mark.learning
@@ -80,7 +80,7 @@ def test_monte_carlo_control_learns_cliffwalking_safely():
                                   max_episode_steps=500)
         assert res.episode_returns[-50:].mean() > res.episode_returns[:50].mean(), f"seed {s}: no improvement"
         return rollout("CliffWalking-v1", res.greedy_policy(), max_steps=200).terminated
-    k_of_n((reaches_goal(s) for s in seeds(*range(7))), bool, 1, "MC control's greedy policy reaches the goal")
+    assert_k_of_n((reaches_goal(s) for s in seeds(*range(7))), bool, 1, "MC control's greedy policy reaches the goal")
 
 
 def test_mc_prediction_matches_the_model():

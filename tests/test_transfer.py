@@ -17,7 +17,7 @@ from irl_course.robot.envs.transfer import (
     pretrain_finetune,
 )
 from irl_course.utils.envs import EVAL_SEED
-from portable import k_of_n, seeds
+from portable import assert_k_of_n, seeds
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -70,7 +70,7 @@ def test_pretrained_policy_transfers_to_pybullet(ur5):
         success, ret, dist = evaluate_success(tcp_ddpg(3_000, seed=s).actor, ur5)
         return dist / r_dist, ret / r_ret, success - r_success
     # returns are negative: ret / r_ret < 0.75 is "4/3 times better"
-    k_of_n((ratios(s) for s in seeds(0, 1, 2, 3, 4)), lambda r: r[0] < 0.6 and r[1] < 0.75 and r[2] >= 0, 2,
+    assert_k_of_n((ratios(s) for s in seeds(0, 1, 2, 3, 4)), lambda r: r[0] < 0.6 and r[1] < 0.75 and r[2] >= 0, 2,
            "TCP-trained actor in PyBullet (distance ratio, return ratio, success gain) vs untrained")
 
 

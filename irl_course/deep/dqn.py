@@ -355,8 +355,7 @@ def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy,
 
     q.eval()
     history = TrainingHistory(
-        ep_steps, ep_returns, eval_steps,
-        np.array(eval_returns, dtype=float).reshape(len(eval_steps), eval_episodes if eval_every else 0),
+        ep_steps, ep_returns, eval_steps, eval_returns,      # TrainingHistory shapes them (evaluations, episodes)
         best_eval_step=best.step, best_eval_mean=best.mean,
         logs={"losses": np.array(losses, dtype=np.float32), "episode_lengths": np.array(ep_lengths, dtype=np.int64),
               "epsilons": np.array(ep_eps, dtype=float)})
