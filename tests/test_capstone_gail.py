@@ -9,7 +9,7 @@ import torch
 from gymnasium.utils.env_checker import check_env
 
 from irl_course.robot import capstone_gail as cg
-from irl_course.robot.envs.meat_hook import MAX_STEPS, STEP_SIZE, TCPMeatHookEnv
+from irl_course.robot.envs.meat_hook import MAX_STEPS, STEP_SIZE, TCPMeatHookEnv, expert_paths
 
 RESULT_KEYS = {"success_rate", "frechet", "dtw", "final_distance", "path_length", "jerk", "steps", "episodes",
                "train_seconds", "train_env_steps"}
@@ -112,3 +112,47 @@ def test_bad_arguments_raise(kwargs):
             cg.make_env_factory(kwargs["variant"])
         with pytest.raises(ValueError):
             cg.expert_for(kwargs["variant"])
+
+
+def test_absorbing_flag_marks_the_frozen_steps_only():
+    """AbsorbingFlag: 0 at reset and while the episode lives, 1 once FixedHorizon freezes it after success;
+    the padded expert gets 1 exactly on its repeated observations."""
+    env = cg.make_env_factory("continuous", absorbing_flag=True)()
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*different from the unwrapped.*")
+        check_env(env, skip_render_check=True)
+    base = env.unwrapped
+    obs, _ = env.reset(seed=0, options={"start": expert_paths()[0][0]})
+    assert obs.shape == (base.observation_space.shape[0] + 1,) and obs[-1] == 0.0
+    flags, done_at = [], None
+    path = expert_paths()[0]
+    for t in range(MAX_STEPS):             # replay demonstration 0: it reaches the hook, then stays frozen
+        target = path[min(base.steps + 1, len(path) - 1)]
+        obs, _, terminated, truncated, info = env.step(np.clip((target - base.tcp) / 0.02, -1, 1))
+        flags.append(obs[-1])
+        if done_at is None and info["absorbing"] is False and base.steps and info.get("is_success"):
+            done_at = t
+        assert not terminated
+    assert done_at is not None, "demonstration 0 should reach the hook in its replay"
+    assert flags[:done_at + 1] == [0.0] * (done_at + 1) and set(flags[done_at + 1:]) == {1.0}
+    padded = cg.expert_for("continuous", absorbing_flag=True)
+    raw = cg.expert_for("continuous", absorbing=False)
+    n0 = int(raw.lengths[0])
+    o = padded.observations[:MAX_STEPS + 1]
+    assert o.shape[1] == raw.observations.shape[1] + 1
+    np.testing.assert_array_equal(o[:n0 + 1, -1], 0.0)
+    np.testing.assert_array_equal(o[n0 + 1:, -1], 1.0)
+    np.testing.assert_array_equal(o[:, :-1], cg.expert_for("continuous").observations[:MAX_STEPS + 1])
+    with pytest.raises(ValueError, match="absorbing"):
+        cg.expert_for("continuous", absorbing=False, absorbing_flag=True)
+
+
+def test_run_gail_with_the_absorbing_flag_is_its_own_row():
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        out = cg.run_gail(2, 0, total_steps=300, n_eval=2, n_envs=2, n_steps=75, n_epochs=1, batch_size=150,
+                          d_steps=1, absorbing_flag=True)
+    finally:
+        torch.set_num_threads(threads)
+    assert out["variant"] == "continuous, absorbing flag" and 0.0 <= out["success_rate"] <= 1.0

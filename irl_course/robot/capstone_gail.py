@@ -14,6 +14,11 @@ What the policy plays in, and why:
   at its terminal observation until step 75. The expert episodes (58-64 steps, all ending in success) are
   padded the same way (:func:`pad_absorbing`: the terminal observation repeated, the "stay" action), so D sees
   absorbing states on both sides, as in DAC (Kostrikov et al. 2019) - and episode length carries no signal.
+* **Absorbing flag** (``absorbing_flag=True``, DAC's other half): an absorbing state repeats the terminal
+  observation, so D cannot tell "arrived at the hook" from "hovering just short of it", and the expert's
+  arrivals lie on the rim of the 2 cm success ball. :class:`AbsorbingFlag` appends one coordinate, 1 in the
+  frozen steps after success and 0 elsewhere, to the policy's and D's observations (the padded expert steps get
+  1 too), so that D can reward being in the absorbing state itself. The evaluation appends 0.
 * **Continuous** (``variant="continuous"``): the policy acts in ``Box(-1, 1, (3,))``, scaled by 0.02 m
   (:class:`ScaledActions`), so the Gaussian policy's unit-scale defaults fit; expert actions are divided by
   0.02. The evaluation runs the unwrapped env with actions scaled back to metres.
@@ -81,6 +86,32 @@ class ScaledActions(gym.ActionWrapper, gym.utils.RecordConstructorArgs):
         return (self.scale * np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0)).astype(np.float32)
 
 
+class AbsorbingFlag(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """The observation of a :class:`~irl_course.irl.wrappers.FixedHorizon` env with one more coordinate: 1.0 in
+    its absorbing steps (``info["absorbing"]``, after success), 0.0 at reset and in every live step."""
+
+    def __init__(self, env: gym.Env):
+        gym.utils.RecordConstructorArgs.__init__(self)
+        gym.Wrapper.__init__(self, env)
+        space = env.observation_space
+        self.observation_space = gym.spaces.Box(np.append(space.low, 0.0).astype(np.float32),
+                                                np.append(space.high, 1.0).astype(np.float32), dtype=np.float32)
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        return with_flag(obs, 0.0), info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return with_flag(obs, float(info.get("absorbing", False))), reward, terminated, truncated, info
+
+
+def with_flag(obs, flag: float) -> np.ndarray:
+    """``obs`` (..., d) with ``flag`` appended as coordinate d (float32)."""
+    obs = np.asarray(obs, dtype=np.float32)
+    return np.concatenate([obs, np.full(obs.shape[:-1] + (1,), flag, dtype=np.float32)], axis=-1)
+
+
 def discrete_action_table(n_actions: int = 7, step: float = STEP_SIZE) -> np.ndarray:
     """The moves (n_actions, 3), float32 metres. 7: +x, -x, +y, -y, +z, -z, stay (index 6);
     27: every (i, j, k) in {-1, 0, 1}^3 times ``step`` (stay is index 13)."""
@@ -121,10 +152,11 @@ class DiscreteTCPActions(gym.ActionWrapper, gym.utils.RecordConstructorArgs):
 
 
 # -- expert data ----------------------------------------------------------------------------------------------
-def pad_absorbing(expert, horizon: int = MAX_STEPS, pad_action=None):
+def pad_absorbing(expert, horizon: int = MAX_STEPS, pad_action=None, *, flag: bool = False):
     """Every terminated episode shorter than ``horizon`` extended to ``horizon`` steps in its absorbing state:
     the terminal observation repeated, ``pad_action`` played (default: zeros of the action shape), reward 0 -
-    what :class:`~irl_course.irl.wrappers.FixedHorizon` shows the policy after its own success."""
+    what :class:`~irl_course.irl.wrappers.FixedHorizon` shows the policy after its own success. ``flag=True``
+    appends :class:`AbsorbingFlag`'s coordinate: 1 on the repeated observations, 0 on the recorded ones."""
     from irl_course.irl.demonstrations import Trajectories
 
     obs, act, rew = [], [], []
@@ -134,9 +166,14 @@ def pad_absorbing(expert, horizon: int = MAX_STEPS, pad_action=None):
         a = np.asarray(expert.actions[first:first + n])
         r = np.zeros(n) if expert.rewards is None else np.asarray(expert.rewards[first:first + n])
         extra = horizon - n if bool(expert.terminated[i]) else 0
+        if flag:
+            o = with_flag(o, 0.0)
         if extra > 0:
             fill = np.zeros(a.shape[1:], dtype=a.dtype) if pad_action is None else np.asarray(pad_action, a.dtype)
-            o = np.concatenate([o, np.repeat(o[-1:], extra, axis=0)])
+            repeated = np.repeat(o[-1:], extra, axis=0)
+            if flag:
+                repeated[:, -1] = 1.0
+            o = np.concatenate([o, repeated])
             a = np.concatenate([a, np.broadcast_to(fill, (extra, *a.shape[1:]))])
             r = np.concatenate([r, np.zeros(extra)])
         obs.append(o), act.append(a), rew.append(r)
@@ -167,9 +204,11 @@ def discretize_demonstrations(paths, viapoints=2, n_actions: int = 7, max_steps:
     return Trajectories.from_episodes(obs_l, act_l, rew_l, term_l), replayed
 
 
-def expert_for(variant: str, viapoints=2, n_actions: int = 7, *, absorbing: bool = True):
+def expert_for(variant: str, viapoints=2, n_actions: int = 7, *, absorbing: bool = True, absorbing_flag: bool = False):
     """The expert ``Trajectories`` in the action space of ``variant`` (padded with absorbing states unless
-    ``absorbing=False``)."""
+    ``absorbing=False``; with :class:`AbsorbingFlag`'s coordinate if ``absorbing_flag``)."""
+    if absorbing_flag and not absorbing:
+        raise ValueError("absorbing_flag=True marks the absorbing states: it needs absorbing=True")
     if variant == "continuous":
         raw = demonstrations_to_trajectories(expert_paths(), viapoints)
         from irl_course.irl.demonstrations import Trajectories
@@ -181,12 +220,15 @@ def expert_for(variant: str, viapoints=2, n_actions: int = 7, *, absorbing: bool
         pad = discrete_action_table(n_actions).any(axis=1).argmin()       # the "stay" move
     else:
         raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
-    return pad_absorbing(expert, MAX_STEPS, pad) if absorbing else expert
+    return pad_absorbing(expert, MAX_STEPS, pad, flag=absorbing_flag) if absorbing else expert
 
 
-def make_env_factory(variant: str, viapoints=2, n_actions: int = 7, *, fixed_horizon: bool = True):
+def make_env_factory(variant: str, viapoints=2, n_actions: int = 7, *, fixed_horizon: bool = True,
+                     absorbing_flag: bool = False):
     """A zero-argument factory of the training env: the action wrapper of ``variant``, under
-    ``FixedHorizon(75)`` unless ``fixed_horizon=False``."""
+    ``FixedHorizon(75)`` unless ``fixed_horizon=False``, under :class:`AbsorbingFlag` if ``absorbing_flag``."""
+    if absorbing_flag and not fixed_horizon:
+        raise ValueError("absorbing_flag=True marks FixedHorizon's absorbing states: it needs fixed_horizon=True")
     from irl_course.irl.wrappers import FixedHorizon
 
     if variant not in VARIANTS:
@@ -195,14 +237,15 @@ def make_env_factory(variant: str, viapoints=2, n_actions: int = 7, *, fixed_hor
     def factory():
         env = TCPMeatHookEnv(viapoints=viapoints)
         env = ScaledActions(env) if variant == "continuous" else DiscreteTCPActions(env, n_actions)
-        return FixedHorizon(env, MAX_STEPS) if fixed_horizon else env
+        env = FixedHorizon(env, MAX_STEPS) if fixed_horizon else env
+        return AbsorbingFlag(env) if absorbing_flag else env
     return factory
 
 
 # -- the experiment ---------------------------------------------------------------------------------------
 def run_gail(viapoints=2, seed: int = 0, *, total_steps: int | None = None, variant: str = "continuous",
              n_actions: int = 27, n_eval: int = N_EVAL, progress: bool | None = False, absorbing: bool = True,
-             **gail_kwargs) -> dict:
+             absorbing_flag: bool = False, **gail_kwargs) -> dict:
     """GAIL on the expert demonstrations, measured on ``n_eval`` unseen starts (the capstone's result dict:
     ``success_rate``, ``frechet``, ``dtw``, ``final_distance``, ``path_length``, ``jerk``, ``steps``,
     ``episodes``, ``train_seconds``, ``train_env_steps``, plus ``method``, ``variant``, ``viapoints``,
@@ -211,7 +254,9 @@ def run_gail(viapoints=2, seed: int = 0, *, total_steps: int | None = None, vari
     ``variant``: ``"continuous"`` or ``"discrete"`` (``n_actions`` 27, the default, or 7: measured, the
     7-move replay of the demonstrations never reaches the hook in 75 steps, the 27-move one does in 7 of 10). ``total_steps``: env steps
     (default :data:`DEFAULT_STEPS`). ``absorbing=False`` trains without the fixed horizon and padding (the
-    env's own termination at success; see the module docstring for why that is biased). Other keyword
+    env's own termination at success; see the module docstring for why that is biased); ``absorbing_flag=True``
+    marks the absorbing states in the observations (:class:`AbsorbingFlag`; its trials are the row
+    "<variant>, absorbing flag"). Other keyword
     arguments go to :func:`~irl_course.irl.gail.gail` over :data:`GAIL_DEFAULTS`."""
     from irl_course.irl.gail import gail
 
@@ -220,8 +265,9 @@ def run_gail(viapoints=2, seed: int = 0, *, total_steps: int | None = None, vari
     if variant == "discrete" and n_actions not in N_ACTIONS:
         raise ValueError(f"n_actions must be one of {N_ACTIONS}, got {n_actions!r}")
     total_steps = DEFAULT_STEPS[variant] if total_steps is None else int(total_steps)
-    expert = expert_for(variant, viapoints, n_actions, absorbing=absorbing)
-    factory = make_env_factory(variant, viapoints, n_actions, fixed_horizon=absorbing)
+    expert = expert_for(variant, viapoints, n_actions, absorbing=absorbing, absorbing_flag=absorbing_flag)
+    factory = make_env_factory(variant, viapoints, n_actions, fixed_horizon=absorbing, absorbing_flag=absorbing_flag)
+    live = (lambda obs: with_flag(obs, 0.0)) if absorbing_flag else (lambda obs: obs)   # evaluation: never absorbing
     kwargs = {**GAIL_DEFAULTS, **(CONTINUOUS_DEFAULTS if variant == "continuous" else {}), **gail_kwargs}
     kwargs.setdefault("device", "cpu")
     t0 = time.perf_counter()
@@ -229,18 +275,19 @@ def run_gail(viapoints=2, seed: int = 0, *, total_steps: int | None = None, vari
     seconds = time.perf_counter() - t0
     if variant == "continuous":
         def policy(obs):
-            return STEP_SIZE * np.asarray(res.policy(obs, deterministic=True), dtype=np.float32)
+            return STEP_SIZE * np.asarray(res.policy(live(obs), deterministic=True), dtype=np.float32)
     else:
         table = discrete_action_table(n_actions)
 
         def policy(obs):
-            return table[int(res.policy(obs, deterministic=True))]
+            return table[int(res.policy(live(obs), deterministic=True))]
 
     paths, success = rollout_policy(policy, evaluation_starts(seed, n_eval, viapoints), viapoints)
     out = evaluate_paths(paths, success)
     h = res.history
     k = max(1, len(h["steps"]) // 10)                              # the last tenth of the iterations
-    out.update(method="gail", variant=variant, viapoints=viapoints, seed=int(seed),
+    out.update(method="gail", variant=variant + (", absorbing flag" if absorbing_flag else ""), viapoints=viapoints,
+               seed=int(seed),
                train_seconds=float(res.train_seconds), wall_seconds=seconds, train_env_steps=int(res.env_steps),
                diagnostics={
                    "d_acc_expert_last": float(np.mean(h["d_acc_expert"][-k:])),
@@ -271,6 +318,7 @@ def _episode_rewards(expert):
     return np.split(np.asarray(expert.rewards), ends[:-1])
 
 
-__all__ = ["VARIANTS", "N_ACTIONS", "GAIL_DEFAULTS", "DEFAULT_STEPS", "ScaledActions", "DiscreteTCPActions",
+__all__ = ["VARIANTS", "N_ACTIONS", "GAIL_DEFAULTS", "DEFAULT_STEPS", "ScaledActions", "AbsorbingFlag", "with_flag",
+           "DiscreteTCPActions",
            "discrete_action_table", "pad_absorbing", "discretize_demonstrations", "expert_for",
            "make_env_factory", "run_gail"]
