@@ -84,8 +84,12 @@ def dump_one_trial_per_line(out: dict, f) -> None:
 
 
 def compact(records: list[dict]) -> list[dict]:
-    """The ok trials' results, without the per-episode lists."""
-    return [{k: r["result"][k] for k in KEEP if k in r["result"]} for r in records if r["status"] == "ok"]
+    """The ok trials' results, without the per-episode lists, with the CPU seconds the sweep measured for the
+    whole trial (``cpu_s``: training, evaluation and everything else; the wall-clock ``train_seconds`` grows
+    when other jobs share the cores, CPU seconds much less)."""
+    return [{**{k: r["result"][k] for k in KEEP if k in r["result"]},
+             **({"cpu_s": r["cpu_s"]} if r.get("cpu_s") is not None else {})}
+            for r in records if r["status"] == "ok"]
 
 
 def main(argv=None) -> int:
