@@ -156,3 +156,18 @@ def test_run_gail_with_the_absorbing_flag_is_its_own_row():
     finally:
         torch.set_num_threads(threads)
     assert out["variant"] == "continuous, absorbing flag" and 0.0 <= out["success_rate"] <= 1.0
+
+
+def test_gail_on_the_ur5_stage_runs_the_tcp_trained_policy_there():
+    from irl_course.robot.capstone import run_cell
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        out = run_cell("gail", 2, 0, stage="ur5", total_steps=300, n_eval=2, n_envs=2, n_steps=75, n_epochs=1,
+                       batch_size=150, d_steps=1)
+    finally:
+        torch.set_num_threads(threads)
+    assert out["stage"] == "ur5" and out["variant"] == "continuous" and "diagnostics" not in out
+    assert 0.0 <= out["ur5_success_rate"] <= 1.0 and 0.0 <= out["ur5_contact_rate"] <= 1.0
+    assert len(out["ur5_episodes"]["success"]) == 2 and out["ur5_final_distance"] > 0

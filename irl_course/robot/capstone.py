@@ -294,7 +294,8 @@ def run_promp(viapoints=2, seed: int = 0, *, n_eval: int = N_EVAL, **fit_kwargs)
 
 def run_cell(method: str, viapoints=2, seed: int = 0, stage: str = "tcp", **kwargs) -> dict:
     """One cell of the grid: ``method`` (:data:`METHODS`) x ``viapoints`` x ``seed``, as a JSON-able dict.
-    ``stage="ur5"``: the method's TCP paths replayed on the PyBullet UR5 too (:func:`run_transfer`);
+    ``stage="ur5"``: the method's TCP paths replayed on the PyBullet UR5 too (:func:`run_transfer`; for
+    ``gail``, its policy trained in TCP run on the UR5, ``run_gail(ur5=True)``);
     ``stage="ur5_finetune"`` (``rl_ddpg`` only): pre-trained in TCP, fine-tuned on the UR5 (:func:`run_finetune`)."""
     runners = {"rl_planner": run_rl_planner, "bc": run_bc, "promp": run_promp}
     if stage not in ("tcp", "ur5", "ur5_finetune"):
@@ -303,6 +304,11 @@ def run_cell(method: str, viapoints=2, seed: int = 0, stage: str = "tcp", **kwar
         if method != "rl_ddpg":
             raise ValueError(f"stage='ur5_finetune' fine-tunes DDPG (method 'rl_ddpg'), not {method!r}")
         out = run_finetune(viapoints, seed, **kwargs)
+    elif stage == "ur5" and method == "gail":      # GAIL's policy network itself, run on the UR5
+        from irl_course.robot.capstone_gail import run_gail
+
+        out = run_gail(viapoints, seed, ur5=True, **kwargs)
+        out.pop("diagnostics", None)
     elif stage == "ur5":
         out = run_transfer(method, viapoints, seed, **kwargs)
     elif method in runners:

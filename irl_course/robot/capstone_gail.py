@@ -245,7 +245,7 @@ def make_env_factory(variant: str, viapoints=2, n_actions: int = 7, *, fixed_hor
 # -- the experiment ---------------------------------------------------------------------------------------
 def run_gail(viapoints=2, seed: int = 0, *, total_steps: int | None = None, variant: str = "continuous",
              n_actions: int = 27, n_eval: int = N_EVAL, progress: bool | None = False, absorbing: bool = True,
-             absorbing_flag: bool = False, **gail_kwargs) -> dict:
+             absorbing_flag: bool = False, ur5: bool = False, **gail_kwargs) -> dict:
     """GAIL on the expert demonstrations, measured on ``n_eval`` unseen starts (the capstone's result dict:
     ``success_rate``, ``frechet``, ``dtw``, ``final_distance``, ``path_length``, ``jerk``, ``steps``,
     ``episodes``, ``train_seconds``, ``train_env_steps``, plus ``method``, ``variant``, ``viapoints``,
@@ -256,7 +256,9 @@ def run_gail(viapoints=2, seed: int = 0, *, total_steps: int | None = None, vari
     (default :data:`DEFAULT_STEPS`). ``absorbing=False`` trains without the fixed horizon and padding (the
     env's own termination at success; see the module docstring for why that is biased); ``absorbing_flag=True``
     marks the absorbing states in the observations (:class:`AbsorbingFlag`; its trials are the row
-    "<variant>, absorbing flag"). Other keyword
+    "<variant>, absorbing flag"). ``ur5=True`` also runs the trained policy, as it came from the TCP
+    simulation, on the PyBullet UR5 from the same starts (:func:`~irl_course.robot.capstone.ur5_rollout`:
+    ``ur5_success_rate``, ``ur5_contact_rate``, ...; the grid's stage ``"ur5"``). Other keyword
     arguments go to :func:`~irl_course.irl.gail.gail` over :data:`GAIL_DEFAULTS`."""
     from irl_course.irl.gail import gail
 
@@ -282,8 +284,14 @@ def run_gail(viapoints=2, seed: int = 0, *, total_steps: int | None = None, vari
         def policy(obs):
             return table[int(res.policy(live(obs), deterministic=True))]
 
-    paths, success = rollout_policy(policy, evaluation_starts(seed, n_eval, viapoints), viapoints)
+    starts = evaluation_starts(seed, n_eval, viapoints)
+    paths, success = rollout_policy(policy, starts, viapoints)
     out = evaluate_paths(paths, success)
+    if ur5:
+        from irl_course.robot.capstone import ur5_rollout
+
+        t_ur5 = time.perf_counter()
+        out.update(ur5_rollout(policy, starts, viapoints), ur5_seconds=time.perf_counter() - t_ur5)
     h = res.history
     k = max(1, len(h["steps"]) // 10)                              # the last tenth of the iterations
     out.update(method="gail", variant=variant + (", absorbing flag" if absorbing_flag else ""), viapoints=viapoints,
