@@ -96,7 +96,7 @@ def test_run_gail_smoke(variant):
     finally:
         torch.set_num_threads(threads)
     assert RESULT_KEYS <= set(out)
-    assert out["method"] == "gail" and out["variant"] == variant
+    assert out["method"] == "gail" and out["variant"] == f"{variant}, 300 steps"   # a budget other than the default is its own row
     assert 0.0 <= out["success_rate"] <= 1.0 and out["frechet"] >= 0 and 1 <= out["steps"] <= MAX_STEPS
     assert out["train_seconds"] > 0 and out["train_env_steps"] == 300
     assert len(out["episodes"]["frechet"]) == 2
@@ -155,7 +155,7 @@ def test_run_gail_with_the_absorbing_flag_is_its_own_row():
                           d_steps=1, absorbing_flag=True)
     finally:
         torch.set_num_threads(threads)
-    assert out["variant"] == "continuous, absorbing flag" and 0.0 <= out["success_rate"] <= 1.0
+    assert out["variant"] == "continuous, absorbing flag, 300 steps" and 0.0 <= out["success_rate"] <= 1.0
 
 
 def test_gail_on_the_ur5_stage_runs_the_tcp_trained_policy_there():
@@ -168,6 +168,18 @@ def test_gail_on_the_ur5_stage_runs_the_tcp_trained_policy_there():
                        batch_size=150, d_steps=1)
     finally:
         torch.set_num_threads(threads)
-    assert out["stage"] == "ur5" and out["variant"] == "continuous" and "diagnostics" not in out
+    assert out["stage"] == "ur5" and out["variant"] == "continuous, 300 steps" and "diagnostics" not in out
     assert 0.0 <= out["ur5_success_rate"] <= 1.0 and 0.0 <= out["ur5_contact_rate"] <= 1.0
     assert len(out["ur5_episodes"]["success"]) == 2 and out["ur5_final_distance"] > 0
+
+
+def test_the_default_budget_keeps_the_plain_label(monkeypatch):
+    """A run at DEFAULT_STEPS is the row 'continuous' (the shipped trials); only other budgets say so."""
+    monkeypatch.setitem(cg.DEFAULT_STEPS, "continuous", 300)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        out = cg.run_gail(2, 0, n_eval=1, n_envs=2, n_steps=75, n_epochs=1, batch_size=150, d_steps=1)
+    finally:
+        torch.set_num_threads(threads)
+    assert out["variant"] == "continuous" and out["train_env_steps"] == 300

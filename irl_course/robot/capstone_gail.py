@@ -256,7 +256,7 @@ def run_gail(viapoints=2, seed: int = 0, *, total_steps: int | None = None, vari
     (default :data:`DEFAULT_STEPS`). ``absorbing=False`` trains without the fixed horizon and padding (the
     env's own termination at success; see the module docstring for why that is biased); ``absorbing_flag=True``
     marks the absorbing states in the observations (:class:`AbsorbingFlag`; its trials are the row
-    "<variant>, absorbing flag"). ``ur5=True`` also runs the trained policy, as it came from the TCP
+    "<variant>, absorbing flag"; a ``total_steps`` other than the default adds ", <k>k steps"). ``ur5=True`` also runs the trained policy, as it came from the TCP
     simulation, on the PyBullet UR5 from the same starts (:func:`~irl_course.robot.capstone.ur5_rollout`:
     ``ur5_success_rate``, ``ur5_contact_rate``, ...; the grid's stage ``"ur5"``). Other keyword
     arguments go to :func:`~irl_course.irl.gail.gail` over :data:`GAIL_DEFAULTS`."""
@@ -294,8 +294,10 @@ def run_gail(viapoints=2, seed: int = 0, *, total_steps: int | None = None, vari
         out.update(ur5_rollout(policy, starts, viapoints), ur5_seconds=time.perf_counter() - t_ur5)
     h = res.history
     k = max(1, len(h["steps"]) // 10)                              # the last tenth of the iterations
-    out.update(method="gail", variant=variant + (", absorbing flag" if absorbing_flag else ""), viapoints=viapoints,
-               seed=int(seed),
+    label = variant + (", absorbing flag" if absorbing_flag else "")
+    if total_steps != DEFAULT_STEPS[variant]:           # another budget is another row of the table
+        label += f", {total_steps // 1000}k steps" if total_steps % 1000 == 0 else f", {total_steps} steps"
+    out.update(method="gail", variant=label, viapoints=viapoints, seed=int(seed),
                train_seconds=float(res.train_seconds), wall_seconds=seconds, train_env_steps=int(res.env_steps),
                diagnostics={
                    "d_acc_expert_last": float(np.mean(h["d_acc_expert"][-k:])),
