@@ -45,6 +45,11 @@ thread, 2 shared cores under load 3-9; human spread: median pairwise Fréchet 8.
 * D's accuracy at the end, expert / policy: 0.81 / 0.75 and 0.75 / 0.72 (continuous), 0.62 / 0.62
   (discrete); the env return (baseline reward) reaches the expert's (-68) by ~60k steps in every run, so it
   does not tell success from hovering.
+
+The shipped grid (chapter 11, 5 seeds each, 20 unseen starts per seed) measured more since: at N = 2, 600k env
+steps reach 97 % (85-100 % on every seed), where 300k steps on the same seeds and machine reached 42 %; at N = 4
+600k steps give 38 %, at N = 100 0 %. ``absorbing_flag=True`` made it worse (7 %). :data:`DEFAULT_STEPS` stays at
+300k, the budget of the shipped rows labelled plain "continuous"; pass ``total_steps=600_000`` for the better one.
 """
 
 from __future__ import annotations
