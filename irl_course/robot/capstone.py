@@ -304,10 +304,10 @@ def run_cell(method: str, viapoints=2, seed: int = 0, stage: str = "tcp", **kwar
         if method != "rl_ddpg":
             raise ValueError(f"stage='ur5_finetune' fine-tunes DDPG (method 'rl_ddpg'), not {method!r}")
         out = run_finetune(viapoints, seed, **kwargs)
-    elif stage == "ur5" and method == "gail":      # GAIL's policy network itself, run on the UR5
+    elif method == "gail":                    # stage "ur5": GAIL's policy network itself, run on the UR5 too
         from irl_course.robot.capstone_gail import run_gail
 
-        out = run_gail(viapoints, seed, ur5=True, **kwargs)
+        out = run_gail(viapoints, seed, ur5=stage == "ur5", **kwargs)
         out.pop("diagnostics", None)
     elif stage == "ur5":
         out = run_transfer(method, viapoints, seed, **kwargs)
@@ -317,11 +317,6 @@ def run_cell(method: str, viapoints=2, seed: int = 0, stage: str = "tcp", **kwar
         out = run_irl(method, viapoints, seed, **kwargs)
     elif method == "rl_ddpg":
         out = run_rl_ddpg(viapoints, seed, **kwargs)
-    elif method == "gail":
-        from irl_course.robot.capstone_gail import run_gail
-
-        out = run_gail(viapoints, seed, **kwargs)
-        out.pop("diagnostics", None)
     else:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     out.setdefault("method", method)
