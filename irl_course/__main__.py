@@ -9,6 +9,9 @@
     python -m irl_course capstone [--method M ..] [--viapoints N ..] [--seeds K]   chapter 11's grid, or cells of it
     python -m irl_course sweep SPEC --out results.jsonl [--backend B] [--address A] [--workers N]   seed x setting sweeps
     python -m irl_course sweep-table results.jsonl --by method --metric success   mean, 95% bootstrap CI, IQM
+    python -m irl_course --version
+
+Installed, the same commands run as ``irl-course ...``; the help texts name the program as it was invoked.
 
 FILE is a JSON file of use cases or the word ``thesis`` (the 15 use cases of thesis chapter 4).
 """
@@ -28,10 +31,10 @@ FILE_HELP = "a JSON file of use cases (start from `rlc template`), or `thesis` f
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    if argv[:1] == ["capstone"]:  # its own parser (irl_course.robot.capstone.main)
-        from irl_course.robot import capstone
+    if argv[:1] == ["capstone"]:  # its own parser (irl_course.capstone.grid.main)
+        from irl_course.capstone import grid
 
-        return capstone.main(argv[1:])
+        return grid.main(argv[1:])
     if argv[:1] == ["calibrate"]:  # its own parser (irl_course.robot.calibrate_cli) handles the rest, --help included
         from irl_course.robot import calibrate_cli
 
@@ -40,8 +43,12 @@ def main(argv: list[str] | None = None) -> int:
         from irl_course import sweep
 
         return sweep.main(argv)
-    parser = argparse.ArgumentParser(prog="python -m irl_course", description="irl_course command line")
-    sub = parser.add_subparsers(dest="command", required=True)
+    from irl_course import __version__
+    from irl_course.utils.cli import program_name
+
+    parser = argparse.ArgumentParser(prog=program_name(), description="irl_course command line")
+    parser.add_argument("--version", action="version", version=f"irl_course {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     demo = sub.add_parser("demo", help="run one quick, real result from every chapter and save figures under outputs/")
     demo.add_argument("--seed", type=int, default=0)
 
@@ -67,6 +74,8 @@ def main(argv: list[str] | None = None) -> int:
                                help="hand-eye calibration from POSES.csv and TRACKER.csv (chapter 09; see calibrate --help)")
     calibrate.add_argument("arguments", nargs=argparse.REMAINDER)
     sub.add_parser("sweep", add_help=False, help="run a grid of trials (settings x seeds), resumable (see sweep --help)")
+    sub.add_parser("sweep-table", add_help=False,
+                   help="mean, 95%% bootstrap CI and IQM of a sweep's metric by group (see sweep-table --help)")
     sub.add_parser("capstone", add_help=False,
                    help="chapter 11: run cells of the meat-hook grid (method x viapoints x seed), print the table")
 

@@ -50,7 +50,8 @@ Why it is built this way:
   ``workers > 1``, else serial. ``workers=None`` means the cores this process may use.
 - **Aggregates** follow Agarwal et al. (2021, rliable): the interquartile mean (the mean of the middle 50%
   of the runs, ``scipy.stats.trim_mean(x, 0.25)``) is robust to a few outlier seeds where the mean is not;
-  both come with a seeded percentile-bootstrap 95% interval.
+  both come with a seeded percentile-bootstrap 95% interval (:func:`irl_course.utils.stats.bootstrap_ci`, on
+  ``scipy.stats.bootstrap``).
 """
 
 from __future__ import annotations
@@ -77,6 +78,8 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from irl_course.utils.progress import Progress
+from irl_course.utils.stats import bootstrap_ci, mean_and_iqm
+from irl_course.utils.tables import markdown_table
 
 __all__ = ["aggregate", "expand", "format_table", "load_records", "load_spec", "main", "sweep", "trial_id"]
 
@@ -266,6 +269,8 @@ def load_records(path: str | os.PathLike, *, latest: bool = True) -> list[dict]:
     path = Path(path)
     if not path.exists():
         return []
+    if path.is_dir():
+        raise ValueError(f"{path} is a folder, not a JSON-lines records file")
     records = []
     with path.open() as handle:
         for line in handle:
@@ -374,6 +379,7 @@ def sweep(spec: Mapping | str | os.PathLike, *, out: str | os.PathLike, backend:
         except Exception as exc:  # noqa: BLE001
             raise SpecError(f"cannot import target {target}: {exc!r}") from exc
     out = Path(out)
+    _check_records_file(out)
     done = {r["trial_id"]: r for r in load_records(out) if r.get("status") == "ok"}
     todo = [t for t in trials if t["trial_id"] not in done]
     workers = _cores() if workers is None else int(workers)
@@ -410,6 +416,18 @@ def sweep(spec: Mapping | str | os.PathLike, *, out: str | os.PathLike, backend:
             writer.close()
     return [finished.get(t["trial_id"]) or done[t["trial_id"]] for t in trials
             if t["trial_id"] in finished or t["trial_id"] in done]
+
+
+def _check_records_file(out: Path) -> None:
+    """Refuse, before anything runs, an ``out`` that is a folder or a file of something other than records."""
+    if out.is_dir():
+        raise ValueError(f"{out} is a folder; records go to a JSON-lines file, e.g. {out / 'results.jsonl'}")
+    if out.is_file() and out.stat().st_size > 0:
+        with out.open("rb") as handle:
+            first = next((line for line in handle if line.strip()), b"")
+        if not first.lstrip().startswith(b'{"trial_id"'):
+            raise ValueError(f"{out} is not a sweep records file (its first line is no record); appending would "
+                             "mix records into it: give a new file or one a sweep wrote")
 
 
 def _task(trial: dict) -> dict:
@@ -545,12 +563,6 @@ def _lookup(record: Mapping, key: str):
     return value
 
 
-def _iqm(values: np.ndarray, axis=None):
-    from scipy.stats import trim_mean
-
-    return trim_mean(values, proportiontocut=0.25, axis=axis)
-
-
 def aggregate(records: Iterable[Mapping] | str | os.PathLike, by: Sequence[str] | str = (), metric: str = "",
               *, ci: float = 0.95, n_boot: int = 2000, seed: int = 0) -> list[dict]:
     """Group the ``ok`` records by ``by`` and summarise ``metric`` over each group's trials (its seeds).
@@ -588,7 +600,9 @@ def aggregate(records: Iterable[Mapping] | str | os.PathLike, by: Sequence[str] 
             group["values"].append(float(value))
         else:
             group["failed"] += 1
-    rng = np.random.default_rng(seed)
+    if n_boot < 1:
+        raise ValueError(f"n_boot must be a positive number of bootstrap resamples, got {n_boot}")
+    _check_keys(records, by, metric)
     rows = []
     for group in groups.values():
         x = np.asarray(group["values"], dtype=float)
@@ -597,16 +611,42 @@ def aggregate(records: Iterable[Mapping] | str | os.PathLike, by: Sequence[str] 
             row.update(mean=None, ci_low=None, ci_high=None, iqm=None, iqm_low=None, iqm_high=None,
                        std=None, median=None)
         else:
-            samples = x[rng.integers(0, x.size, size=(n_boot, x.size))]
-            tail = 100 * (1 - ci) / 2
-            means, iqms = samples.mean(axis=1), _iqm(samples, axis=1)
-            row.update(mean=float(x.mean()),
-                       ci_low=float(np.percentile(means, tail)), ci_high=float(np.percentile(means, 100 - tail)),
-                       iqm=float(_iqm(x)),
-                       iqm_low=float(np.percentile(iqms, tail)), iqm_high=float(np.percentile(iqms, 100 - tail)),
+            (mean, iqm), low, high = bootstrap_ci(x, mean_and_iqm, n_resamples=n_boot, level=ci, seed=seed)
+            row.update(mean=float(mean), ci_low=float(low[0]), ci_high=float(high[0]),
+                       iqm=float(iqm), iqm_low=float(low[1]), iqm_high=float(high[1]),
                        std=float(x.std(ddof=1)) if x.size > 1 else 0.0, median=float(np.median(x)))
         rows.append(row)
     return rows
+
+
+def _result_keys(value: Any, prefix: str = "") -> list[str]:
+    """The dotted keys of a result dict (``eval.mean`` for nested dicts)."""
+    if not isinstance(value, Mapping):
+        return []
+    keys = []
+    for key, inner in value.items():
+        keys.append(prefix + str(key))
+        keys += _result_keys(inner, f"{prefix}{key}.")
+    return keys
+
+
+def _check_keys(records: Sequence[Mapping], by: Sequence[str], metric: str) -> None:
+    """Refuse a ``by`` key or a ``metric`` that no record has (a typo would give a table of nothing)."""
+    ok = [r for r in records if r.get("status") == "ok"]
+    if not ok:
+        return  # nothing recorded ok: every group shows its failures, whatever the keys
+    settings = sorted({k for r in records for k in r.get("settings", {})})
+    results = sorted({k for r in ok for k in _result_keys(r.get("result"))})
+    for key in by:
+        if not any(_lookup(r, key) is not None for r in records):
+            raise ValueError(f"--by {key}: no record has it; the settings are {', '.join(settings) or '(none)'}"
+                             " (or group by seed or target)")
+    found = [_lookup(r, metric) for r in ok]
+    if all(v is None for v in found):
+        raise ValueError(f"--metric {metric}: no result has it; the results have {', '.join(results) or '(none)'}")
+    if not any(isinstance(v, (int, float)) for v in found):
+        raise ValueError(f"--metric {metric}: no result holds a number there (a "
+                         f"{type(next(v for v in found if v is not None)).__name__}); give a numeric key")
 
 
 def _fmt(value) -> str:
@@ -626,15 +666,14 @@ def format_table(rows: Sequence[Mapping], *, ci: float = 0.95) -> str:
     metric = rows[0].get("metric", "")
     pct = f"{100 * ci:g}%"
     header = [*labels, "n", f"{metric} mean [{pct} CI]", f"IQM [{pct} CI]", "failed"]
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    cells = []
     for row in rows:
         mean = (f"{_fmt(row['mean'])} [{_fmt(row['ci_low'])}, {_fmt(row['ci_high'])}]"
                 if row["mean"] is not None else "–")
         iqm = (f"{_fmt(row['iqm'])} [{_fmt(row['iqm_low'])}, {_fmt(row['iqm_high'])}]"
                if row["iqm"] is not None else "–")
-        cells = [_fmt(row[k]) for k in labels] + [str(row["n"]), mean, iqm, str(row["failed"])]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        cells.append([_fmt(row[k]) for k in labels] + [str(row["n"]), mean, iqm, str(row["failed"])])
+    return markdown_table(header, cells)
 
 
 # ------------------------------------------------------------------------------------------- command line
@@ -643,46 +682,69 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``sweep SPEC --out FILE [...]`` or ``sweep-table FILE --by KEY --metric KEY`` (``python -m irl_course``).
 
     ``sweep`` exits 0 when every trial of the spec is recorded ok, 1 when some failed (rerun to retry them),
-    2 for a spec or argument error.
+    2 for a spec or argument error (one line on stderr, nothing written). ``sweep-table`` exits 2 for a file
+    that is missing or holds no records, ``--n-boot`` below 1, or a ``--by`` / ``--metric`` no record has.
     """
+    from irl_course.utils.cli import program_name
+
     argv = sys.argv[1:] if argv is None else list(argv)
-    parser = argparse.ArgumentParser(prog="python -m irl_course", description="seed x setting sweeps")
+    parser = argparse.ArgumentParser(prog=program_name(), description="seed x setting sweeps")
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("sweep", help="run a sweep spec (JSON or TOML), appending one JSON line per trial",
                          description=__doc__.split("\n\n")[0])
     run.add_argument("spec", metavar="SPEC", help="a .json or .toml sweep spec")
-    run.add_argument("--out", required=True, help="JSON-lines records file; rerunning with it resumes")
+    run.add_argument("--out", required=True,
+                     help="JSON-lines records file, in a folder that exists; rerunning with it resumes")
     run.add_argument("--backend", choices=BACKENDS, default="auto")
     run.add_argument("--address", default=None, help="join an existing Ray cluster (ray.init(address=...))")
     run.add_argument("--workers", type=int, default=None, help="parallel trials (default: the cores available)")
     run.add_argument("--no-progress", action="store_true", help="no progress bar or per-failure lines")
-    table = sub.add_parser("sweep-table", help="a markdown table of mean, 95%% bootstrap CI and IQM by group")
+    table = sub.add_parser("sweep-table", help="a markdown table of mean, 95%% bootstrap CI and IQM by group",
+                           description="Group a sweep's ok records and print mean [95% CI] and IQM [95% CI] of "
+                                       "a metric per group (a seeded percentile bootstrap over the seeds).")
     table.add_argument("records", metavar="RESULTS", help="a JSON-lines file written by `sweep`")
     table.add_argument("--by", nargs="+", default=[], help="settings to group by (space- or comma-separated)")
     table.add_argument("--metric", required=True, help="a result key (dotted for nested dicts)")
-    table.add_argument("--n-boot", type=int, default=2000)
+    table.add_argument("--n-boot", type=int, default=2000, help="bootstrap resamples (default 2000)")
     table.add_argument("--seed", type=int, default=0, help="the bootstrap's seed")
     table.add_argument("--json", action="store_true", help="print the rows as JSON lines instead")
     args = parser.parse_args(argv)
+    prog = program_name(args.command)
+
+    def fail(message: str) -> int:
+        print(f"{prog}: error: " + " ".join(message.split()), file=sys.stderr)  # one line
+        return 2
 
     if args.command == "sweep-table":
-        if not Path(args.records).exists():
-            print(f"error: no such file {args.records}", file=sys.stderr)
-            return 2
+        path = Path(args.records)
+        if not path.exists():
+            return fail(f"no such file {args.records}")
+        if args.n_boot < 1:
+            return fail(f"--n-boot {args.n_boot}: give a positive number of bootstrap resamples")
         by = [b for item in args.by for b in item.split(",") if b]
-        rows = aggregate(args.records, by=by, metric=args.metric, n_boot=args.n_boot, seed=args.seed)
+        try:
+            records = load_records(path)
+            if not records:
+                return fail(f"{args.records} holds no sweep records (one JSON line per trial, as `sweep` writes)")
+            rows = aggregate(records, by=by, metric=args.metric, n_boot=args.n_boot, seed=args.seed)
+        except (OSError, UnicodeDecodeError) as exc:
+            return fail(f"cannot read {args.records}: {exc}")
+        except ValueError as exc:
+            return fail(str(exc))
         if args.json:
             for row in rows:
                 print(json.dumps(row))
         else:
             print(format_table(rows))
         return 0
+    folder = Path(args.out).parent
+    if not folder.is_dir():
+        return fail(f"--out {args.out}: the folder {str(folder)!r} does not exist")
     try:
         records = sweep(args.spec, out=args.out, backend=args.backend, address=args.address,
                         workers=args.workers, progress=not args.no_progress)
     except (SpecError, ValueError, ImportError, RuntimeError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return fail(str(exc))
     failed = [r for r in records if r["status"] != "ok"]
     print(f"{len(records)} trial(s): {len(records) - len(failed)} ok, {len(failed)} failed; records in {args.out}")
     for rec in failed:

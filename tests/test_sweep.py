@@ -10,6 +10,7 @@ import pytest
 from scipy.stats import trim_mean
 
 from irl_course import sweep as sw
+from irl_course.utils.stats import iqm
 
 # Comparable fields of a record (timings, hosts and the backend's name differ between runs).
 SAME = ("trial_id", "target", "settings", "seed", "status", "result", "attempts")
@@ -259,10 +260,10 @@ def _made_up(values_by_method, failed=()):
 
 
 def test_iqm_is_rliables_trimmed_mean_of_the_middle_half():
-    assert sw._iqm(np.arange(1.0, 9.0)) == pytest.approx(4.5)  # mean of 3, 4, 5, 6
-    assert sw._iqm(np.array([0.0, 1.0, 2.0, 100.0])) == pytest.approx(1.5)  # the outlier is cut
+    assert iqm(np.arange(1.0, 9.0)) == pytest.approx(4.5)  # mean of 3, 4, 5, 6
+    assert iqm(np.array([0.0, 1.0, 2.0, 100.0])) == pytest.approx(1.5)  # the outlier is cut
     x = np.random.default_rng(0).normal(size=17)
-    assert sw._iqm(x) == pytest.approx(trim_mean(x, 0.25))
+    assert iqm(x) == pytest.approx(trim_mean(x, 0.25))
 
 
 def test_aggregate_groups_means_intervals_and_failures():
