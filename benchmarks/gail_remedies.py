@@ -78,6 +78,7 @@ def table(path: str) -> str:
     """A markdown table of the records in ``path``: per variant, each seed's final / best held-out return, how
     many seeds solved (>= 450), the first-solve steps and the median CPU seconds per run."""
     from irl_course.sweep import load_records
+    from irl_course.utils.tables import markdown_table
 
     rows: dict[str, dict[int, dict]] = {}
     for rec in load_records(path):
@@ -86,7 +87,7 @@ def table(path: str) -> str:
     seeds = sorted({s for by_seed in rows.values() for s in by_seed})
     head = ["variant", *(f"seed {s} final / best" for s in seeds), "solved final", "solved best",
             "first >= 450 (k steps)", "CPU s"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    body = []
     for variant in [v for v in VARIANTS if v in rows] + sorted(set(rows) - set(VARIANTS)):
         by_seed = rows[variant]
         runs = [by_seed[s] for s in seeds if s in by_seed]
@@ -94,11 +95,10 @@ def table(path: str) -> str:
                  for s in seeds]
         first = " / ".join("–" if s not in by_seed else "never" if by_seed[s]["first_solve_step"] is None
                            else f"{by_seed[s]['first_solve_step'] / 1000:.0f}" for s in seeds)
-        lines.append("| " + " | ".join([variant, *cells,
-                                        f"{sum(r['solved_final'] for r in runs)} of {len(runs)}",
-                                        f"{sum(r['solved_best'] for r in runs)} of {len(runs)}", first,
-                                        f"{np.median([r['cpu_s'] for r in runs]):.0f}"]) + " |")
-    return "\n".join(lines)
+        body.append([variant, *cells, f"{sum(r['solved_final'] for r in runs)} of {len(runs)}",
+                     f"{sum(r['solved_best'] for r in runs)} of {len(runs)}", first,
+                     f"{np.median([r['cpu_s'] for r in runs]):.0f}"])
+    return markdown_table(head, body)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -300,6 +300,7 @@ def _library_versions() -> dict:
 def table(records) -> str:
     """One markdown row per (algorithm, library), from :func:`irl_course.sweep.aggregate` rows."""
     from irl_course.sweep import aggregate
+    from irl_course.utils.tables import markdown_table
 
     by = ["algorithm", "library"]
     final = aggregate(records, by=by, metric="final_return")
@@ -315,14 +316,14 @@ def table(records) -> str:
     final.sort(key=lambda r: (order.get(r["algorithm"], 99), LIBRARIES.index(r["library"])))
     header = ["algorithm", "env", "library", "seeds", "final return mean [95% CI]", "IQM",
               "final solved", "first-solve step (median; reached)", "env steps/s", "train CPU s"]
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    body = []
     for row in final:
         key = (row["algorithm"], row["library"])
         hits = [f for f in firsts.get(key, []) if f is not None]
         n = row["n"]
         first = f"{int(np.median(hits)):,} ({len(hits)}/{len(firsts.get(key, []))})" if hits else \
             f"– (0/{len(firsts.get(key, []))})"
-        lines.append("| " + " | ".join([
+        body.append([
             row["algorithm"].upper(), ALGORITHMS[row["algorithm"]][0],
             "course" if row["library"] == "course" else "SB3 (RL Zoo)", str(n) + (f" ({row['failed']} failed)"
                                                                                if row["failed"] else ""),
@@ -331,8 +332,8 @@ def table(records) -> str:
             f"{round(solved[key]['mean'] * n)}/{n}" if n else "–",
             first,
             f"{speed[key]['mean']:,.0f}" if n else "–",
-            f"{cpu[key]['mean']:.0f}" if n else "–"]) + " |")
-    return "\n".join(lines)
+            f"{cpu[key]['mean']:.0f}" if n else "–"])
+    return markdown_table(header, body)
 
 
 def best_policy_summary(records) -> str:
