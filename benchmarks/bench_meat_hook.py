@@ -1,10 +1,10 @@
-"""Chapter 11: speed of the meat-hook environments and the expert replay (:mod:`irl_course.robot.envs.meat_hook`).
+"""Chapter 11: speed of the meat-hook environments and the expert replay (:mod:`irl_course.robot.envs.meat_hook_env`).
 
 Targets (issue 16; a shared CPU makes every rate a noisy lower bound, so each record carries the load average
 and the chapter-10 reach env's rate measured in the same run, for scale):
 
 * ``irl_course/MeatHook-v0`` (TCP simulation): >= 20k env steps/s single at N = 100 viapoints;
-* ``BatchedTCPMeatHook``: >= 200k env steps/s;
+* ``MeatHookVectorEnv``: >= 200k env steps/s;
 * ``irl_course/UR5MeatHook-v0`` (PyBullet UR5 with the meat): <= 1.5 ms per env step;
 * the scripted expert replay succeeds on >= 95 % of the demonstrations in both envs.
 
@@ -30,7 +30,9 @@ import numpy as np
 
 from benchmarks._common import emit, time_per_call
 from benchmarks.bench_envs import steps_per_second
-from irl_course.robot.envs import meat_hook as mh
+from irl_course.capstone import demonstrations as expert_data
+from irl_course.robot.envs import meat_hook_env as mhe
+from irl_course.robot.envs import meat_hook_ur5 as mhu
 
 N_SETS = (2, 4, 100)
 
@@ -44,7 +46,7 @@ def main() -> None:
     from irl_course.robot.envs.ur5_pybullet import UR5ReachEnv
 
     singles = {"reference": TCPReachEnv(continuous=True), "gym.make": gym.make("irl_course/MeatHook-v0", viapoints=100),
-               **{n: mh.TCPMeatHookEnv(viapoints=n) for n in N_SETS}}
+               **{n: mhe.TCPMeatHookEnv(viapoints=n) for n in N_SETS}}
     rate = dict.fromkeys(singles, 0.0)
     for _ in range(3):      # interleaved rounds, so that the reference sees the same load as the envs
         for key, env in singles.items():
@@ -70,10 +72,10 @@ def main() -> None:
         emit({"bench": "meat_hook_env", "env": "TCPReachContinuous-v0 (reference)", "mode": f"BatchedTCPReach({envs})",
               "steps_per_s": round(ref), "load_avg": load()})
         for n in N_SETS:
-            batch = mh.BatchedTCPMeatHook(envs, viapoints=n)
+            batch = mhe.MeatHookVectorEnv(envs, viapoints=n)
             batch.reset(seed=0)
             rate = envs / time_per_call(lambda: batch.step(actions), min_time=0.3, repeats=3)
-            emit({"bench": "meat_hook_env", "env": "MeatHook-v0", "viapoints": n, "mode": f"BatchedTCPMeatHook({envs})",
+            emit({"bench": "meat_hook_env", "env": "MeatHook-v0", "viapoints": n, "mode": f"MeatHookVectorEnv({envs})",
                   "steps_per_s": round(rate), "vs_reference": round(rate / ref, 2), "target": 200_000,
                   "meets_target": rate >= 200_000, "load_avg": load()})
 
@@ -82,14 +84,14 @@ def main() -> None:
     reach.close()
     emit({"bench": "meat_hook_env", "env": "UR5ReachContinuous-v0 (reference)", "mode": "single",
           "ms_per_step": round(reach_ms, 3), "load_avg": load()})
-    paths = mh.expert_paths()
+    paths = expert_data.expert_paths()
     for n in N_SETS:
-        env = mh.UR5MeatHookEnv(viapoints=n)
+        env = mhu.UR5MeatHookEnv(viapoints=n)
         random_ms = 1e3 / steps_per_second(env, 1000)
         best = np.inf
         for _ in range(3):
             start = time.perf_counter()
-            result = mh.replay(env, paths)
+            result = mhe.replay(env, paths)
             best = min(best, (time.perf_counter() - start) / result["steps"].sum())
         env.close()
         for mode, ms in (("random actions", random_ms), ("expert replay", best * 1e3)):
@@ -97,8 +99,8 @@ def main() -> None:
                   "ms_per_step": round(float(ms), 3), "target_ms": 1.5, "meets_target": bool(ms <= 1.5),
                   "load_avg": load()})
 
-    for env in (mh.TCPMeatHookEnv(viapoints=4), mh.UR5MeatHookEnv(viapoints=4)):
-        result = mh.replay(env, paths)
+    for env in (mhe.TCPMeatHookEnv(viapoints=4), mhu.UR5MeatHookEnv(viapoints=4)):
+        result = mhe.replay(env, paths)
         env.close()
         emit({"bench": "meat_hook_replay", "env": type(env).__name__, "demonstrations": len(paths),
               "success_rate": float(result["success"].mean()), "target": 0.95,

@@ -1,4 +1,4 @@
-"""The meat-hook expert pipeline (:mod:`irl_course.robot.meat_hook_demos`): the calibration error it leaves in
+"""The meat-hook expert pipeline (:mod:`irl_course.capstone.demonstrations`): the calibration error it leaves in
 the demonstrations, and its wall time (JSON lines).
 
 * ``calibration_error``, one line per calibration session size (chapter 09's 12 poses and the pipeline's 16):
@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 from benchmarks._common import emit
-from irl_course.robot import meat_hook_demos as mhd
+from irl_course.capstone import demonstrations as mhd
 
 
 def error_over_seeds(n_poses: int, n_seeds: int) -> dict:
@@ -45,7 +45,7 @@ def error_over_seeds(n_poses: int, n_seeds: int) -> dict:
 
 def alignment(shipped) -> list[dict]:
     from irl_course.robot import trajectory_metrics as tm
-    from irl_course.robot.envs.meat_hook import viapoint_set
+    from irl_course.robot.envs.meat_hook_task import viapoint_set
 
     raw = [d.positions for d in mhd.ground_truth_demonstrations(shipped.settings,
                                                                  seed=mhd.stage_seeds(shipped.seed)["human"])]

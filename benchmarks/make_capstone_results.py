@@ -30,13 +30,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks._common import machine  # noqa: E402
-from irl_course.robot import capstone as cap  # noqa: E402
+from irl_course.capstone import grid as grid
+from irl_course.capstone import protocol as protocol
 from irl_course.sweep import load_records, sweep  # noqa: E402
 from irl_course.utils.atomic import atomic_write  # noqa: E402
 
 SPEC = ROOT / "benchmarks" / "capstone_grid.json"
 KEEP = ("method", "viapoints", "seed", "mu_source", "network", "variant", "n_actions", "planner", "stage", "weights", "weights_history", "mu_expert",
-        "mu_history") + cap.SUMMARY_METRICS + ("steps", "train_env_steps", "before_ur5_success_rate",
+        "mu_history") + grid.SUMMARY_METRICS + ("steps", "train_env_steps", "before_ur5_success_rate",
                                                "before_ur5_contact_rate", "before_ur5_final_distance",
                                                "before_ur5_contact_steps", "ur5_contact_steps", "ur5_final_distance",
                                                "finetune_steps", "contact_penalty")
@@ -103,7 +104,7 @@ def main(argv=None) -> int:
                     help="trial files run with the first planner (straight-line start only): their planner-based "
                          "cells are kept as separate rows marked 'planner v1' where the current planner has fewer "
                          "than 3 seeds")
-    ap.add_argument("--out", default=str(cap.RESULTS_PATH))
+    ap.add_argument("--out", default=str(grid.RESULTS_PATH))
     ap.add_argument("--shipped", action="store_true",
                     help="start from the trials in --out (the shipped table); new trials of the same cell and seed "
                          "replace them")
@@ -135,7 +136,7 @@ def main(argv=None) -> int:
         trials = merge_shipped([round_floats(t) for t in before["trials"]], trials)
         wall_before = before["meta"].get("wall_s_total", 0.0)
     failed = [r for r in records if r["status"] != "ok"]
-    out = {"trials": trials, "summary": cap.summarise(trials), "human": cap.human_reference(),
+    out = {"trials": trials, "summary": grid.summarise(trials), "human": protocol.human_reference(),
            "failed": [{"settings": r["settings"], "seed": r["seed"], "error": (r["error"] or "")[-300:]} for r in failed],
            "meta": {"date": datetime.date.today().isoformat(), "machine": machine(),
                     "command": "python -m benchmarks.make_capstone_results", "spec": json.loads(Path(args.spec).read_text()),
@@ -144,8 +145,8 @@ def main(argv=None) -> int:
     with atomic_write(path, "w") as f:
         dump_one_trial_per_line(out, f)
     with atomic_write(path.with_suffix(".md"), "w") as f:
-        f.write(cap.markdown_table(out["summary"]) + "\n")
-    print(cap.markdown_table(out["summary"]))
+        f.write(grid.markdown_table(out["summary"]) + "\n")
+    print(grid.markdown_table(out["summary"]))
     print(f"{len(trials)} trials ok, {len(failed)} failed; wrote {path} and {path.with_suffix('.md')}")
     return 0
 

@@ -1,10 +1,11 @@
-"""Regenerate the meat-hook expert demonstrations (``irl_course/data/meat_hook_demos.npz``) and their raw logs.
+"""Regenerate the meat-hook expert demonstrations (``irl_course/data/meat_hook_demos.npz``), their raw logs and
+what the task takes from them (``irl_course/data/meat_hook_task.json``).
 
     .venv/bin/python -m benchmarks.make_meat_hook_demos               # stages 1-5 from the seed (default 0)
     .venv/bin/python -m benchmarks.make_meat_hook_demos --seed 3      # another seed
     .venv/bin/python -m benchmarks.make_meat_hook_demos --from-logs   # stages 3-5 only, from the shipped logs
 
-The full run simulates the human and the VIVE (:mod:`irl_course.robot.meat_hook_demos`, stages 1-2), writes
+The full run simulates the human and the VIVE (:mod:`irl_course.capstone.demonstrations`, stages 1-2), writes
 the CSV logs to ``irl_course/data/meat_hook_logs/`` (``demo_00.csv`` ... in the VIVE world frame,
 ``calibration_robot.csv`` and ``calibration_tracker.csv``), then calibrates, maps and resamples from the
 logs as read back (stages 3-5). ``--from-logs`` runs only stages 3-5, on the logs as they are: what one
@@ -26,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks._common import emit  # noqa: E402
-from irl_course.robot import meat_hook_demos as mhd  # noqa: E402
+from irl_course.capstone import demonstrations as mhd  # noqa: E402
 from irl_course.robot import vive  # noqa: E402
 
 
@@ -56,6 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     else:
         result = mhd.run_pipeline(0 if args.seed is None else args.seed, log_dir=args.logs)
     mhd.save_artefact(result, args.out)
+    if args.out == mhd.ARTEFACT_PATH:       # the shipped demonstrations: the task's data follows them
+        mhd.save_task_data(result.paths)
     wall = time.perf_counter() - start
     logs_bytes = sum(f.stat().st_size for f in args.logs.glob("*.csv"))
     emit({"bench": "make_meat_hook_demos", "mode": "from_logs" if args.from_logs else "full", "seed": result.seed,

@@ -237,7 +237,7 @@ def chapter_10(seed: int) -> None:
 
 def chapter_11(seed: int) -> None:
     """The capstone: the meat-hook task solved under the hand-made reward, the ProMP, the shipped grid."""
-    from irl_course.robot.capstone import demo_step
+    from irl_course.capstone.grid import demo_step
 
     demo_step(seed)
 

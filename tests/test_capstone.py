@@ -1,4 +1,4 @@
-"""Chapter 11 part 2: the trajectory optimiser and the experiment functions of irl_course.robot.capstone."""
+"""Chapter 11 part 2: the trajectory optimiser and the experiment functions of irl_course.capstone."""
 
 import math
 import re
@@ -6,11 +6,22 @@ import re
 import numpy as np
 import pytest
 
-from irl_course.robot import capstone as cap
-from irl_course.robot.envs import meat_hook as mh
-from irl_course.robot.envs.meat_hook import (STEP_SIZE, MeatHookTask, TCPMeatHookEnv, baseline_weights,
-                                             expert_paths)
-from irl_course.robot.path_planner import plan_paths, rollout_knots
+from irl_course.capstone import grid as grid
+from irl_course.capstone.methods import irl_loop as irl_loop
+from irl_course.robot.envs import meat_hook_env as mhe
+from irl_course.robot.envs import meat_hook_task as mht
+from irl_course.capstone import protocol as protocol
+from irl_course.capstone.methods import transfer as transfer
+from irl_course.capstone import grid as grid
+from irl_course.capstone.methods import irl_loop as irl_loop
+from irl_course.robot.envs import meat_hook_env as mhe
+from irl_course.robot.envs import meat_hook_task as mht
+from irl_course.capstone import protocol as protocol
+from irl_course.capstone.methods import transfer as transfer
+from irl_course.capstone.demonstrations import expert_paths
+from irl_course.robot.envs.meat_hook_env import TCPMeatHookEnv
+from irl_course.robot.envs.meat_hook_task import MeatHookTask, STEP_SIZE, baseline_weights
+from irl_course.capstone.planner import plan_paths, rollout_knots
 from tests.portable import assert_k_of_n, seeds
 
 SMALL = dict(population=32, iterations=6)
@@ -19,7 +30,7 @@ SMALL = dict(population=32, iterations=6)
 @pytest.fixture(scope="module")
 def small_plan():
     task = MeatHookTask(2)
-    starts = cap.evaluation_starts(0, 3)
+    starts = protocol.evaluation_starts(0, 3)
     return task, starts, plan_paths(task, starts, baseline_weights(2), seed=0, **SMALL)
 
 
@@ -35,7 +46,7 @@ def test_plan_replays_exactly_in_the_env(small_plan):
         ret, done, trunc, t = 0.0, False, False, 0
         while not (done or trunc):
             _, r, done, trunc, _ = env.step(plan.actions[i, t])
-            ret += cap.GAMMA**t * r
+            ret += protocol.GAMMA**t * r
             t += 1
             np.testing.assert_allclose(env.tcp, plan.paths[i, t], atol=1e-12)
         assert done == bool(plan.success[i]) and t == plan.steps[i]
@@ -46,7 +57,7 @@ def test_plan_replays_exactly_in_the_env(small_plan):
 @pytest.mark.parametrize("speed", ["step", "box"])
 def test_planner_moves_within_its_speed(speed):
     task = MeatHookTask(2)
-    plan = plan_paths(task, cap.evaluation_starts(1, 2), baseline_weights(2), speed=speed, seed=1, **SMALL)
+    plan = plan_paths(task, protocol.evaluation_starts(1, 2), baseline_weights(2), speed=speed, seed=1, **SMALL)
     if speed == "step":
         assert np.linalg.norm(plan.actions, axis=-1).max() <= STEP_SIZE * (1 + 1e-9)
     else:
@@ -62,9 +73,9 @@ def test_planner_does_at_least_as_well_as_the_expert_on_the_experts_starts():
     the search from the straight line alone settling beside the tip; the second starting guess fixed it.)"""
     task, w = MeatHookTask(2), baseline_weights(2)
     demos = expert_paths()
-    expert = np.array([mh.meat_hook_feature_expectations(mh.demonstrations_to_trajectories([d], 2), 2, cap.GAMMA) @ w
+    expert = np.array([mht.meat_hook_feature_expectations(mhe.demonstrations_to_trajectories([d], 2), 2, protocol.GAMMA) @ w
                        for d in demos])
-    plan = plan_paths(task, cap.training_starts(), w, seed=0)
+    plan = plan_paths(task, protocol.training_starts(), w, seed=0)
     assert np.all(plan.returns >= expert), f"plan returns {plan.returns.round(2)} vs the expert's {expert.round(2)}"
     assert plan.success.all()
 
@@ -83,7 +94,7 @@ def test_planner_does_at_least_as_well_as_the_expert_on_the_experts_starts():
 ])
 def test_planner_refuses_bad_input(kwargs, message):
     task = MeatHookTask(2)
-    args = dict(starts=cap.evaluation_starts(0, 1), weights=baseline_weights(2))
+    args = dict(starts=protocol.evaluation_starts(0, 1), weights=baseline_weights(2))
     args.update(kwargs)
     with pytest.raises(ValueError, match=message):
         plan_paths(task, args.pop("starts"), args.pop("weights"), **args)
@@ -112,56 +123,56 @@ def test_planner_hangs_the_meat_under_the_hand_made_reward():
 
     def runs():
         for s in seeds(0, 1, 2):
-            plan = plan_paths(task, cap.evaluation_starts(s, 6), baseline_weights(2), seed=s)
+            plan = plan_paths(task, protocol.evaluation_starts(s, 6), baseline_weights(2), seed=s)
             yield int(plan.success.sum())
     assert_k_of_n(runs(), lambda n_success: n_success >= 5, k=1, what="planner: successes of 6 unseen starts")
 
 
 def test_expert_feature_expectations_sources():
-    mus = {s: cap.expert_feature_expectations(2, source=s) for s in cap.MU_SOURCES}
+    mus = {s: irl_loop.expert_feature_expectations(2, source=s) for s in grid.MU_SOURCES}
     for mu in mus.values():
         assert mu.shape == (3,) and np.all(mu > 0)
     assert not np.allclose(mus["demos"], mus["time_average"])
     with pytest.raises(ValueError, match="source"):
-        cap.expert_feature_expectations(2, source="median")
+        irl_loop.expert_feature_expectations(2, source="median")
 
 
 def test_evaluate_paths_of_the_demonstrations_themselves():
     demos = expert_paths()
-    out = cap.evaluate_paths(demos[:3], [True, True, False])
+    out = protocol.evaluate_paths(demos[:3], [True, True, False])
     assert out["frechet"] == 0.0 and out["dtw"] == 0.0          # each is its own nearest demonstration
     assert out["success_rate"] == pytest.approx(2 / 3)
     assert 1.0 < out["path_length"] < 1.4 and out["final_distance"] < 0.03
 
 
 def test_evaluation_starts_are_the_envs_and_unseen():
-    a, b = cap.evaluation_starts(0, 5), cap.evaluation_starts(1, 5)
+    a, b = protocol.evaluation_starts(0, 5), protocol.evaluation_starts(1, 5)
     assert a.shape == (5, 3) and not np.allclose(a, b)
     env = TCPMeatHookEnv(viapoints=2)
-    env.reset(seed=cap.EVAL_SEEDS_FROM + 2)
+    env.reset(seed=protocol.EVAL_SEEDS_FROM + 2)
     np.testing.assert_array_equal(env.tcp, a[2])
-    demo_starts = cap.training_starts()
+    demo_starts = protocol.training_starts()
     assert np.min(np.linalg.norm(a[:, None] - demo_starts[None], axis=-1)) > 1e-3     # none is a demo's start
 
 
 def test_bootstrap_ci():
-    m, lo, hi = cap.bootstrap_ci([1.0, 2.0, 3.0, 4.0])
+    m, lo, hi = grid.bootstrap_ci([1.0, 2.0, 3.0, 4.0])
     assert m == 2.5 and lo < m < hi and 1.0 <= lo and hi <= 4.0
-    assert cap.bootstrap_ci([0.7] * 5) == (0.7, 0.7, 0.7)
-    assert all(math.isnan(v) for v in cap.bootstrap_ci([]))
+    assert grid.bootstrap_ci([0.7] * 5) == (0.7, 0.7, 0.7)
+    assert all(math.isnan(v) for v in grid.bootstrap_ci([]))
 
 
 def test_run_cell_irl_and_table():
-    rec = cap.run_cell("lp_irl", 2, 0, irl_iterations=2, n_eval=2, **SMALL)
+    rec = grid.run_cell("lp_irl", 2, 0, irl_iterations=2, n_eval=2, **SMALL)
     assert rec["method"] == "lp_irl" and rec["viapoints"] == 2 and rec["seed"] == 0
     assert np.linalg.norm(rec["weights"]) == pytest.approx(1.0)
     assert len(rec["weights_history"]) == 2 and len(rec["episodes"]["success"]) == 2
-    table = cap.markdown_table(cap.summarise([rec, dict(rec, seed=1)]))
+    table = grid.markdown_table(grid.summarise([rec, dict(rec, seed=1)]))
     assert "| 2 | lp_irl (demos) | 2 |" in table
-    three = cap.markdown_table(cap.summarise([rec, dict(rec, seed=1), dict(rec, seed=2)]))
+    three = grid.markdown_table(grid.summarise([rec, dict(rec, seed=1), dict(rec, seed=2)]))
     assert "| 2 | lp_irl (demos) | 3 | " in three and "[" in three.splitlines()[-1]   # intervals from 3 seeds on
     with pytest.raises(ValueError, match="method must be one of"):
-        cap.run_cell("dagger", 2, 0)
+        grid.run_cell("dagger", 2, 0)
 
 
 def test_command_line_runs_a_cell(tmp_path, capsys):
@@ -175,22 +186,22 @@ def test_command_line_runs_a_cell(tmp_path, capsys):
 
 
 def test_shipped_results_load_and_are_checked(tmp_path):
-    data = cap.load_results()
+    data = grid.load_results()
     assert data["trials"] and {r["method"] for r in data["summary"]} >= {"rl_planner", "promp"}
     bad = dict(data, trials=[dict(data["trials"][0], frechet=95.0)])        # centimetres where metres belong
     path = tmp_path / "bad.json"
     path.write_text(__import__("json").dumps(bad))
     with pytest.raises(ValueError, match="metres"):
-        cap.load_results(path)
+        grid.load_results(path)
 
 
 def test_transfer_to_the_ur5_replays_the_same_paths():
     """ProMP paths from 2 unseen starts: measured in the TCP simulation, then driven on the PyBullet UR5."""
-    rec = cap.run_cell("promp", 2, 0, stage="ur5", n_eval=2)
+    rec = grid.run_cell("promp", 2, 0, stage="ur5", n_eval=2)
     assert rec["stage"] == "ur5" and len(rec["ur5_episodes"]["success"]) == 2
     assert 0.0 <= rec["ur5_success_rate"] <= 1.0 and 0.0 <= rec["ur5_contact_rate"] <= 1.0
-    assert "→ UR5" in cap.markdown_table(cap.summarise([rec]))
+    assert "→ UR5" in grid.markdown_table(grid.summarise([rec]))
     with pytest.raises(ValueError, match="stage"):
-        cap.run_cell("promp", 2, 0, stage="real robot")
+        grid.run_cell("promp", 2, 0, stage="real robot")
     with pytest.raises(ValueError, match="run_transfer takes"):
-        cap.run_transfer("bc", 2, 0)
+        transfer.run_transfer("bc", 2, 0)

@@ -71,7 +71,7 @@ def test_correct_answers_pass(capsys):
 
 def test_library_answers_pass(capsys):
     from irl_course.robot import trajectory_metrics as tm
-    from irl_course.robot.envs.meat_hook import MeatHookTask
+    from irl_course.robot.envs.meat_hook_task import MeatHookTask
 
     def task_running_min(path, viapoints):       # the env's own distance code, viapoints as an explicit set
         return np.minimum.accumulate(MeatHookTask(viapoints).viapoint_distances(path), axis=0)
@@ -101,7 +101,7 @@ def test_stub_says_not_implemented(check):
 
 # -- planted bugs -----------------------------------------------------------------------------
 def to_the_goal(path, viapoints):
-    from irl_course.robot.envs.meat_hook import GOAL
+    from irl_course.robot.envs.meat_hook_task import GOAL
     d_g = np.linalg.norm(path - GOAL, axis=1)
     return np.repeat(np.minimum.accumulate(d_g)[:, None], len(viapoints), axis=1)
 
@@ -241,24 +241,24 @@ def sigmoid(logits):
 # -- exercise 11.6: the success test -----------------------------------------------------------------------
 def good_success(path, goal, *, armed_rule=True, descent_rule=True, above_rule=True, sticky=False, from_p0=True,
                  radius_only=False):
-    from irl_course.robot.envs import meat_hook as mh
+    from irl_course.robot.envs import meat_hook_task as mht
 
     path, goal = np.asarray(path, dtype=float), np.asarray(goal, dtype=float)
     h = path[:, 2] - goal[2]
-    inside = (np.hypot(path[:, 0] - goal[0], path[:, 1] - goal[1]) <= mh.APPROACH_RADIUS) & (h >= -mh.BELOW_TOLERANCE)
+    inside = (np.hypot(path[:, 0] - goal[0], path[:, 1] - goal[1]) <= mht.APPROACH_RADIUS) & (h >= -mht.BELOW_TOLERANCE)
     armed, flag = np.zeros(len(path), dtype=bool), False
     for t in range(len(path)):
-        arms = inside[t] and h[t] >= mh.APPROACH_ARM_HEIGHT and (from_p0 or t > 0)
+        arms = inside[t] and h[t] >= mht.APPROACH_ARM_HEIGHT and (from_p0 or t > 0)
         flag = (flag or arms) if sticky else (inside[t] and (flag or arms))
         armed[t] = flag
-    ok = np.linalg.norm(path[1:] - goal, axis=1) <= mh.SUCCESS_RADIUS
+    ok = np.linalg.norm(path[1:] - goal, axis=1) <= mht.SUCCESS_RADIUS
     if radius_only:
         return ok
-    ok = ok & (h[1:] >= -mh.BELOW_TOLERANCE)
+    ok = ok & (h[1:] >= -mht.BELOW_TOLERANCE)
     if above_rule:
         ok &= h[:-1] > 0
     if descent_rule:
-        ok &= h[:-1] - h[1:] >= mh.DESCENT_MIN
+        ok &= h[:-1] - h[1:] >= mht.DESCENT_MIN
     if armed_rule:
         ok &= armed[1:]
     return ok
@@ -266,7 +266,7 @@ def good_success(path, goal, *, armed_rule=True, descent_rule=True, above_rule=T
 
 def test_success_cases_match_their_labels():
     """The flags the labels promise are what the env's own test reports."""
-    from irl_course.robot.envs.meat_hook import GOAL, MeatHookTask
+    from irl_course.robot.envs.meat_hook_task import GOAL, MeatHookTask
 
     want = [[0, 0, 0, 0, 1, 1, 1, 0],                                    # straight down: steps ending 1.5, 0.5, -0.5 cm
             [0] * 6, [0] * 6, [0] * 8,
@@ -283,7 +283,7 @@ def test_success_cases_match_their_labels():
 
 def test_new_answers_pass(capsys):
     from irl_course.irl.gail import reward_from_logits
-    from irl_course.robot.envs.meat_hook import MeatHookTask
+    from irl_course.robot.envs.meat_hook_task import MeatHookTask
 
     ch11.irl_step(good_irl_step)
     ch11.irl_step(library_irl_step)
@@ -345,7 +345,7 @@ def test_reward_from_logits_bugs_are_caught(bug, message):
 
 
 def hard_coded_goal(path, goal):
-    from irl_course.robot.envs.meat_hook import GOAL
+    from irl_course.robot.envs.meat_hook_task import GOAL
     return good_success(path, GOAL)
 
 
@@ -368,7 +368,7 @@ def test_success_along_bugs_are_caught(bug, message):
 
 def test_radius_only_is_caught_on_each_gaming_path():
     """The planted 'radius check only' bug fails on every path the docstring's gaming cases describe."""
-    from irl_course.robot.envs.meat_hook import GOAL, MeatHookTask
+    from irl_course.robot.envs.meat_hook_task import GOAL, MeatHookTask
 
     for label, path in ch11._success_cases(GOAL)[1:4]:
         assert not MeatHookTask().success_along(path).any(), label

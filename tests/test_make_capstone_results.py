@@ -4,7 +4,7 @@ import json
 import shutil
 
 from benchmarks import make_capstone_results as mcr
-from irl_course.robot import capstone as cap
+from irl_course.capstone import grid as grid
 
 
 def trial(method="rl_ddpg", viapoints=4, seed=0, success=0.0, **extra):
@@ -29,14 +29,14 @@ def test_round_floats_keeps_six_significant_digits_and_is_idempotent():
 
 def test_shipped_with_no_new_trials_rewrites_the_same_table(tmp_path):
     out = tmp_path / "capstone_results.json"
-    shutil.copy(cap.RESULTS_PATH, out)
+    shutil.copy(grid.RESULTS_PATH, out)
     empty = tmp_path / "none.jsonl"
     empty.write_text("")
     assert mcr.main(["--trials", str(empty), "--no-run", "--shipped", "--out", str(out)]) == 0
-    before, after = json.loads(cap.RESULTS_PATH.read_text()), json.loads(out.read_text())
+    before, after = json.loads(grid.RESULTS_PATH.read_text()), json.loads(out.read_text())
     assert after["trials"] == before["trials"]
     assert after["summary"] == before["summary"]
-    assert out.with_suffix(".md").read_text() == cap.RESULTS_PATH.with_suffix(".md").read_text()
+    assert out.with_suffix(".md").read_text() == grid.RESULTS_PATH.with_suffix(".md").read_text()
     # one trial per line: the file has about as many lines as trials plus the pretty-printed summary
     lines = out.read_text().splitlines()
     assert sum(line.startswith('  {"method"') for line in lines) == len(before["trials"])

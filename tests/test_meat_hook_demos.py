@@ -1,4 +1,4 @@
-"""The meat-hook expert pipeline (irl_course.robot.meat_hook_demos) and its shipped artefact."""
+"""The meat-hook expert pipeline (irl_course.capstone.demonstrations) and its shipped artefact."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from portable import assert_k_of_n, seeds
 
-from irl_course.robot import meat_hook_demos as mhd
+from irl_course.capstone import demonstrations as mhd
 from irl_course.robot import calibration, se3, vive
 from irl_course.robot import trajectory_metrics as tm
 
@@ -315,3 +315,30 @@ def test_write_logs_replaces_files_and_removes_stale_ones(tmp_path):
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == sorted(p.name for p in written) == [mhd.ROBOT_LOG, mhd.TRACKER_LOG, "demo_00.csv", "demo_01.csv"]
     assert len(vive.read_tracker_csv(tmp_path / mhd.ROBOT_LOG).timestamps) == 6
+
+
+def test_the_task_data_file_follows_from_the_shipped_demonstrations():
+    """meat_hook_task.json (the human starts and the N = 100 viapoints the env reads) is what the shipped
+    demonstrations give: regenerate both with python -m benchmarks.make_meat_hook_demos."""
+    import json
+
+    from irl_course.robot.envs import meat_hook_task
+
+    stored = json.loads(meat_hook_task.TASK_DATA_PATH.read_text(encoding="utf-8"))
+    expected = meat_hook_task.task_data_from(mhd.load_demonstrations())
+    for key in ("human_starts", "viapoints_100"):
+        np.testing.assert_array_equal(np.array(stored[key]), np.array(expected[key]), err_msg=key)
+    np.testing.assert_array_equal(meat_hook_task.viapoint_set(100),
+                                  meat_hook_task.viapoint_set(100, demonstrations=mhd.load_demonstrations()))
+
+
+def test_a_broken_task_data_file_is_named(tmp_path):
+    from irl_course.robot.envs import meat_hook_task
+
+    bad = tmp_path / "task.json"
+    bad.write_text('{"human_starts": [[1, 2, 3]], "viapoints_100": []}')
+    with pytest.raises(ValueError, match="human_starts"):
+        meat_hook_task._task_data(str(bad))
+    bad.write_text("not json")
+    with pytest.raises(ValueError, match="not a meat-hook task file"):
+        meat_hook_task._task_data(str(bad))

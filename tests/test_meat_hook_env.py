@@ -10,7 +10,10 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from irl_course.robot import se3, vive
-from irl_course.robot.envs import meat_hook as mh
+from irl_course.capstone import demonstrations as expert_data
+from irl_course.robot.envs import meat_hook_env as mhe
+from irl_course.robot.envs import meat_hook_task as mht
+from irl_course.robot.envs import meat_hook_ur5 as mhu
 from irl_course.robot.envs.registration import MEAT_HOOK_ENV_IDS, register_envs
 
 N_SETS = (2, 4, 100)
@@ -18,14 +21,14 @@ N_SETS = (2, 4, 100)
 
 @pytest.fixture(scope="module")
 def ur5():
-    env = mh.UR5MeatHookEnv(viapoints=4, render_mode="rgb_array")
+    env = mhu.UR5MeatHookEnv(viapoints=4, render_mode="rgb_array")
     yield env
     env.close()
 
 
 @pytest.fixture(scope="module")
 def paths():
-    return mh.expert_paths()
+    return expert_data.expert_paths()
 
 
 def descend_onto_tip(env, start):
@@ -86,7 +89,7 @@ def test_same_seed_same_episode(env_id):
 
 
 def test_starts_have_the_human_spread(paths):
-    env = mh.TCPMeatHookEnv()
+    env = mhe.TCPMeatHookEnv()
     starts = np.stack([env.reset(seed=s)[0][:3] for s in range(300)]).astype(float)
     human = np.stack([p[0] for p in paths])
     spread = env.task.spread
@@ -96,29 +99,100 @@ def test_starts_have_the_human_spread(paths):
     assert np.all((ratio > 0.6) & (ratio < 1.3)), ratio  # the truncated normal keeps ~95 % of the spread
     assert np.all(np.linalg.norm(starts - spread.mean, axis=1) < 0.1)  # near the table edge
     assert env.task.workspace.contains(starts).all()
-    fixed = mh.TCPMeatHookEnv(random_start=False)
+    fixed = mhe.TCPMeatHookEnv(random_start=False)
     np.testing.assert_allclose(fixed.reset(seed=1)[0][:3], spread.mean, atol=1e-6)
 
 
-def test_batched_equals_single():
-    n, seed = 4, 7
-    batch = mh.BatchedTCPMeatHook(n, viapoints=100)
-    singles = [mh.TCPMeatHookEnv(viapoints=100) for _ in range(n)]
-    obs_b = batch.reset(seed=seed)
+def _contract(batch, n, seed, steps, rng, scale=0.03):
+    """Step ``batch`` (a vector env of n meat-hook envs) against n single envs reset with seed + i, both
+    autoresetting the Gymnasium NEXT_STEP way; return the number of episode ends seen."""
+    singles = [gym.make("irl_course/MeatHook-v0", viapoints=batch.unwrapped.n_viapoints) for _ in range(n)]
+    obs_b, _ = batch.reset(seed=seed)
     obs_s = np.stack([e.reset(seed=seed + i)[0] for i, e in enumerate(singles)])
     np.testing.assert_allclose(obs_b, obs_s, atol=1e-6)
-    rng = np.random.default_rng(0)
-    for _ in range(20):
-        a = rng.uniform(-0.03, 0.03, (n, 3))
+    pending = np.zeros(n, dtype=bool)          # the single env ended last step: this step resets it
+    ends = 0
+    for _ in range(steps):
+        a = rng.uniform(-scale, scale, (n, 3)).astype(np.float32)
         obs_b, r_b, term_b, trunc_b, _ = batch.step(a)
-        out = [e.step(a[i]) for i, e in enumerate(singles)]
-        np.testing.assert_allclose(obs_b, np.stack([o[0] for o in out]), atol=1e-6)
-        np.testing.assert_allclose(r_b, [o[1] for o in out], rtol=1e-6)
-        np.testing.assert_array_equal(term_b, [o[2] for o in out])
+        for i, e in enumerate(singles):
+            if pending[i]:
+                o, r, te, tr = e.reset()[0], 0.0, False, False     # no seed: the env's own generator goes on
+            else:
+                o, r, te, tr, _ = e.step(a[i])
+            np.testing.assert_allclose(obs_b[i], o, atol=1e-6)
+            assert r_b[i] == pytest.approx(r, rel=1e-5, abs=1e-6)
+            assert (bool(term_b[i]), bool(trunc_b[i])) == (te, tr)
+            pending[i] = te or tr
+        ends += int(pending.sum())
+    return ends
+
+
+def test_vector_env_equals_single_envs_with_autoresets():
+    """Env i of the vector env after reset(seed=s) is gym.make(...).reset(seed=s + i), step for step,
+    through NEXT_STEP autoresets (truncations at T = 75 and successes both)."""
+    n = 4
+    batch = mhe.MeatHookVectorEnv(n, viapoints=100)
+    ends = _contract(batch, n, 7, 2 * mht.MAX_STEPS + 5, np.random.default_rng(0))
+    assert ends >= n * 2                       # every env truncated twice, and was reset after it
+    # successes too: steer towards the hook from above, so that some episodes terminate early
+    batch = mhe.MeatHookVectorEnv(3, viapoints=2)
+    obs, _ = batch.reset(seed=3)
+    singles = [mhe.TCPMeatHookEnv(viapoints=2) for _ in range(3)]
+    obs_s = [e.reset(seed=3 + i)[0] for i, e in enumerate(singles)]
+    goal = batch.task.goal
+    terminated_seen, pending = 0, np.zeros(3, dtype=bool)
+    for t in range(2 * mht.MAX_STEPS):
+        above = goal + [0, 0, 0.05]
+        target = np.where(np.linalg.norm(obs[:, :2] - goal[:2], axis=1, keepdims=True) > 0.005, above, goal)
+        a = np.clip(target - obs[:, :3], -0.02, 0.02)
+        obs, r, term, trunc, _ = batch.step(a)
+        for i, e in enumerate(singles):
+            if pending[i]:
+                o, te, tr = e.reset()[0], False, False
+            else:
+                o, _, te, tr, _ = e.step(a[i])
+            np.testing.assert_allclose(obs[i], o, atol=1e-6)
+            assert (bool(term[i]), bool(trunc[i])) == (te, tr)
+            pending[i] = te or tr
+        terminated_seen += int(term.sum())
+    assert terminated_seen >= 3
+
+
+def test_vector_env_make_vec_and_partial_reset():
+    register_envs()
+    envs = gym.make_vec("irl_course/MeatHook-v0", num_envs=5, vectorization_mode="vector_entry_point", viapoints=4)
+    assert isinstance(envs.unwrapped, mhe.MeatHookVectorEnv) and envs.num_envs == 5
+    assert envs.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
+    obs, _ = envs.reset(seed=0)
+    assert obs.shape == (5, 4 + 5) and obs.dtype == np.float32 and envs.observation_space.contains(obs)
+    obs2, *_ = envs.step(envs.action_space.sample())
+    assert envs.observation_space.contains(obs2)
+    before = obs2.copy()
+    mask = np.array([True, False, True, False, False])
+    obs3, _ = envs.reset(options={"reset_mask": mask})
+    np.testing.assert_array_equal(obs3[~mask], before[~mask])           # the others go on where they were
+    assert np.all(obs3[mask, -1] == 0.0)                                # t / T = 0: a fresh episode
+    assert _contract(mhe.MeatHookVectorEnv(2, viapoints=4), 2, 11, 10, np.random.default_rng(1)) == 0
     with pytest.raises(ValueError, match="NaN"):
-        batch.step(np.full((n, 3), np.nan))
+        envs.step(np.full((5, 3), np.nan))
     with pytest.raises(ValueError, match="shape"):
-        batch.step(np.zeros(3))
+        envs.step(np.zeros(3))
+    with pytest.raises(ValueError, match="num_envs"):
+        mhe.MeatHookVectorEnv(0)
+    with pytest.raises(ValueError, match="seeds"):
+        envs.reset(seed=[1, 2])
+    envs.close()
+
+
+def test_scaled_vector_actions_play_unit_actions_as_metres():
+    plain, scaled = mhe.MeatHookVectorEnv(2), mhe.ScaledVectorActions(mhe.MeatHookVectorEnv(2))
+    assert scaled.single_action_space.low.tolist() == [-1.0] * 3
+    plain.reset(seed=4), scaled.reset(seed=4)
+    u = np.array([[1.0, -0.5, 0.25], [3.0, 0.0, -1.0]], dtype=np.float32)       # 3.0 is clipped to 1
+    o1, *_ = plain.step(np.float32(0.02) * np.clip(u, -1, 1))
+    o2, *_ = scaled.step(u)
+    np.testing.assert_array_equal(o1, o2)
 
 
 # -- observation, features, reward -------------------------------------------------------------------------
@@ -126,14 +200,14 @@ def test_batched_equals_single():
 def test_reward_is_w_dot_phi_and_running_minimum(n):
     rng = np.random.default_rng(n)
     for weights in (None, rng.uniform(-1, 1, n + 1)):
-        env = mh.TCPMeatHookEnv(viapoints=n, weights=weights)
-        w = mh.baseline_weights(n) if weights is None else weights
+        env = mhe.TCPMeatHookEnv(viapoints=n, weights=weights)
+        w = mht.baseline_weights(n) if weights is None else weights
         obs, _ = env.reset(seed=0)
         positions, observations = [env.tcp.copy()], [obs]
         for _ in range(40):
             obs, r, term, trunc, _ = env.step(rng.uniform(-0.02, 0.02, 3))
             positions.append(env.tcp.copy()), observations.append(obs)
-            phi = mh.meat_hook_features(obs, n)
+            phi = mht.meat_hook_features(obs, n)
             assert phi.shape == (n + 1,)
             assert r == pytest.approx(float(phi.astype(float) @ w), rel=1e-12, abs=1e-12)  # Eq. 8.3
         O, P = np.stack(observations), np.stack(positions)
@@ -144,16 +218,16 @@ def test_reward_is_w_dot_phi_and_running_minimum(n):
         np.testing.assert_allclose(O[:, -1], np.arange(41) / 75, atol=1e-7)                # t / T
     # batched over leading dimensions, and the one-argument form for the IRL code
     stack = np.stack([O, O])
-    phi = mh.meat_hook_features(stack, n)
+    phi = mht.meat_hook_features(stack, n)
     assert phi.shape == (2, 41, n + 1)
     np.testing.assert_array_equal(phi[1, :, 0], O[:, 3 + n])
-    fmap = mh.meat_hook_feature_map(n)
+    fmap = mht.meat_hook_feature_map(n)
     assert fmap.n_features == n + 1
     np.testing.assert_array_equal(fmap(O), phi[0])
 
 
 def test_baseline_reward_sign():
-    env = mh.TCPMeatHookEnv(viapoints=2, random_start=False)
+    env = mhe.TCPMeatHookEnv(viapoints=2, random_start=False)
     obs, _ = env.reset()
     _, r_toward, *_ = env.step(np.clip(env.task.goal - env.tcp, -0.02, 0.02))
     env.reset()
@@ -163,7 +237,7 @@ def test_baseline_reward_sign():
 
 
 def test_observation_bounds_hold_at_the_workspace_edges():
-    env = mh.TCPMeatHookEnv(viapoints=100)
+    env = mhe.TCPMeatHookEnv(viapoints=100)
     space = env.observation_space
     env.reset(seed=0)
     for direction in np.eye(3).tolist() + (-np.eye(3)).tolist():  # push against every wall for 75 steps
@@ -174,28 +248,28 @@ def test_observation_bounds_hold_at_the_workspace_edges():
 
 
 def test_viapoint_sets():
-    v2, v4 = mh.viapoint_set(2), mh.viapoint_set(4)
+    v2, v4 = mht.viapoint_set(2), mht.viapoint_set(4)
     np.testing.assert_array_equal(v4[:2], v2)
-    np.testing.assert_allclose(v2[1], mh.GOAL + [0, 0, mh.APPROACH_HEIGHT])          # top of the hook
-    assert v2[0][2] > mh.NOMINAL_START[2]                                             # table edge, lifted
+    np.testing.assert_allclose(v2[1], mht.GOAL + [0, 0, mht.APPROACH_HEIGHT])          # top of the hook
+    assert v2[0][2] > mht.NOMINAL_START[2]                                             # table edge, lifted
     np.testing.assert_allclose(v4[2][:2], (v2[0][:2] + v2[1][:2]) / 2)                 # floating between,
     assert v4[2][2] > (v2[0][2] + v2[1][2]) / 2 + 0.1                                  # well above the line
-    demos = mh.expert_paths()
-    v100 = mh.viapoint_set(100)
-    np.testing.assert_array_equal(v100, mh.viapoint_set(100))                        # seeded, fixed
+    demos = expert_data.expert_paths()
+    v100 = mht.viapoint_set(100)
+    np.testing.assert_array_equal(v100, mht.viapoint_set(100))                        # seeded, fixed
     for i, d in enumerate(demos):                                                     # 10 from each demo
         block = v100[10 * i:10 * i + 10]
         assert np.all(np.min(np.linalg.norm(block[:, None] - d[None], axis=2), axis=1) == 0)
     far = np.min(np.linalg.norm(np.concatenate(demos) - v4[3], axis=1))
     assert far > 0.3                                                                   # a distraction
     custom = np.array([[-0.3, 0.4, 0.3]])
-    env = mh.TCPMeatHookEnv(viapoints=custom)
+    env = mhe.TCPMeatHookEnv(viapoints=custom)
     assert env.observation_space.shape == (6,)
 
 
 # -- episodes: truncation and the success test ------------------------------------------------------------
 def test_truncation_at_75_steps():
-    env = mh.TCPMeatHookEnv()
+    env = mhe.TCPMeatHookEnv()
     env.reset(seed=0)
     for t in range(75):
         _, _, term, trunc, info = env.step(np.zeros(3, dtype=np.float32))
@@ -204,7 +278,7 @@ def test_truncation_at_75_steps():
 
 
 def test_success_from_above_not_from_below():
-    env = mh.TCPMeatHookEnv()
+    env = mhe.TCPMeatHookEnv()
     tip = env.task.goal
     term, info = descend_onto_tip(env, tip + [0.0, 0.0, 0.06])
     assert term and info["is_success"] and info["distance"] <= 0.02 and env.tcp[2] >= tip[2] - 0.01
@@ -245,7 +319,7 @@ def gaming_paths(tip):
 
 
 def test_success_cannot_be_gamed_in_one_step():
-    env = mh.TCPMeatHookEnv()
+    env = mhe.TCPMeatHookEnv()
     tip = env.task.goal
     for name, (start, actions) in gaming_paths(tip).items():
         # the last step alone passes rules 1-4: that is what the one-step test looked at
@@ -254,7 +328,7 @@ def test_success_cannot_be_gamed_in_one_step():
         steps = run_actions(env, start, actions)
         assert not any(term for term, _ in steps), name
         assert not env.task.success_along(path).any(), name
-        batch = mh.BatchedTCPMeatHook(2)
+        batch = mhe.MeatHookVectorEnv(2)
         batch.reset(seed=0)
         batch.tcp[:] = start
         batch.armed[:] = env.task.approach_armed(batch.tcp, False)
@@ -308,7 +382,7 @@ def test_tree_hook_tip_is_the_goal_and_the_demos_end_there(ur5, paths):
     assert pointing @ to_base > 0.999                                     # the hook points at the robot
     ends = np.stack([p[-1] for p in paths])
     d = np.linalg.norm(ends - tips[goal_hook], axis=1)
-    assert d.max() <= mh.SUCCESS_RADIUS and ends[:, 2].min() >= tips[goal_hook][2] - mh.BELOW_TOLERANCE
+    assert d.max() <= mht.SUCCESS_RADIUS and ends[:, 2].min() >= tips[goal_hook][2] - mht.BELOW_TOLERANCE
     assert np.linalg.norm(ends.mean(axis=0) - tips[goal_hook]) < 0.005
     last_moves = np.stack([p[-1] - p[-2] for p in paths])
     assert np.all(last_moves[:, 2] < 0)                                   # the demos come down onto it
@@ -318,8 +392,8 @@ def test_tree_hook_tip_is_the_goal_and_the_demos_end_there(ur5, paths):
 
 
 def test_replay_succeeds_in_both_envs(ur5, paths):
-    for env in (mh.TCPMeatHookEnv(viapoints=4), ur5):
-        result = mh.replay(env, paths)
+    for env in (mhe.TCPMeatHookEnv(viapoints=4), ur5):
+        result = mhe.replay(env, paths)
         assert result["success"].mean() >= 0.95, result
         assert np.all(result["steps"] <= 75) and np.all(result["final_distance"] <= 0.02)
     assert result["contacts"].sum() == 0  # the UR5 carries the meat along every demonstration untouched
@@ -329,8 +403,8 @@ def test_demonstrations_to_trajectories(paths):
     from irl_course.irl.features import feature_expectations
 
     for n in N_SETS:
-        traj = mh.demonstrations_to_trajectories(paths, viapoints=n)
-        env = mh.TCPMeatHookEnv(viapoints=n)
+        traj = mhe.demonstrations_to_trajectories(paths, viapoints=n)
+        env = mhe.TCPMeatHookEnv(viapoints=n)
         assert traj.n_episodes == len(paths) and traj.terminated.all()  # every demo ends in success
         assert traj.observations.shape[1:] == (n + 5,) and traj.actions.shape[1:] == (3,)
         assert all(env.observation_space.contains(o) for o in traj.observations)
@@ -341,9 +415,9 @@ def test_demonstrations_to_trajectories(paths):
         for t, a in enumerate(acts):
             o, r, *_ = env.step(a)
             np.testing.assert_allclose(o, obs[t + 1], atol=1e-6)
-        mu = feature_expectations(traj, mh.meat_hook_feature_map(n), 0.99)
+        mu = feature_expectations(traj, mht.meat_hook_feature_map(n), 0.99)
         assert mu.shape == (n + 1,) and np.all(mu > 0)
-        np.testing.assert_allclose(traj.rewards, mh.meat_hook_features(traj.observations, n)
+        np.testing.assert_allclose(traj.rewards, mht.meat_hook_features(traj.observations, n)
                                    [np.concatenate([np.arange(s + 1, s + L + 1) for s, L in
                                                     zip(traj.obs_starts(), traj.lengths)])] @ -np.ones(n + 1),
                                    rtol=1e-6)
@@ -372,24 +446,24 @@ def test_return_equals_w_dot_mu(paths, n):
 
     gamma = 0.97
     w = -np.random.default_rng(n).uniform(0.1, 1.0, n + 1)
-    sets = {"demonstrations": mh.demonstrations_to_trajectories(paths, viapoints=n, weights=w),
-            "random": random_episodes(mh.TCPMeatHookEnv(viapoints=n, weights=w), 3, seed=5),
-            "random, cap 30": random_episodes(mh.TCPMeatHookEnv(viapoints=n, weights=w, max_steps=30), 2, seed=9)}
+    sets = {"demonstrations": mhe.demonstrations_to_trajectories(paths, viapoints=n, weights=w),
+            "random": random_episodes(mhe.TCPMeatHookEnv(viapoints=n, weights=w), 3, seed=5),
+            "random, cap 30": random_episodes(mhe.TCPMeatHookEnv(viapoints=n, weights=w, max_steps=30), 2, seed=9)}
     assert sets["demonstrations"].terminated.all() and not sets["random"].terminated.any()
     assert set(sets["random, cap 30"].lengths.tolist()) == {30}
     for name, traj in sets.items():
         V = discounted_returns(traj, gamma).mean()
-        mu = mh.meat_hook_feature_expectations(traj, n, gamma)
+        mu = mht.meat_hook_feature_expectations(traj, n, gamma)
         assert mu.shape == (n + 1,) and mu.dtype == np.float64
         np.testing.assert_allclose(w @ mu, V, rtol=1e-6, atol=1e-6, err_msg=name)
         # the s_0 .. s_T convention of features.feature_expectations is not this env's return
-        assert abs(w @ feature_expectations(traj, mh.meat_hook_feature_map(n), gamma) - V) > 1e-3 * abs(V)
+        assert abs(w @ feature_expectations(traj, mht.meat_hook_feature_map(n), gamma) - V) > 1e-3 * abs(V)
     with pytest.raises(TypeError):
-        mh.meat_hook_feature_expectations(np.zeros((3, n + 5)), n, gamma)
+        mht.meat_hook_feature_expectations(np.zeros((3, n + 5)), n, gamma)
 
 
 def test_t_over_T_is_needed():
-    m = mh._time_matters()
+    m = mhe._time_matters()
     # the same observation but for t/T: different returns-to-go, and with more weight on v_4 the routes swap
     assert m[("baseline", 10, "straight")] < m[("baseline", 60, "straight")] - 20
     assert m[("weights", 10, "straight")] > m[("weights", 10, "detour")]
@@ -422,7 +496,7 @@ def test_ur5_meat_into_tree_counted_and_recovered(ur5):
 
 
 def test_ur5_meat_into_table_and_penalty():
-    env = mh.UR5MeatHookEnv(contact_penalty=2.0)
+    env = mhu.UR5MeatHookEnv(contact_penalty=2.0)
     env.reset(seed=0)
     hit = None
     for _ in range(10):
@@ -431,14 +505,14 @@ def test_ur5_meat_into_table_and_penalty():
             hit = (r, info)
             break
     assert hit is not None and ("meat", "table") in hit[1]["contact_pairs"]
-    phi = mh.meat_hook_features(obs, 2).astype(float)
+    phi = mht.meat_hook_features(obs, 2).astype(float)
     assert hit[0] == pytest.approx(phi @ env.task.weights - 2.0)
     env.close()
 
 
 # -- bad input ----------------------------------------------------------------------------------------------
 def test_bad_actions(ur5):
-    for env in (mh.TCPMeatHookEnv(), ur5):
+    for env in (mhe.TCPMeatHookEnv(), ur5):
         env.reset(seed=0)
         for bad in ([np.nan, 0, 0], [0, np.inf, 0], [0, 0, -np.inf]):
             with pytest.raises(ValueError, match="NaN or infinite"):
@@ -453,56 +527,56 @@ def test_bad_actions(ur5):
 def test_bad_parameters():
     for bad in (3, 0, 99, True):
         with pytest.raises(ValueError, match="2, 4 or 100"):
-            mh.TCPMeatHookEnv(viapoints=bad)
+            mhe.TCPMeatHookEnv(viapoints=bad)
     with pytest.raises(ValueError, match=r"\(N, 3\)"):
-        mh.TCPMeatHookEnv(viapoints=np.zeros((4, 2)))
+        mhe.TCPMeatHookEnv(viapoints=np.zeros((4, 2)))
     with pytest.raises(ValueError, match="weights must be 5"):
-        mh.TCPMeatHookEnv(viapoints=4, weights=[-1, -1, -1])
+        mhe.TCPMeatHookEnv(viapoints=4, weights=[-1, -1, -1])
     with pytest.raises(ValueError, match="weights"):
-        mh.TCPMeatHookEnv(weights=[np.nan, -1, -1])
+        mhe.TCPMeatHookEnv(weights=[np.nan, -1, -1])
     with pytest.raises(ValueError, match="10 demonstrations"):
-        mh.viapoint_set(100, demonstrations=mh.expert_paths()[:5])
+        mht.viapoint_set(100, demonstrations=expert_data.expert_paths()[:5])
     with pytest.raises(ValueError, match="unreachable"):
-        mh.TCPMeatHookEnv().reset(options={"start": [2.0, 0.0, 0.3]})
+        mhe.TCPMeatHookEnv().reset(options={"start": [2.0, 0.0, 0.3]})
     with pytest.raises(ValueError, match="n_viapoints|entries"):
-        mh.meat_hook_features(np.zeros(9), 2)
+        mht.meat_hook_features(np.zeros(9), 2)
 
 
 def test_bad_demonstrations(paths):
     p = paths[0]
     with pytest.raises(ValueError, match="millimetres"):
-        mh.demonstrations_to_trajectories([p * 1000.0])
+        mhe.demonstrations_to_trajectories([p * 1000.0])
     world = se3.transform_points(vive.DEFAULT_T_WORLD_BASE, p)
     with pytest.raises(ValueError, match="base frame"):
-        mh.demonstrations_to_trajectories([world])                     # left in the VIVE world frame
+        mhe.demonstrations_to_trajectories([world])                     # left in the VIVE world frame
     with pytest.raises(ValueError, match="resampled"):
-        mh.demonstrations_to_trajectories([p[::3]])                    # 0.06 m steps
+        mhe.demonstrations_to_trajectories([p[::3]])                    # 0.06 m steps
     with pytest.raises(ValueError, match="units|resampled"):
-        mh.demonstrations_to_trajectories([p * 10.0])                  # decimetres: within 10 m, steps too long
+        mhe.demonstrations_to_trajectories([p * 10.0])                  # decimetres: within 10 m, steps too long
     with pytest.raises(ValueError, match=r"\(T, 3\)"):
-        mh.demonstrations_to_trajectories([p[:, :2]])
+        mhe.demonstrations_to_trajectories([p[:, :2]])
     with pytest.raises(ValueError, match="NaN"):
-        mh.demonstrations_to_trajectories([np.where(np.arange(len(p))[:, None] == 5, np.nan, p)])
+        mhe.demonstrations_to_trajectories([np.where(np.arange(len(p))[:, None] == 5, np.nan, p)])
     with pytest.raises(ValueError, match="no demonstrations"):
-        mh.demonstrations_to_trajectories([])
+        mhe.demonstrations_to_trajectories([])
 
 
 def test_both_validators_share_one_step_rule(paths):
     """check_paths (the env's) and validate_demonstrations (the pipeline's) apply one step rule,
     meat_hook_demos.check_steps: Euclidean <= 0.02 m. A diagonal step of 0.02 m per axis (0.035 m long) used
     to pass the env's per-axis rule and fail the pipeline's."""
-    from irl_course.robot import meat_hook_demos as mhd
+    from irl_course.capstone import demonstrations as mhd
 
     p = paths[0].copy()
     diagonal = np.vstack([p[:5], p[4] + [-0.02, 0.02, 0.02], p[4] + [-0.02, 0.02, 0.02] + (p[6:] - p[6])])
     assert np.abs(np.diff(diagonal, axis=0)).max() <= 0.02 + 1e-12                 # inside the action box
     assert np.linalg.norm(np.diff(diagonal, axis=0), axis=1).max() > 0.03
-    for check in (mh.check_paths, mhd.validate_demonstrations, lambda x: mh.ExpertReplay(x[0])):
+    for check in (mht.check_paths, mhd.validate_demonstrations, lambda x: mhe.ExpertReplay(x[0])):
         with pytest.raises(ValueError, match="resampled"):
             check([diagonal])
     longer = p.copy()
     longer[5:] += (longer[5] - longer[4]) * 0.05                                       # one step 5 % long
-    for check in (mh.check_paths, mhd.validate_demonstrations):
+    for check in (mht.check_paths, mhd.validate_demonstrations):
         check(paths)                                                                    # the shipped ones pass both
         with pytest.raises(ValueError, match="step 4 .* longer than 0.02"):
             check([longer])
@@ -513,13 +587,13 @@ def test_tool_frames_match_link_frames_and_ik_holds_the_meat_down(ur5, paths):
     from irl_course.robot.envs.ur5_kinematics import link_frames
 
     for q in np.random.default_rng(0).uniform(-np.pi, np.pi, (20, 6)):
-        z, o, p, r = mh.tool_frames(q)
+        z, o, p, r = mhu.tool_frames(q)
         F = link_frames(q)
         np.testing.assert_allclose(z, F[:6, :3, 2], atol=1e-12)
         np.testing.assert_allclose(o, F[:6, :3, 3], atol=1e-12)
         np.testing.assert_allclose(p, F[6, :3, 3], atol=1e-12)
         np.testing.assert_allclose(r, F[6, :3, 2], atol=1e-12)
-    policy = mh.ExpertReplay(paths[0])
+    policy = mhe.ExpertReplay(paths[0])
     obs, _ = ur5.reset(options={"start": paths[0][0]})
     for _ in range(20):
         obs, _, _, _, info = ur5.step(policy(obs))

@@ -3,9 +3,12 @@
 import numpy as np
 import pytest
 
+from irl_course.capstone.methods import imitation
 from irl_course.robot import movement_primitives as mp
 from irl_course.robot import trajectory_metrics as tm
-from irl_course.robot.envs.meat_hook import GOAL, MAX_STEPS, STEP_SIZE, TCPMeatHookEnv, expert_paths
+from irl_course.capstone.demonstrations import expert_paths
+from irl_course.robot.envs.meat_hook_env import TCPMeatHookEnv
+from irl_course.robot.envs.meat_hook_task import GOAL, MAX_STEPS, STEP_SIZE
 
 # a start well outside the human spread (std 14, 16, 2 mm): 5 cm, 5 cm and 3 cm off the human mean
 OFFSET = np.array([0.05, -0.05, 0.03])
@@ -96,7 +99,7 @@ def test_actions_are_within_the_env_limit(promp):
 def test_evaluate_promp_succeeds_on_unseen_starts():
     # measured over seeds 0-4 (100 episodes): 100% success, Fréchet to the nearest demonstration
     # 2.3-2.8 cm per seed (the median between two demonstrations is 8.7 cm)
-    r = mp.evaluate_promp(seed=0, n_eval=20)
+    r = imitation.evaluate_promp(seed=0, n_eval=20)
     assert r["success_rate"] >= 0.9
     assert r["frechet"] < r["human_spread_frechet"]
     assert r["final_distance"] <= 0.02 + 1e-9

@@ -39,8 +39,10 @@ CHAPTER_MODULES = {
     "09": ["robot.se3", "robot.calibration", "robot.vive"],
     "10": ["robot.envs.tcp_sim", "robot.envs.ur5_pybullet", "robot.envs.pymunk_rack", "robot.envs.transfer",
            "robot.envs.monitor"],
-    "11": ["robot.envs.meat_hook", "robot.meat_hook_demos", "robot.trajectory_metrics", "robot.path_planner",
-           "robot.capstone", "robot.capstone_gail", "robot.movement_primitives"],
+    "11": ["robot.envs.meat_hook_task", "robot.envs.meat_hook_env", "robot.envs.meat_hook_ur5",
+           "robot.trajectory_metrics", "robot.movement_primitives", "capstone.demonstrations", "capstone.planner",
+           "capstone.protocol", "capstone.grid", "capstone.methods.ppo", "capstone.methods.irl_loop",
+           "capstone.methods.gail"],
 }
 
 CHAPTER_DOC = re.compile(r"^notebooks/(\d\d)_\w+$")

@@ -148,14 +148,18 @@ def _expect_running_min(ex: str, label: str, got, path: np.ndarray, viapoints: n
 def _replay_observations(n_viapoints, demo: int):
     """Step ``TCPMeatHookEnv`` along expert demonstration ``demo``; returns the path it went (T, 3), the
     viapoints (N, 3), the goal and the running minima the env put into its observations (T, N)."""
-    from irl_course.robot.envs import meat_hook as mh
+    from irl_course.capstone import demonstrations as expert_data
+    from irl_course.capstone.methods import irl_loop as irl_loop
+    from irl_course.robot.envs import meat_hook_env as mhe
+    from irl_course.robot.envs import meat_hook_task as mht
+    from irl_course.capstone import protocol as protocol
 
-    env = mh.TCPMeatHookEnv(viapoints=n_viapoints)
-    n, ws, path = env.n_viapoints, env.task.workspace, mh.expert_paths()[demo]
+    env = mhe.TCPMeatHookEnv(viapoints=n_viapoints)
+    n, ws, path = env.n_viapoints, env.task.workspace, expert_data.expert_paths()[demo]
     obs, _ = env.reset(options={"start": ws.project(path[0])})
     points, seen = [env.tcp.copy()], [obs[3:3 + n]]
     for target in path[1:]:
-        obs, _, terminated, truncated, _ = env.step(np.clip(target - env.tcp, -mh.STEP_SIZE, mh.STEP_SIZE))
+        obs, _, terminated, truncated, _ = env.step(np.clip(target - env.tcp, -mht.STEP_SIZE, mht.STEP_SIZE))
         points.append(env.tcp.copy()), seen.append(obs[3:3 + n])
         if terminated or truncated:
             break
@@ -167,7 +171,7 @@ def _replay_observations(n_viapoints, demo: int):
 def running_min_distances(fn) -> None:
     """Exercise 11.1: ``fn(path, viapoints)`` returns the (T, N) running minimum distances of Table 8.2,
     row t = min over s <= t of ||P_s - v_n||, for a path (T, 3) and viapoints (N, 3)."""
-    from irl_course.robot.envs.meat_hook import GOAL
+    from irl_course.robot.envs.meat_hook_task import GOAL
 
     ex = "Exercise 11.1 (running-minimum viapoint distances)"
     path = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [3.0, 4.0, 0.0], [0.0, 4.0, 0.0]])
@@ -334,26 +338,34 @@ def _held_path(points, length: int = 76) -> np.ndarray:
 
 @lru_cache(maxsize=4)
 def _meat_hook_policies(n_viapoints: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """mu_E of the 10 demonstrations (``capstone.expert_feature_expectations``) and the feature expectations of
+    """mu_E of the 10 demonstrations (``irl_loop.expert_feature_expectations``) and the feature expectations of
     scripted policies run from the demonstrations' starts, in the env's convention (Eq. 3.29 with gamma 0.99)."""
-    from irl_course.robot import capstone
-    from irl_course.robot.envs import meat_hook as mh
+    from irl_course.capstone import demonstrations as expert_data
+    from irl_course.capstone.methods import irl_loop as irl_loop
+    from irl_course.robot.envs import meat_hook_env as mhe
+    from irl_course.robot.envs import meat_hook_task as mht
+    from irl_course.capstone import protocol as protocol
+    from irl_course.capstone import demonstrations as expert_data
+    from irl_course.capstone.methods import irl_loop as irl_loop
+    from irl_course.robot.envs import meat_hook_env as mhe
+    from irl_course.robot.envs import meat_hook_task as mht
+    from irl_course.capstone import protocol as protocol
 
-    task = mh.MeatHookTask(n_viapoints)
-    starts = capstone.training_starts()
+    task = mht.MeatHookTask(n_viapoints)
+    starts = protocol.training_starts()
     goal, edge, top = task.goal, task.viapoints[0], task.viapoints[1]
     routes = {
         "straight to the hook": lambda s: [s, goal],
-        "over the distraction point": lambda s: [s, mh.DISTRACTION, goal],
+        "over the distraction point": lambda s: [s, mht.DISTRACTION, goal],
         "through the table edge and the hook top": lambda s: [s, edge, top, goal],
         "30 cm too high": lambda s: [s, s + [0.0, 0.0, 0.3], goal + [0.0, 0.0, 0.3]],
         "standing still": lambda s: [s, s],
     }
     mus = {}
     for name, route in routes.items():
-        trajectories = mh.demonstrations_to_trajectories([_held_path(route(s)) for s in starts], n_viapoints)
-        mus[name] = mh.meat_hook_feature_expectations(trajectories, task.n, capstone.GAMMA)
-    return capstone.expert_feature_expectations(n_viapoints), mus
+        trajectories = mhe.demonstrations_to_trajectories([_held_path(route(s)) for s in starts], n_viapoints)
+        mus[name] = mht.meat_hook_feature_expectations(trajectories, task.n, protocol.GAMMA)
+    return irl_loop.expert_feature_expectations(n_viapoints), mus
 
 
 def _irl_step_cases() -> list[tuple[str, np.ndarray, np.ndarray]]:
@@ -621,21 +633,25 @@ def _success_cases(goal: np.ndarray) -> list[tuple[str, np.ndarray]]:
 
 def _success_reasons(path: np.ndarray, goal: np.ndarray, k: int) -> tuple[list[str], list[str]]:
     """For step k (P_k -> P_{k+1}): the rules of the success test that hold and those that fail, in words."""
-    from irl_course.robot.envs import meat_hook as mh
+    from irl_course.capstone import demonstrations as expert_data
+    from irl_course.capstone.methods import irl_loop as irl_loop
+    from irl_course.robot.envs import meat_hook_env as mhe
+    from irl_course.robot.envs import meat_hook_task as mht
+    from irl_course.capstone import protocol as protocol
 
     prev, p = path[k], path[k + 1]
     d = float(np.linalg.norm(p - goal))
     lift_prev, lift = float(prev[2] - goal[2]), float(p[2] - goal[2])
     horizontal = np.hypot(path[:, 0] - goal[0], path[:, 1] - goal[1])
-    inside = (horizontal <= mh.APPROACH_RADIUS) & (path[:, 2] >= goal[2] - mh.BELOW_TOLERANCE)
-    high = inside & (path[:, 2] >= goal[2] + mh.APPROACH_ARM_HEIGHT)
+    inside = (horizontal <= mht.APPROACH_RADIUS) & (path[:, 2] >= goal[2] - mht.BELOW_TOLERANCE)
+    high = inside & (path[:, 2] >= goal[2] + mht.APPROACH_ARM_HEIGHT)
     rules = [
-        (d <= mh.SUCCESS_RADIUS, f"rule 1: P_{k + 1} is {100 * d:.2f} cm from the tip (at most 2 cm)"),
+        (d <= mht.SUCCESS_RADIUS, f"rule 1: P_{k + 1} is {100 * d:.2f} cm from the tip (at most 2 cm)"),
         (lift_prev > 0, f"rule 2: the step starts {1000 * lift_prev:+.1f} mm from the tip's height (it must start "
                         "above it)"),
-        (lift_prev - lift >= mh.DESCENT_MIN, f"rule 3: the step goes down by {1000 * (lift_prev - lift):.1f} mm "
+        (lift_prev - lift >= mht.DESCENT_MIN, f"rule 3: the step goes down by {1000 * (lift_prev - lift):.1f} mm "
                                              "(at least 2 mm)"),
-        (lift >= -mh.BELOW_TOLERANCE, f"rule 4: it ends {1000 * lift:+.1f} mm from the tip's height (no lower "
+        (lift >= -mht.BELOW_TOLERANCE, f"rule 4: it ends {1000 * lift:+.1f} mm from the tip's height (no lower "
                                       "than -10 mm)"),
     ]
     held, failed = [text for ok, text in rules if ok], [text for ok, text in rules if not ok]
@@ -659,20 +675,24 @@ def _success_reasons(path: np.ndarray, goal: np.ndarray, k: int) -> tuple[list[s
 @exercise("Exercise 11.6 (the from-above success test)")
 def success_along(fn) -> None:
     """Exercise 11.6: ``fn(path, goal)`` returns the from-above success test (module docstring of
-    ``irl_course.robot.envs.meat_hook``) at every step of a path P_0 .. P_T (T + 1, 3) to the hook tip
+    ``irl_course.robot.envs.meat_hook_task``) at every step of a path P_0 .. P_T (T + 1, 3) to the hook tip
     ``goal`` (3,): a boolean array (T,) whose entry k is the test for the step P_k -> P_{k+1}, as
     ``MeatHookTask(goal=goal).success_along(path)`` gives it."""
-    from irl_course.robot.envs import meat_hook as mh
+    from irl_course.capstone import demonstrations as expert_data
+    from irl_course.capstone.methods import irl_loop as irl_loop
+    from irl_course.robot.envs import meat_hook_env as mhe
+    from irl_course.robot.envs import meat_hook_task as mht
+    from irl_course.capstone import protocol as protocol
 
     ex = "Exercise 11.6 (the from-above success test)"
-    other = mh.GOAL + np.array([0.12, -0.1, 0.05])
-    cases = [(label, path, mh.GOAL, "the hook tip GOAL") for label, path in _success_cases(mh.GOAL)]
+    other = mht.GOAL + np.array([0.12, -0.1, 0.05])
+    cases = [(label, path, mht.GOAL, "the hook tip GOAL") for label, path in _success_cases(mht.GOAL)]
     cases += [(label, path, other, f"another hook tip, {np.round(other, 4).tolist()}")
               for label, path in _success_cases(other)[:3]]
-    cases += [(f"expert demonstration {i} ({len(mh.expert_paths()[i])} points)", np.array(mh.expert_paths()[i]),
-               mh.GOAL, "the hook tip GOAL") for i in (0, 3, 9)]
+    cases += [(f"expert demonstration {i} ({len(expert_data.expert_paths()[i])} points)", np.array(expert_data.expert_paths()[i]),
+               mht.GOAL, "the hook tip GOAL") for i in (0, 3, 9)]
     for label, path, goal, where in cases:
-        expected = mh.MeatHookTask(goal=goal).success_along(path)
+        expected = mht.MeatHookTask(goal=goal).success_along(path)
         T = len(path) - 1
         got = call(ex, fn, path.copy(), goal.copy())
         label = f"{label}, to {where}"

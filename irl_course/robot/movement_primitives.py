@@ -39,10 +39,10 @@ path on a fine phase grid, and resample it by arc length to equal steps of at mo
 env (thesis Table 8.2: actions in [-0.02, 0.02]^3 m). Timing is therefore not learned: the primitive moves
 at the env's full step length all the way, as the demonstrations (resampled the same way) do.
 :class:`ProMPPolicy` wraps it as an ``obs -> action`` policy for :class:`TCPMeatHookEnv`, tracking the path
-closed-loop as :class:`~irl_course.robot.envs.meat_hook.ExpertReplay` tracks a demonstration.
-:func:`evaluate_promp` measures it on unseen starts the way chapter 11 measures every learned policy.
+closed-loop as :class:`~irl_course.robot.envs.meat_hook_env.ExpertReplay` tracks a demonstration.
+:func:`irl_course.capstone.methods.imitation.evaluate_promp` measures it on unseen starts the way chapter 11 measures every learned policy.
 
-Choosing epsilon (measured; K = 40, seeds 0-4 of :func:`evaluate_promp`, 100 starts). The correlations
+Choosing epsilon (measured; K = 40, seeds 0-4 of ``capstone.methods.imitation.evaluate_promp``, 100 starts). The correlations
 between where a demonstration starts and the rest of its path are estimated from 10 samples, so they are
 noisy, and conditioning on a start follows them. With epsilon = 1e-6 m^2 (a 1 mm prior per weight) a start
 2 cm above the human mean bent the whole path 16 cm away from every demonstration (discrete Fréchet), and
@@ -68,7 +68,7 @@ from typing import Sequence
 import numpy as np
 
 from irl_course.robot import trajectory_metrics as tm
-from irl_course.robot.envs.meat_hook import GOAL, MAX_STEPS, STEP_SIZE, expert_paths
+from irl_course.robot.envs.meat_hook_task import GOAL, MAX_STEPS, STEP_SIZE
 
 N_BASIS = 40            # basis functions per coordinate (the 5 cm vertical descent is ~5% of the phase)
 RIDGE = 1e-6            # lambda of the per-demonstration ridge regression
@@ -258,7 +258,7 @@ class ProMPPolicy:
     """The ProMP as a policy ``obs -> action`` for the meat-hook env. At an episode's first step (t / T = 0
     in the observation) it plans :func:`rollout_promp` from the observed position to ``goal``; at step t it
     moves towards point t + 1 of that path, ``clip(path[t + 1] - P_t, -0.02, 0.02)``, and holds still after
-    the path's end (as :class:`~irl_course.robot.envs.meat_hook.ExpertReplay` does)."""
+    the path's end (as :class:`~irl_course.robot.envs.meat_hook_env.ExpertReplay` does)."""
 
     def __init__(self, promp: ProMP, goal=GOAL, *, max_steps: int = MAX_STEPS, **rollout_kwargs):
         self.promp, self.goal, self.max_steps = promp, np.asarray(goal, dtype=float), int(max_steps)
@@ -274,27 +274,7 @@ class ProMPPolicy:
         return np.clip(target - obs[:3], -STEP_SIZE, STEP_SIZE).astype(np.float32)
 
 
-# -- the chapter-11 measurement ----------------------------------------------------------------------------
-def evaluate_promp(seed: int = 0, n_eval: int = 20, viapoints=2, *, n_basis: int = N_BASIS, ridge: float = RIDGE,
-                   cov_reg: float = COV_REG) -> dict:
-    """Fit a ProMP to the 10 shipped demonstrations and measure it the way chapter 11 measures every method
-    (:func:`irl_course.robot.capstone.run_promp`): ``n_eval`` unseen starts drawn by the env's own sampler,
-    ``env.reset(seed=10_000 + 1000 seed + i)``, then success, Fréchet / DTW to the nearest demonstration,
-    final distance, path length, jerk (per step) and steps; plus the demonstrations' own spread
-    (:func:`~irl_course.robot.capstone.human_reference`: ``human_spread_frechet``, ``human_nearest_frechet``,
-    ``human_spread_dtw``, ``human_jerk``).
-
-    The fit has no randomness: ``seed`` only picks the starts. ``viapoints`` (2, 4, 100) sets the env's
-    observation and reward; the ProMP itself is conditioned on the start and the hook only. An episode ends at
-    the success step, so ``final_distance`` is where the env declared success, not where the path would stop."""
-    from irl_course.robot import capstone      # capstone imports this module: import it when called
-
-    out = capstone.run_promp(viapoints, seed, n_eval=n_eval, n_basis=n_basis, ridge=ridge, cov_reg=cov_reg)
-    out.update(capstone.human_reference(), method="promp", seed=int(seed), n_eval=int(n_eval),
-               n_basis=int(n_basis), cov_reg=float(cov_reg),
-               viapoints=viapoints if np.isscalar(viapoints) else "custom")
-    return out
 
 
 __all__ = ["ProMP", "basis", "fit_promp", "condition", "mean_path", "path_std", "rollout_promp", "promp_actions",
-           "ProMPPolicy", "evaluate_promp"]
+           "ProMPPolicy"]

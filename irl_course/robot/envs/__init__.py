@@ -9,22 +9,8 @@
 * :mod:`irl_course.robot.envs.registration` - ``register_envs()`` for the ``irl_course/`` ids;
 * :mod:`irl_course.robot.envs.monitor` - time per step and collisions per episode (the stability test, §7.2.2);
 * :mod:`irl_course.robot.envs.transfer` - pre-train in the TCP simulation, fine-tune in PyBullet (§7.4);
-* :mod:`irl_course.robot.envs.meat_hook` - the meat-hook task: ``MeatHookTask``, ``TCPMeatHookEnv``,
-  ``UR5MeatHookEnv``, ``BatchedTCPMeatHook``, the features of Eq. 8.3 and the expert's demonstrations as
-  ``Trajectories``. Its names are importable from here; the module (and PyBullet) loads on first use.
+* :mod:`irl_course.robot.envs.meat_hook_task` - the meat-hook task (``MeatHookTask``, the features of Eq. 8.3);
+* :mod:`irl_course.robot.envs.meat_hook_env` - ``TCPMeatHookEnv``, the vector env ``MeatHookVectorEnv``, paths
+  as ``Trajectories`` and their replay;
+* :mod:`irl_course.robot.envs.meat_hook_ur5` - ``UR5MeatHookEnv``, the PyBullet UR5 carrying the meat.
 """
-
-_MEAT_HOOK_NAMES = (
-    "MeatHookEnv", "MeatHookTask", "TCPMeatHookEnv", "UR5MeatHookEnv", "BatchedTCPMeatHook", "MeatHookUR5",
-    "meat_hook_features", "meat_hook_feature_map", "baseline_weights", "viapoint_set", "expert_paths",
-    "demonstrations_to_trajectories", "ExpertReplay", "replay", "meat_hook_tree",
-)
-__all__ = list(_MEAT_HOOK_NAMES)
-
-
-def __getattr__(name):  # PEP 562: import meat_hook (and with it pybullet) only when one of its names is used
-    if name in _MEAT_HOOK_NAMES:
-        from irl_course.robot.envs import meat_hook
-
-        return getattr(meat_hook, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -30,10 +30,12 @@ _ENVS = {
 }
 ENV_IDS = tuple(_ENVS)
 _MEAT_HOOK_ENVS = {
-    "irl_course/MeatHook-v0": ("irl_course.robot.envs.meat_hook:TCPMeatHookEnv", {}),
-    "irl_course/UR5MeatHook-v0": ("irl_course.robot.envs.meat_hook:UR5MeatHookEnv", {}),
+    "irl_course/MeatHook-v0": ("irl_course.robot.envs.meat_hook_env:TCPMeatHookEnv", {}),
+    "irl_course/UR5MeatHook-v0": ("irl_course.robot.envs.meat_hook_ur5:UR5MeatHookEnv", {}),
 }
 MEAT_HOOK_ENV_IDS = tuple(_MEAT_HOOK_ENVS)
+# gym.make_vec(id, num_envs=E, vectorization_mode="vector_entry_point"): E TCP simulations in one numpy step
+_VECTOR_ENTRY_POINTS = {"irl_course/MeatHook-v0": "irl_course.robot.envs.meat_hook_env:MeatHookVectorEnv"}
 
 
 def register_envs() -> tuple[str, ...]:
@@ -41,5 +43,6 @@ def register_envs() -> tuple[str, ...]:
     ids (``MEAT_HOOK_ENV_IDS`` holds chapter 11's)."""
     for env_id, (entry_point, kwargs) in {**_ENVS, **_MEAT_HOOK_ENVS}.items():
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point=entry_point, kwargs=dict(kwargs))
+            gym.register(id=env_id, entry_point=entry_point, kwargs=dict(kwargs),
+                         vector_entry_point=_VECTOR_ENTRY_POINTS.get(env_id))
     return ENV_IDS

@@ -16,7 +16,7 @@ Scene (built from primitives, no third-party meshes; the URDF is generated at ru
 * The table top is the plane z = 0 (the robot's base on it), the floor 0.75 m below, and the hook rack (the
   "Christmas tree", :class:`ChristmasTree`): a post with tiers of hooks. Its pose is a scene parameter
   (``PyBulletUR5(tree=...)``); the reach envs keep it at (0.45, -0.45) m, out of the way of their task, and
-  the meat-hook env (:mod:`~irl_course.robot.envs.meat_hook`) places it so that one hook's tip is the goal.
+  the meat-hook env (:mod:`~irl_course.robot.envs.meat_hook_ur5`) places it so that one hook's tip is the goal.
 
 A step: target = TCP + action (clipped into the workspace) -> damped-least-squares IK from the previous joint
 solution (error <= 1e-5 m where reachable; ``info["ik_error"]``) -> the joints are set to the solution (a
@@ -273,6 +273,9 @@ class PyBulletUR5:
         return tcp_position(q)
 
     def move(self, target):
+        """Solve the IK for ``target``, set the joints (and with ``substeps``, let the position controller
+        settle), then undo the step on a contact. Subclasses change what the TCP is (:meth:`tcp_point`), what
+        counts as a contact (:meth:`touching`) and how it is reported (:meth:`step_info`)."""
         q, err = self.solve(target, self.q)
         self._set_joints(q)
         if self.substeps:
@@ -281,15 +284,25 @@ class PyBulletUR5:
             for _ in range(self.substeps):
                 pb.stepSimulation(physicsClientId=self.cid)
             q = self.joint_positions()
-        hits = self.contacts()
-        info = {"collision": bool(hits), "contacts": hits, "ik_error": err}
+        hits = self.touching()
         if hits:  # recover: back to the last collision-free joint state (no respawn)
             q = self.q_safe.copy()
             self._set_joints(q)
         else:
             self.q_safe = q.copy()
         self.q = q
-        return tcp_position(q), info
+        return self.tcp_point(q), self.step_info(hits, err)
+
+    def tcp_point(self, q) -> np.ndarray:
+        """The point the env moves, at joints ``q``: the tool centre point."""
+        return tcp_position(q)
+
+    def touching(self) -> list:
+        """The contacts that undo a step."""
+        return self.contacts()
+
+    def step_info(self, hits, ik_error: float) -> dict:
+        return {"collision": bool(hits), "contacts": hits, "ik_error": ik_error}
 
     def render(self, tcp, goal, width: int = 320, height: int = 240) -> np.ndarray:
         view = pb.computeViewMatrix([1.5, 1.3, 1.1], [0.0, 0.0, 0.25], [0, 0, 1], physicsClientId=self.cid)

@@ -5,7 +5,7 @@ proposes: is the reward right (does behaving optimally under it hang the meat th
 can a deep RL solver find that behaviour (DDPG, as in the thesis's Algorithm 7). The thesis only ever asked
 them together, through DDPG, so a failure could be the reward's or the solver's. The TCP simulation of the
 meat-hook task is deterministic and known (the hanging point moves by the clipped action, kept inside the
-workspace: :class:`~irl_course.robot.envs.meat_hook.BatchedTCPMeatHook`), so the first question can be
+workspace: :class:`~irl_course.robot.envs.meat_hook_env.MeatHookVectorEnv`), so the first question can be
 answered by planning, without any learning.
 
 The plan is a path of ``knots`` points visited in order. The hanging point moves towards the current
@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from irl_course.robot.envs.meat_hook import STEP_SIZE, MeatHookTask
+from irl_course.robot.envs.meat_hook_task import STEP_SIZE, MeatHookTask
 
 
 @dataclass

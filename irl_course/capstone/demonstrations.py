@@ -29,7 +29,8 @@ human really took. Each stage is one small function:
 :func:`run_pipeline` chains them; :func:`demonstrations_from_logs` is stages 3-5 alone, what one would run
 on real logs. The result ships as ``irl_course/data/meat_hook_demos.npz`` (read by
 :func:`load_demonstrations` and :func:`load_artefact`, without pickle) with the raw logs beside it in
-``irl_course/data/meat_hook_logs/``; ``python -m benchmarks.make_meat_hook_demos`` regenerates both
+``irl_course/data/meat_hook_logs/`` and what the task takes from them (the human starts and the N = 100
+viapoints) in ``irl_course/data/meat_hook_task.json`` (:func:`save_task_data`); ``python -m benchmarks.make_meat_hook_demos`` regenerates both
 (``--from-logs`` reruns stages 3-5 on the shipped logs).
 
 Frames and units: metres everywhere; ``T_a_b`` maps points from frame b into frame a
@@ -68,12 +69,14 @@ import os
 import shutil
 import tempfile
 from dataclasses import asdict, dataclass, field, replace
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
 from irl_course.robot import calibration, se3, vive
 from irl_course.robot import trajectory_metrics as tm
+from irl_course.robot.envs.meat_hook_task import TASK_DATA_PATH, check_steps, task_data_from
 
 DATA_DIR = Path(__file__).resolve().parents[1] / "data"
 ARTEFACT_PATH = DATA_DIR / "meat_hook_demos.npz"
@@ -364,32 +367,6 @@ def _install_logs(files: list[Path], log_dir: Path) -> None:
 
 
 # -- checks: base frame, metres ---------------------------------------------------------------------------
-def check_steps(path, i: int = 0, step_m: float = STEP_M) -> np.ndarray:
-    """The one step rule of both demonstration validators (this module's :func:`validate_demonstrations`
-    and the env's ``meat_hook.check_paths``): every step of ``path`` (T, 3) is at most ``step_m`` long,
-    Euclidean (1e-6 relative slack), and the median step is not far longer (wrong units). Returns the
-    step lengths; raises ``ValueError`` naming the step.
-
-    Why Euclidean, for both consumers: the demonstrations are resampled by arc length to ``step_m``
-    (:func:`resample`), which guarantees exactly this, so the rule checks what the pipeline promises
-    (a 1 % overlong last step was caught by it); and a step of Euclidean length <= 0.02 m is inside the
-    action box [-0.02, 0.02]^3 (each component is at most the length), so every step the rule accepts
-    is one env action, which is what the replay needs. A path with steps of 0.02 m per axis but longer
-    than 0.02 m (diagonal) is not a resampled demonstration and is refused by both."""
-    steps = np.linalg.norm(np.diff(np.asarray(path, dtype=float), axis=0), axis=1)
-    median = float(np.median(steps))
-    if median > 2 * step_m:
-        raise ValueError(f"demonstration {i}: the median step is {median:.4g} m, far more than the {step_m} m of "
-                         f"one action: wrong units (the env expects metres), or not resampled to {step_m} m steps "
-                         "(meat_hook_demos.resample / trajectory_metrics.resample_by_arclength)?")
-    if steps.max() > step_m * (1 + 1e-6):
-        k = int(np.argmax(steps))
-        raise ValueError(f"demonstration {i}: steps should be {step_m} m along the path (resampled by arc length), "
-                         f"got step {k} of {steps[k]:.4g} m, longer than {step_m} m; wrong units, or not resampled "
-                         "(meat_hook_demos.resample / trajectory_metrics.resample_by_arclength)?")
-    return steps
-
-
 def validate_demonstrations(paths, *, start=vive.EXPERT_START, goal=vive.EXPERT_GOAL, start_tol_m: float = 0.06,
                             goal_tol_m: float = 0.03, step_m: float = STEP_M) -> list[np.ndarray]:
     """Check that ``paths`` are table-edge-to-hook demonstrations in the robot base frame, in metres, and
@@ -541,3 +518,37 @@ def load_demonstrations(path=ARTEFACT_PATH) -> list[np.ndarray]:
 def with_settings(**changes) -> PipelineSettings:
     """The default settings with some fields changed, e.g. ``with_settings(n_poses=12)``."""
     return replace(PipelineSettings(), **changes)
+
+
+# -- what the rest of the course reads ---------------------------------------------------------------------
+@lru_cache(maxsize=1)
+def _expert_paths() -> tuple[np.ndarray, ...]:
+    out = []
+    for p in load_demonstrations():
+        p = np.array(p, dtype=float)
+        p.setflags(write=False)
+        out.append(p)
+    return tuple(out)
+
+
+def expert_paths() -> list[np.ndarray]:
+    """The 10 shipped expert demonstrations (simulated human, VIVE, Tsai-Lenz calibration, Eq. 6.1): (T_i, 3)
+    paths in the base frame, 0.02 m apart, read-only arrays."""
+    return list(_expert_paths())
+
+
+def save_task_data(paths, path=TASK_DATA_PATH) -> Path:
+    """Write what the meat-hook task takes from the demonstrations (the human starts, the N = 100 viapoints)
+    to ``meat_hook_task.json``, atomically (a temporary file beside it, then a rename)."""
+    path = Path(path)
+    text = json.dumps({"units": "m", "frame": "robot base", **task_data_from(paths)}, indent=1) + "\n"
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    return path

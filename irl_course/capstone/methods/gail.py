@@ -2,8 +2,8 @@
 
 :func:`run_gail` trains the library's GAIL (:func:`irl_course.irl.gail.gail`, PPO by default) on the 10 expert
 demonstrations in ``TCPMeatHookEnv`` and measures the final policy the way every chapter-11 method is measured
-(:func:`irl_course.robot.capstone.evaluate_paths`: success, Fréchet / DTW to the nearest demonstration, final
-distance, path length, jerk, on the 20 unseen :func:`~irl_course.robot.capstone.evaluation_starts`).
+(:func:`irl_course.capstone.protocol.evaluate_paths`: success, Fréchet / DTW to the nearest demonstration, final
+distance, path length, jerk, on the 20 unseen :func:`~irl_course.capstone.protocol.evaluation_starts`).
 
 What the policy plays in, and why:
 
@@ -32,24 +32,7 @@ What the policy plays in, and why:
 
 The reported policy is the last one (no selection on evaluation starts).
 
-Measured (``python -m benchmarks.bench_capstone_gail``, N = 2, 300k env steps, :data:`GAIL_DEFAULTS`, one torch
-thread, 2 shared cores under load 3-9; human spread: median pairwise Fréchet 8.7 cm, 20 unseen starts):
-
-* continuous, seed 0: success 65 %, Fréchet to the nearest demo 3.5 cm (0.40 x the spread), final distance
-  2.2 cm, 679 s (load ~9); the 7 failures stop 1.0 cm from the tip without the from-above descent (3) or
-  hover 4-4.3 cm above it (4). Seed 1: success 90 %, Fréchet 2.7 cm (0.31 x), 227 s (load ~3); its 2 failures
-  hover 5-6 cm away. The successes end 1.6-2.0 cm from the tip: just inside the 2 cm success radius.
-* discrete, 27 moves, seed 0: success 0 %, Fréchet 7.9 cm, every episode ends 7-11 cm from the tip, hovering
-  above and beside the hook; 659 s. The discretised expert itself reaches the hook in only 7 of 10 replays
-  (7 moves: 0 of 10, Fréchet 32 cm), so "discretised GAIL cannot solve the task" holds here as in §8.3.
-* D's accuracy at the end, expert / policy: 0.81 / 0.75 and 0.75 / 0.72 (continuous), 0.62 / 0.62
-  (discrete); the env return (baseline reward) reaches the expert's (-68) by ~60k steps in every run, so it
-  does not tell success from hovering.
-
-The shipped grid (chapter 11, 5 seeds each, 20 unseen starts per seed) measured more since: at N = 2, 600k env
-steps reach 97 % (85-100 % on every seed), where 300k steps on the same seeds and machine reached 42 %; at N = 4
-600k steps give 38 %, at N = 100 0 %. ``absorbing_flag=True`` made it worse (7 %). :data:`DEFAULT_STEPS` stays at
-300k, the budget of the shipped rows labelled plain "continuous"; pass ``total_steps=600_000`` for the better one.
+Measured results: the chapter's grid table (``irl_course/data/capstone_results.md``).
 """
 
 from __future__ import annotations
@@ -60,9 +43,10 @@ import time
 import gymnasium as gym
 import numpy as np
 
-from irl_course.robot.capstone import N_EVAL, evaluate_paths, evaluation_starts, rollout_policy
-from irl_course.robot.envs.meat_hook import (MAX_STEPS, STEP_SIZE, TCPMeatHookEnv,
-                                             demonstrations_to_trajectories, expert_paths)
+from irl_course.capstone.demonstrations import expert_paths
+from irl_course.capstone.protocol import N_EVAL, evaluation_starts, measure_policy, ur5_rollout
+from irl_course.robot.envs.meat_hook_env import ScaledActions, TCPMeatHookEnv, demonstrations_to_trajectories
+from irl_course.robot.envs.meat_hook_task import MAX_STEPS, STEP_SIZE
 
 VARIANTS = ("continuous", "discrete")
 N_ACTIONS = (7, 27)
@@ -78,19 +62,6 @@ DEFAULT_STEPS = {"continuous": 300_000, "discrete": 300_000}
 
 
 # -- action spaces ------------------------------------------------------------------------------------------
-class ScaledActions(gym.ActionWrapper, gym.utils.RecordConstructorArgs):
-    """``Box(-1, 1, (3,))`` actions, played as ``0.02 * a`` m (the meat-hook env's Box)."""
-
-    def __init__(self, env: gym.Env, scale: float = STEP_SIZE):
-        gym.utils.RecordConstructorArgs.__init__(self, scale=scale)
-        gym.ActionWrapper.__init__(self, env)
-        self.scale = float(scale)
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (3,), dtype=np.float32)
-
-    def action(self, action):
-        return (self.scale * np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0)).astype(np.float32)
-
-
 class AbsorbingFlag(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """The observation of a :class:`~irl_course.irl.wrappers.FixedHorizon` env with one more coordinate: 1.0 in
     its absorbing steps (``info["absorbing"]``, after success), 0.0 at reset and in every live step."""
@@ -262,7 +233,7 @@ def run_gail(viapoints=2, seed: int = 0, *, total_steps: int | None = None, vari
     env's own termination at success; see the module docstring for why that is biased); ``absorbing_flag=True``
     marks the absorbing states in the observations (:class:`AbsorbingFlag`; its trials are the row
     "<variant>, absorbing flag"; a ``total_steps`` other than the default adds ", <k>k steps"). ``ur5=True`` also runs the trained policy, as it came from the TCP
-    simulation, on the PyBullet UR5 from the same starts (:func:`~irl_course.robot.capstone.ur5_rollout`:
+    simulation, on the PyBullet UR5 from the same starts (:func:`~irl_course.capstone.protocol.ur5_rollout`:
     ``ur5_success_rate``, ``ur5_contact_rate``, ...; the grid's stage ``"ur5"``). Other keyword
     arguments go to :func:`~irl_course.irl.gail.gail` over :data:`GAIL_DEFAULTS`."""
     from irl_course.irl.gail import gail
@@ -290,11 +261,8 @@ def run_gail(viapoints=2, seed: int = 0, *, total_steps: int | None = None, vari
             return table[int(res.policy(live(obs), deterministic=True))]
 
     starts = evaluation_starts(seed, n_eval, viapoints)
-    paths, success = rollout_policy(policy, starts, viapoints)
-    out = evaluate_paths(paths, success)
+    out, paths = measure_policy(policy, starts, viapoints, return_paths=True)
     if ur5:
-        from irl_course.robot.capstone import ur5_rollout
-
         t_ur5 = time.perf_counter()
         out.update(ur5_rollout(policy, starts, viapoints), ur5_seconds=time.perf_counter() - t_ur5)
     h = res.history

@@ -1,0 +1,259 @@
+"""Chapter 11's grid: one cell is a method x a viapoint set N x a seed (:func:`run_cell`), every cell measured
+the same way (:mod:`~irl_course.capstone.protocol`); then summaries over seeds, the table and the CLI.
+
+The methods (:data:`METHODS`; their modules in :mod:`irl_course.capstone.methods`):
+
+* ``rl_planner`` - the thesis's hand-made reward -(d_g + sum d_v) optimised by the trajectory optimiser:
+  test-time optimisation with the exact model, from the "from above" initial guess, per evaluation start -
+  the optimal-agent reference, not a learner;
+* ``rl_ppo`` - the same reward learned by PPO, configured as an RL engineer would (unit actions,
+  normalised observations and rewards);
+* ``rl_ddpg`` - the same reward learned by DDPG as the thesis ran it (§8.2), or with a larger network;
+* ``lp_irl`` - sampled LP IRL (thesis Algorithm 4) with a solver in the loop;
+* ``projection`` / ``max_margin`` - apprenticeship learning (Algorithm 5), a solver in the loop;
+* ``gail`` - GAIL on the demonstrations, continuous or discretised as in thesis §8.3;
+* ``bc`` - behaviour cloning, the floor every imitation method must beat;
+* ``promp`` - a probabilistic movement primitive, the classical learning-from-demonstration answer.
+
+Trials whose actions are constant are flagged by the table and left out of its means
+(:func:`~irl_course.capstone.protocol.degenerate_reason`), with the count shown; so are trials whose
+paths are bit-identical to another trial's of a different setting.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from irl_course.capstone.methods.ddpg import run_finetune, run_rl_ddpg
+from irl_course.capstone.methods.imitation import run_bc, run_promp
+from irl_course.capstone.methods.irl_loop import MU_SOURCES, run_irl
+from irl_course.capstone.methods.planner import run_rl_planner
+from irl_course.capstone.methods.transfer import run_transfer
+from irl_course.capstone.protocol import N_EVAL, VIAPOINT_SETS, degenerate_reason, human_reference
+
+METHODS = ("rl_planner", "rl_ppo", "rl_ddpg", "lp_irl", "projection", "max_margin", "gail", "bc", "promp")
+STAGES = ("tcp", "ur5", "ur5_finetune")
+RESULTS_PATH = Path(__file__).resolve().parents[1] / "data" / "capstone_results.json"
+
+
+def run_cell(method: str, viapoints=2, seed: int = 0, stage: str = "tcp", **kwargs) -> dict:
+    """One cell of the grid: ``method`` (:data:`METHODS`) x ``viapoints`` x ``seed``, as a JSON-able dict.
+    ``stage="ur5"``: the method's TCP paths replayed on the PyBullet UR5 too (:func:`run_transfer`; for
+    ``gail``, its policy trained in TCP run on the UR5, ``run_gail(ur5=True)``);
+    ``stage="ur5_finetune"`` (``rl_ddpg`` only): pre-trained in TCP, fine-tuned on the UR5 (:func:`run_finetune`)."""
+    from irl_course.capstone.methods.ppo import run_rl_ppo
+
+    runners = {"rl_planner": run_rl_planner, "rl_ppo": run_rl_ppo, "bc": run_bc, "promp": run_promp}
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if stage not in STAGES:
+        raise ValueError(f"stage must be one of {STAGES}, got {stage!r}")
+    if not (isinstance(viapoints, (int, np.integer)) and int(viapoints) in VIAPOINT_SETS):
+        raise ValueError(f"viapoints must be one of {VIAPOINT_SETS} (thesis §8.2), got {viapoints!r}")
+    if stage == "ur5_finetune":
+        if method != "rl_ddpg":
+            raise ValueError(f"stage='ur5_finetune' fine-tunes DDPG (method 'rl_ddpg'), not {method!r}")
+        out = run_finetune(viapoints, seed, **kwargs)
+    elif method == "gail":                    # stage "ur5": GAIL's policy network itself, run on the UR5 too
+        from irl_course.capstone.methods.gail import run_gail
+
+        out = run_gail(viapoints, seed, ur5=stage == "ur5", **kwargs)
+        out.pop("diagnostics", None)
+    elif stage == "ur5":
+        out = run_transfer(method, viapoints, seed, **kwargs)
+    elif method in runners:
+        out = runners[method](viapoints, seed, **kwargs)
+    elif method in ("lp_irl", "projection", "max_margin"):
+        out = run_irl(method, viapoints, seed, **kwargs)
+    else:
+        out = run_rl_ddpg(viapoints, seed, **kwargs)
+    out.setdefault("method", method)
+    out.update(viapoints=viapoints, seed=int(seed), stage=stage)
+    return out
+
+
+# -- aggregating ------------------------------------------------------------------------------------------
+def bootstrap_ci(values, *, n_boot: int = 5000, level: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
+    """(mean, low, high): the mean of ``values`` and a percentile bootstrap interval over them."""
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return float("nan"), float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    means = x[rng.integers(0, x.size, size=(n_boot, x.size))].mean(axis=1)
+    a = (1 - level) / 2
+    return float(x.mean()), float(np.quantile(means, a)), float(np.quantile(means, 1 - a))
+
+
+SUMMARY_METRICS = ("success_rate", "frechet", "dtw", "final_distance", "path_length", "jerk", "train_seconds",
+                   "train_env_steps", "ur5_success_rate", "ur5_contact_rate")
+
+
+def summarise(records: Sequence[dict], metrics: Sequence[str] = SUMMARY_METRICS) -> list[dict]:
+    """One row per (method, mu_source, setting (DDPG's network, GAIL's variant or an older planner), stage, viapoints): n seeds and, per metric, mean with a 95 %
+    bootstrap interval over the seeds (NaNs where a record lacks the metric, e.g. UR5 measures of a TCP run)."""
+    groups: dict[tuple, list[dict]] = {}
+    for r in records:
+        # DDPG's net (and its update rate), GAIL's variant, LP IRL's pick, an older planner; the fine-tuning
+        # stage names itself
+        variant = None if r.get("stage") == "ur5_finetune" else r.get("variant")
+        setting = ", ".join(p for p in (r.get("network"), variant, r.get("planner")) if p)
+        key = (str(r["viapoints"]), r["method"], r.get("mu_source", ""), setting, r.get("stage", "tcp"))
+        groups.setdefault(key, []).append(r)
+    rows = []
+    for (n, method, source, setting, stage), recs in sorted(
+            groups.items(), key=lambda kv: (int(kv[0][0]) if kv[0][0].isdigit() else 10**6,) + kv[0][1:]):
+        row = {"method": method, "mu_source": source, "setting": setting, "stage": stage, "viapoints": n,
+               "seeds": len(recs)}
+        for m in metrics:
+            row[m] = bootstrap_ci([r[m] for r in recs if m in r])
+        rows.append(row)
+    return rows
+
+
+def markdown_table(rows: Sequence[dict]) -> str:
+    """The summary as a markdown table (distances in cm, success in %): means with their 95 % bootstrap
+    interval over seeds from 3 seeds on (a percentile bootstrap over 5 seeds covers somewhat less than 95 %)."""
+    head = ("| N | method | seeds | success % | Fréchet to nearest demo (cm) | DTW (m) | final distance (cm) "
+            "| path (m) | jerk (m²/step⁶) | train s | train env steps | UR5 success % | UR5 episodes with a contact % |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    lines = [head]
+    for r in rows:
+        few = r["seeds"] < 3      # a bootstrap interval over 1-2 seeds says nothing: the mean alone
+
+        def fmt(t, scale=1.0, digits=1, few=few):
+            m, lo, hi = (v * scale for v in t)
+            if np.isnan(m):
+                return "—"
+            return f"{m:.{digits}f}" if few else f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+        name = r["method"] + (f" ({r['mu_source']})" if r["mu_source"] else "") + (
+            f" ({r['setting']})" if r["setting"] else "") + {"ur5": " → UR5", "ur5_finetune": " → UR5, fine-tuned there"}.get(
+            r.get("stage"), "")
+        ur5 = (f" | {fmt(r['ur5_success_rate'], 100, 0)} | {fmt(r['ur5_contact_rate'], 100, 0)} |"
+               if r.get("stage") in ("ur5", "ur5_finetune") and "ur5_success_rate" in r else " | — | — |")
+        lines.append(f"| {r['viapoints']} | {name} | {r['seeds']} | {fmt(r['success_rate'], 100, 0)} "
+                     f"| {fmt(r['frechet'], 100)} | {fmt(r['dtw'], 1, 2)} | {fmt(r['final_distance'], 100)} "
+                     f"| {fmt(r['path_length'], 1, 2)} | {r['jerk'][0]:.1e} | {fmt(r['train_seconds'], 1, 0)} "
+                     f"| {r['train_env_steps'][0]:.2g}" + ur5)
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m irl_course capstone``: run cells of the grid through the sweep runner (resumable, in
+    parallel with ``--workers``), then print the table of every finished cell in ``--out``."""
+    import argparse
+
+    from irl_course.sweep import load_records, sweep
+
+    ap = argparse.ArgumentParser(prog="python -m irl_course capstone", description=(
+        "Chapter 11: learn the meat-hook task from the expert. Runs method x viapoints x seed cells, measured on "
+        f"{N_EVAL} unseen starts; without --method, every method of the grid. The whole shipped grid: "
+        "python -m benchmarks.make_capstone_results."))
+    ap.add_argument("--method", nargs="+", choices=METHODS, default=[m for m in METHODS if m not in ("rl_ddpg", "gail")],
+                    help="default: every method but the slow learners rl_ddpg and gail (minutes per seed)")
+    ap.add_argument("--viapoints", nargs="+", type=int, choices=VIAPOINT_SETS, default=[2, 4])
+    ap.add_argument("--seeds", type=int, default=1, help="seeds 0 .. K-1 (default 1)")
+    ap.add_argument("--mu-source", choices=MU_SOURCES, default="demos", help="the expert's mu for the IRL methods")
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--out", default="outputs/capstone_cells.jsonl", help="JSON-lines records (a rerun resumes)")
+    args = ap.parse_args(argv)
+    if args.seeds < 1:
+        ap.error(f"--seeds must be at least 1, got {args.seeds}")
+    irl = [m for m in args.method if m in ("lp_irl", "projection", "max_margin")]
+    other = [m for m in args.method if m not in irl]
+    grids = []
+    if irl:
+        grids.append({"settings": {"method": irl, "viapoints": args.viapoints, "mu_source": [args.mu_source]}})
+    if other:
+        grids.append({"settings": {"method": other, "viapoints": args.viapoints}})
+    spec = {"target": "irl_course.capstone.grid:run_cell", "seeds": args.seeds, "grids": grids}
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    sweep(spec, out=args.out, workers=args.workers)
+    records = [r["result"] for r in load_records(args.out) if r["status"] == "ok"]
+    print(markdown_table(summarise(records)))
+    print(f"human demonstrations: median pairwise Fréchet {100 * human_reference()['human_spread_frechet']:.1f} cm")
+    return 0
+
+
+def demo_step(seed: int = 0) -> None:
+    """The tour's chapter 11: the hand-made reward solved by the planner from 5 unseen starts, the ProMP
+    on the same starts, the shipped grid's LP IRL row, and a 3-D figure of the paths against the demos."""
+    import matplotlib.pyplot as plt
+
+    import time
+
+    from irl_course.capstone.demonstrations import expert_paths
+    from irl_course.capstone.planner import plan_paths
+    from irl_course.capstone.protocol import evaluate_paths, evaluation_starts, rollout_policy
+    from irl_course.robot.envs.meat_hook_task import MeatHookTask, baseline_weights
+    from irl_course.robot.movement_primitives import ProMPPolicy, fit_promp
+    from irl_course.utils import plotting
+
+    demos, human = expert_paths(), human_reference()
+    starts = evaluation_starts(seed, 5)
+    task = MeatHookTask(2)
+    t0 = time.perf_counter()
+    plan = plan_paths(task, starts, baseline_weights(2), seed=seed)
+    planned = [plan.path(i) for i in range(len(starts))]
+    m = evaluate_paths(planned, plan.success)
+    print(f"  optimal agent under -(d_g + d_v1 + d_v2), N = 2, 5 unseen starts ({time.perf_counter() - t0:.1f} s): "
+          f"success {m['success_rate']:.0%}, Fréchet to the nearest demo {100 * m['frechet']:.1f} cm "
+          f"(two demos: {100 * human['human_spread_frechet']:.1f} cm)")
+    promp_paths, ok = rollout_policy(ProMPPolicy(fit_promp(demos), task.goal), starts)
+    m = evaluate_paths(promp_paths, ok)
+    print(f"  ProMP on the same starts: success {m['success_rate']:.0%}, Fréchet {100 * m['frechet']:.1f} cm")
+    try:
+        rows = [r for r in load_results()["summary"] if r["method"] == "lp_irl" and r["mu_source"] == "demos"]
+        for r in rows:
+            # the setting names the solver when it is not the planner: "DDPG thesis in the loop" (lp_irl_run)
+            # means DDPG with the thesis's networks; "nearest iterate" is a planner run with another pick
+            setting = r["setting"]
+            if setting.startswith("DDPG ") and setting.endswith(" in the loop"):
+                network = setting[len("DDPG "):-len(" in the loop")]
+                how = f"LP IRL with DDPG in the loop ({network} networks)"
+            else:
+                how = "LP IRL with the planner in the loop" + (f", {setting}" if setting else "")
+            seeds = f"{r['seeds']} seed" + ("s" if r["seeds"] != 1 else "")
+            print(f"  shipped grid, {how}, N = {r['viapoints']} ({seeds}): "
+                  f"success {100 * r['success_rate'][0]:.0f} %, Fréchet {100 * r['frechet'][0]:.1f} cm")
+    except (OSError, ValueError) as exc:
+        print(f"  (the shipped grid could not be read: {exc})")
+    plotting.use_style()
+    fig = plt.figure(figsize=(6, 4.5))
+    ax = fig.add_subplot(projection="3d")
+    for d in demos:
+        ax.plot(*d.T, color="0.7", lw=0.8)
+    for p in planned:
+        ax.plot(*p.T, color="tab:orange", lw=1.2)
+    for p in promp_paths:
+        ax.plot(*p.T, color="tab:green", lw=1.0, ls="--")
+    ax.scatter(*task.goal, color="k", marker="*", s=60)
+    ax.set_title("meat hook: demos (grey), optimal agent (orange), ProMP (green)", fontsize=9)
+    ax.set_xlabel("x (m)"); ax.set_ylabel("y (m)"); ax.set_zlabel("z (m)")
+    print(f"  figure: {plotting.save_figure(fig, 'ch11_meat_hook_paths')}")
+    plt.close(fig)
+
+
+def load_results(path=RESULTS_PATH) -> dict:
+    """The shipped grid results (``python -m benchmarks.make_capstone_results`` writes them): a dict with
+    ``trials`` (one dict per method x N x seed), ``summary`` (:func:`summarise` rows), ``human`` and ``meta``.
+    Plain JSON; checked for the keys and the value ranges the chapter reads."""
+    data = json.loads(Path(path).read_text(encoding="utf-8"))
+    if not isinstance(data, dict) or not {"trials", "summary", "human", "meta"} <= set(data):
+        raise ValueError(f"{path}: not a capstone results file (needs trials, summary, human, meta)")
+    for i, t in enumerate(data["trials"]):
+        missing = {"method", "viapoints", "seed", "success_rate", "frechet"} - set(t)
+        if missing:
+            raise ValueError(f"{path}: trial {i} lacks {sorted(missing)}")
+        if not 0.0 <= t["success_rate"] <= 1.0 or not 0.0 <= t["frechet"] < 5.0:
+            raise ValueError(f"{path}: trial {i} has success_rate {t['success_rate']} (must be in [0, 1]) or "
+                             f"Fréchet {t['frechet']} m (metres, below 5)")
+    return data
+
+
+__all__ = ["METHODS", "STAGES", "MU_SOURCES", "RESULTS_PATH", "run_cell", "bootstrap_ci", "summarise",
+           "markdown_table", "main", "load_results"]
