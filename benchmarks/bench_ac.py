@@ -34,7 +34,7 @@ RUNS = {
 
 def bench_algorithm(name: str, seeds) -> None:
     from irl_course.deep.ddpg import ddpg, evaluate_actor, eval_env_copies, first_step_reaching
-    from irl_course.deep.off_policy import evaluate_heldout
+    from irl_course import evaluate_policy
     from irl_course.deep.sac import sac
     from irl_course.deep.td3 import td3
 
@@ -50,8 +50,7 @@ def bench_algorithm(name: str, seeds) -> None:
               "final_mean": round(float(final.mean()), 1), "final_std": round(float(final.std()), 1),
               "best_eval_step": result.history.best_eval_step,
               "best_heldout_mean": (None if result.best_policy is None    # no evaluation ran: no best policy
-                                    else round(float(evaluate_heldout("Pendulum-v1", result.best_policy,
-                                                                      episodes=20).mean()), 1)),
+                                    else round(evaluate_policy(result.best_policy, "Pendulum-v1", 20)[0], 1)),
               "wall_s": round(result.train_seconds, 1), "cpu_s": round(result.cpu_seconds, 1),
               "steps_per_s": round(result.steps_per_second, 1),
               "steps_per_cpu_s": round(spec["steps"] / result.cpu_seconds, 1),

@@ -8,7 +8,7 @@ For each environment and seed: train ``dqn`` with the RL-Zoo hyper-parameters of
 ``irl_course.deep.dqn.HYPERPARAMETERS`` (plain DQN, hard target updates), run a 10-episode greedy
 evaluation every ``EVAL_EVERY`` steps and report the first step at which its mean reached the solved
 threshold, then a final 20-episode greedy evaluation of the last policy, the same of the best one (on the
-held-out seeds of ``evaluate_heldout``), the training wall-clock (evaluations excluded),
+held-out seeds of ``irl_course.evaluate_policy``), the training wall-clock (evaluations excluded),
 environment steps per second and the process's peak resident memory. Torch runs on one thread.
 """
 
@@ -25,8 +25,7 @@ import torch
 from benchmarks._common import emit
 from irl_course.deep.buffers import ReplayBuffer
 from irl_course.deep.dqn import HYPERPARAMETERS, dqn
-from irl_course.deep.off_policy import evaluate_heldout
-from irl_course.utils.envs import evaluate
+from irl_course.utils.envs import evaluate_policy
 
 SOLVED = {"CartPole-v1": 475.0, "MountainCar-v0": -110.0}
 STEPS = {"CartPole-v1": 50_000, "MountainCar-v0": 120_000}
@@ -47,14 +46,14 @@ def bench_env(env_id: str, seed: int) -> None:
     result = dqn(env_id, total_steps=STEPS[env_id], seed=seed, eval_every=EVAL_EVERY[env_id], eval_episodes=10,
                  progress=False, **HYPERPARAMETERS[env_id])
     wall = time.perf_counter() - start
-    final = evaluate(env_id, result.policy, episodes=20, seed=100_000 + seed)
+    final = evaluate_policy(result.policy, env_id, 20, 100_000 + seed, return_episode_returns=True)
     emit({"benchmark": "dqn_solve", "env": env_id, "seed": seed, "total_steps": STEPS[env_id],
           "threshold": SOLVED[env_id], "first_solved_step": result.first_solved_step(SOLVED[env_id]),
           "best_eval_mean": float(result.history.eval_returns.mean(axis=1).max()),
           "final_eval_mean": float(final.mean()), "final_eval_std": float(final.std()),
           "best_eval_step": result.history.best_eval_step,
           "best_heldout_mean": (None if result.best_policy is None       # no evaluation ran: no best policy
-                                else float(evaluate_heldout(env_id, result.best_policy, episodes=20).mean())),
+                                else float(evaluate_policy(result.best_policy, env_id, 20)[0])),
           "wall_seconds": round(wall, 1), "train_seconds": round(result.train_seconds, 1),
           "env_steps_per_second": round(result.steps_per_second, 1),
           "gradient_steps_per_env_step": HYPERPARAMETERS[env_id]["gradient_steps"]

@@ -39,7 +39,7 @@ from irl_course.irl.bc import first_episodes
 from irl_course.irl.experts import load_expert
 from irl_course.irl.gail import HYPERPARAMETERS, gail
 from irl_course.irl.wrappers import fixed_horizon
-from irl_course.utils.envs import evaluate
+from irl_course.utils.envs import evaluate_policy
 
 
 def cartpole_fixed():
@@ -67,7 +67,7 @@ def targets(name: str) -> dict:
     """Expert return, random-policy return (20 episodes) and the target return for the expert ``name``."""
     expert = load_expert(name)
     expert_return = float(expert.rewards.sum() / expert.n_episodes)
-    random_return = float(evaluate(EVAL_ENV[name], None, episodes=20, seed=5_000).mean())
+    random_return = float(evaluate_policy(None, EVAL_ENV[name], 20, 5_000)[0])
     if name == "cartpole":
         target = 0.9 * expert_return
     else:  # 0.8 of the way from random to expert
@@ -86,7 +86,7 @@ def run(case: str, seed: int, steps: int | None = None) -> dict:
                   **{**HYPERPARAMETERS[eval_env], "d_input": c.get("d_input", "state_action")})
     h = result.history
     hit = np.flatnonzero(h["eval_mean"] >= goal["target"])
-    final = evaluate(eval_env, result.policy, episodes=20, seed=60_000 + seed)
+    final = evaluate_policy(result.policy, eval_env, 20, 60_000 + seed, return_episode_returns=True)
     return {"bench": "gail", "case": case, "seed": seed, "expert_trajectories": c["n_traj"],
             "d_input": c.get("d_input", "state_action"),
             "total_steps": result.env_steps, **goal,

@@ -4,7 +4,7 @@ For each (algorithm, env) setting and seed: the first env step at which a 10-epi
 evaluation reaches the threshold (CartPole-v1: 475, Pendulum-v1: -200; ``null`` if never), the final
 policy's 20-episode mean and std, training wall-clock (evaluations excluded) and env steps/s; and the
 final and best policies (``result.policy``, ``result.best_policy``) on 20 held-out episodes (reset seeds
-1_000_000 + i, which the training evaluations that chose the best never used: ``evaluate_heldout``).
+1_000_000 + i, which the training evaluations that chose the best never used: ``irl_course.evaluate_policy``).
 
     python -m benchmarks pg                              # every setting
     python -m benchmarks.bench_pg ppo CartPole-v1        # one setting
@@ -23,8 +23,7 @@ import numpy as np
 import torch
 
 from benchmarks._common import emit
-from irl_course import evaluate
-from irl_course.deep.pg_common import evaluate_heldout
+from irl_course import evaluate_policy
 from irl_course.deep.ppo import ppo
 from irl_course.deep.trpo import trpo
 from irl_course.deep.vpg import vpg
@@ -50,8 +49,8 @@ def run(algorithm: str, env_id: str, seed: int) -> dict:
     wall = time.perf_counter() - start
     h = result.history
     reached = np.flatnonzero(h["eval_mean"] >= THRESHOLD[env_id])
-    final = evaluate(env_id, result.policy, episodes=20, seed=50_000 + seed)
-    heldout = {k: None if p is None else round(float(evaluate_heldout(env_id, p, episodes=20).mean()), 1)
+    final = evaluate_policy(result.policy, env_id, 20, 50_000 + seed, return_episode_returns=True)
+    heldout = {k: None if p is None else round(float(evaluate_policy(p, env_id, 20)[0]), 1)
                for k, p in (("final_heldout", result.policy), ("best_heldout", result.best_policy))}
     return {"benchmark": "pg", "algorithm": algorithm, "env": env_id, "seed": seed, "total_steps": result.env_steps,
             "threshold": THRESHOLD[env_id],

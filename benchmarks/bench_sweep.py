@@ -27,11 +27,11 @@ def trial(steps: int, seed: int) -> dict:
     import torch
 
     from irl_course.deep.ppo import ppo
-    from irl_course.utils.envs import evaluate
+    from irl_course.utils.envs import evaluate_policy
 
     torch.set_num_threads(1)
     result = ppo("CartPole-v1", total_steps=steps, seed=seed, progress=False, device="cpu")
-    returns = evaluate("CartPole-v1", result.policy, episodes=5, seed=seed + 20_000)
+    returns = evaluate_policy(result.policy, "CartPole-v1", 5, seed + 20_000, return_episode_returns=True)
     return {"final_return": float(returns.mean())}
 
 

@@ -49,19 +49,18 @@ def run_one(variant: str, seed: int) -> dict:
     import torch
 
     from irl_course.deep.dqn import dqn
-    from irl_course.utils.envs import evaluate
+    from irl_course.utils.envs import evaluate_policy
 
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     result = dqn("CartPole-v1", total_steps=STEPS, seed=seed, eval_every=2_500, eval_episodes=10, progress=False,
                  device="cpu", **VARIANTS[variant])
-    final = evaluate("CartPole-v1", result.policy, episodes=10, seed=HELDOUT)
+    final = evaluate_policy(result.policy, "CartPole-v1", 10, HELDOUT, return_episode_returns=True)
     record = {"variant": variant, "seed": seed, "final_mean": float(final.mean()),
               "eval_max": float(result.history.eval_returns.mean(axis=1).max()),
               "first_solved": result.first_solved_step(SOLVED), "wall_s": round(time.perf_counter() - t0, 1)}
     if getattr(result, "best_policy", None) is not None:
-        record["best_heldout_mean"] = float(evaluate("CartPole-v1", result.best_policy, episodes=10,
-                                                     seed=HELDOUT).mean())
+        record["best_heldout_mean"] = float(evaluate_policy(result.best_policy, "CartPole-v1", 10, HELDOUT)[0])
     return record
 
 

@@ -13,7 +13,7 @@ the policy almost no signal. Each variant changes one thing against ``baseline``
 The run is chapter 07's live CartPole GAIL run at the benchmark's budget: the first 10 expert trajectories,
 200k env steps, a greedy 5-episode evaluation on plain CartPole-v1 every 10,240 steps (``first_solve_step``: the
 first at or above 0.9 x the expert's 500 = 450). ``final_return`` / ``best_return`` judge ``result.policy`` and
-``result.best_policy`` on 20 held-out episodes (:func:`~irl_course.utils.envs.evaluate_heldout`, reset seeds the
+``result.best_policy`` on 20 held-out episodes (:func:`irl_course.evaluate_policy` at its default seed, reset seeds the
 training evaluations and the expert never used). ``wall_s`` / ``cpu_s``: training only.
 
 Run (resumable; one torch thread, lowest priority)::
@@ -49,7 +49,7 @@ def trial(variant: str, seed: int, total_steps: int = 200_000, n_demos: int = 10
     from irl_course.irl.experts import load_expert
     from irl_course.irl.gail import HYPERPARAMETERS, gail
     from irl_course.irl.wrappers import fixed_horizon
-    from irl_course.utils.envs import evaluate_heldout
+    from irl_course.utils.envs import evaluate_policy
 
     if variant not in VARIANTS:
         raise ValueError(f"variant must be one of {sorted(VARIANTS)}, got {variant!r}")
@@ -60,8 +60,8 @@ def trial(variant: str, seed: int, total_steps: int = 200_000, n_demos: int = 10
                   **{**HYPERPARAMETERS["CartPole-v1"], **VARIANTS[variant]})
     h = result.history
     hit = np.flatnonzero(h["eval_mean"] >= TARGET)
-    final = evaluate_heldout("CartPole-v1", result.policy)
-    best = evaluate_heldout("CartPole-v1", result.best_policy)
+    final = evaluate_policy(result.policy, "CartPole-v1", 20, return_episode_returns=True)
+    best = evaluate_policy(result.best_policy, "CartPole-v1", 20, return_episode_returns=True)
     tail = slice(-10, None)  # the last 10 iterations: is D still rejecting every policy pair?
     return {"variant": variant, "n_demos": n_demos, "env_steps": int(result.env_steps), "target": TARGET,
             "final_return": float(final.mean()), "best_return": float(best.mean()),

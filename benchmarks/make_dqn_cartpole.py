@@ -24,7 +24,7 @@ sys.path.insert(0, str(ROOT))
 
 from irl_course.deep.actor_critic_nets import save_state_npz  # noqa: E402
 from irl_course.deep.dqn import QUICK_CARTPOLE, dqn  # noqa: E402
-from irl_course.utils.envs import evaluate_heldout  # noqa: E402
+from irl_course.utils.envs import evaluate_policy  # noqa: E402
 
 SEED, STEPS = 0, 12_000
 OUT = ROOT / "irl_course" / "data" / "dqn_cartpole_q.npz"
@@ -33,7 +33,7 @@ OUT = ROOT / "irl_course" / "data" / "dqn_cartpole_q.npz"
 def main() -> int:
     torch.set_num_threads(1)
     result = dqn("CartPole-v1", total_steps=STEPS, seed=SEED, progress=False, device="cpu", **QUICK_CARTPOLE)
-    heldout = evaluate_heldout("CartPole-v1", result.policy, episodes=20)
+    heldout = evaluate_policy(result.policy, "CartPole-v1", 20, return_episode_returns=True)
     print(f"DQN (QUICK_CARTPOLE) {STEPS} steps, seed {SEED}: greedy return over 20 held-out episodes "
           f"{heldout.mean():.1f} +- {heldout.std():.1f} ({result.train_seconds:.0f} s of training)")
     if heldout.mean() < 475:

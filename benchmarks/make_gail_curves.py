@@ -32,7 +32,7 @@ from irl_course.irl.bc import behaviour_cloning, first_episodes
 from irl_course.irl.experts import load_expert
 from irl_course.irl.gail import HYPERPARAMETERS, gail
 from irl_course.irl.wrappers import DiscreteActions, discrete_actions, discretize_actions, fixed_horizon
-from irl_course.utils.envs import evaluate
+from irl_course.utils.envs import evaluate_policy
 from irl_course.utils.atomic import savez_atomic
 
 DATA = Path(__file__).resolve().parent.parent / "irl_course" / "data"
@@ -49,10 +49,10 @@ def cartpole(seeds) -> dict[str, np.ndarray]:
             demos = first_episodes(expert, n)
             start = time.perf_counter()
             clone = behaviour_cloning(demos, "CartPole-v1", epochs=30, seed=seed, progress=False)
-            bc[i, j] = evaluate("CartPole-v1", clone.policy, episodes=20, seed=60_000 + seed).mean()
+            bc[i, j] = evaluate_policy(clone.policy, "CartPole-v1", 20, 60_000 + seed)[0]
             result = gail(fixed_horizon("CartPole-v1", 500), demos, total_steps=CARTPOLE_STEPS, seed=seed,
                           progress=False, **HYPERPARAMETERS["CartPole-v1"])
-            gl[i, j] = evaluate("CartPole-v1", result.policy, episodes=20, seed=60_000 + seed).mean()
+            gl[i, j] = evaluate_policy(result.policy, "CartPole-v1", 20, 60_000 + seed)[0]
             print(f"CartPole seed {seed}, {n:2d} trajectories: BC {bc[i, j]:6.1f}, GAIL {gl[i, j]:6.1f} "
                   f"({time.perf_counter() - start:.0f} s)", flush=True)
     return {"counts": np.array(COUNTS), "seeds": np.array(seeds), "cartpole_bc": bc, "cartpole_gail": gl,
@@ -73,7 +73,7 @@ def pendulum(seed: int = 0) -> dict[str, np.ndarray]:
         print(f"Pendulum {name}: final greedy return {result.history['eval_mean'][-1]:.1f} "
               f"({time.perf_counter() - start:.0f} s)", flush=True)
     out["pendulum_expert_return"] = np.array(load_expert("pendulum").rewards.sum() / 25)
-    out["pendulum_random_return"] = np.array(evaluate("Pendulum-v1", None, episodes=20, seed=5_000).mean())
+    out["pendulum_random_return"] = np.array(evaluate_policy(None, "Pendulum-v1", 20, 5_000)[0])
     out["pendulum_bins"] = np.array(BINS)
     return out
 
@@ -82,10 +82,10 @@ def _pendulum_count(seed: int, n: int) -> tuple[float, float]:
     torch.set_num_threads(1)
     demos = first_episodes(load_expert("pendulum"), n)
     clone = behaviour_cloning(demos, "Pendulum-v1", epochs=40, seed=seed, progress=False)
-    bc = evaluate("Pendulum-v1", clone.policy, episodes=20, seed=60_000 + seed).mean()
+    bc = evaluate_policy(clone.policy, "Pendulum-v1", 20, 60_000 + seed)[0]
     result = gail("Pendulum-v1", demos, total_steps=PENDULUM_STEPS, seed=seed, progress=False,
                   **HYPERPARAMETERS["Pendulum-v1"])
-    return float(bc), float(evaluate("Pendulum-v1", result.policy, episodes=20, seed=60_000 + seed).mean())
+    return float(bc), float(evaluate_policy(result.policy, "Pendulum-v1", 20, 60_000 + seed)[0])
 
 
 def pendulum_counts(seeds, jobs: int = 2) -> dict[str, np.ndarray]:

@@ -37,7 +37,7 @@ from benchmarks._common import emit  # noqa: E402
 from irl_course.deep.sac import pretrained_pendulum_actor  # noqa: E402
 from irl_course.irl import continuous_irl as cirl  # noqa: E402
 from irl_course.irl.demonstrations import collect  # noqa: E402
-from irl_course.utils.envs import evaluate  # noqa: E402
+from irl_course.utils.envs import evaluate_policy  # noqa: E402
 from irl_course.utils.atomic import savez_atomic
 
 DATA = ROOT / "irl_course" / "data"
@@ -81,7 +81,8 @@ def pendulum() -> None:
     policies["true_reward_sac"] = solver(cirl.PENDULUM_TRUE_WEIGHTS)    # the same SAC budget on the true reward
     arrays["true_reward_sac_seconds"] = np.array(time.perf_counter() - start)
     for name in ("expert", "true_reward_sac"):
-        arrays[f"{name}_returns"] = evaluate("Pendulum-v1", policies[name], episodes=n, seed=50_000)
+        arrays[f"{name}_returns"] = evaluate_policy(policies[name], "Pendulum-v1", n, 50_000,
+                                                    return_episode_returns=True)
         emit({"benchmark": "irl_continuous", "case": f"pendulum {name}", "episodes": n,
               "true_return": round(float(arrays[f"{name}_returns"].mean()), 1),
               "true_return_std": round(float(arrays[f"{name}_returns"].std()), 1)})
@@ -98,7 +99,8 @@ def mountaincar() -> None:
     start = time.perf_counter()
     res = cirl.mountaincar_irl(**MOUNTAINCAR, progress=False)
     n = MOUNTAINCAR["eval_episodes"]
-    expert_returns = evaluate("MountainCar-v0", cirl.energy_pumping_policy, episodes=n, seed=50_000)
+    expert_returns = evaluate_policy(cirl.energy_pumping_policy, "MountainCar-v0", n, 50_000,
+                                     return_episode_returns=True)
     positions = {}
     for name, policy in (("expert", cirl.energy_pumping_policy), ("recovered_reward_dqn", res.policy)):
         runs = collect("MountainCar-v0", policy, episodes=5, seed=50_000)

@@ -102,7 +102,7 @@ def _final_seed(seed: int) -> int:
 
 def lockstep_returns(env_id: str, act, *, episodes: int, seed: int) -> np.ndarray:
     """Returns of ``episodes`` episodes reset with seeds ``seed, seed + 1, ...`` (as
-    ``irl_course.utils.envs.evaluate``), stepped side by side so that ``act`` (a batch of observations ->
+    ``irl_course.evaluate_policy``), stepped side by side so that ``act`` (a batch of observations ->
     a batch of actions) is called once per step for all: SB3's ``predict`` costs ~0.3 ms a call, and
     one call per env step made its evaluations longer than its training. The episodes are the same."""
     import gymnasium as gym
@@ -247,7 +247,7 @@ def trial(library: str, algorithm: str, seed: int, total_steps: int | None = Non
     """
     import torch
 
-    from irl_course.utils.envs import evaluate
+    from irl_course.utils.envs import evaluate_policy
 
     if library not in LIBRARIES:
         raise ValueError(f"library must be one of {LIBRARIES}, got {library!r}")
@@ -260,11 +260,11 @@ def trial(library: str, algorithm: str, seed: int, total_steps: int | None = Non
     if "act" in run:  # SB3: the same 20 episodes, its predict called once per step for all of them
         final = lockstep_returns(env_id, run["act"], episodes=FINAL_EPISODES, seed=_final_seed(seed))
     else:
-        final = evaluate(env_id, run["policy"], episodes=FINAL_EPISODES, seed=_final_seed(seed))
+        final = evaluate_policy(run["policy"], env_id, FINAL_EPISODES, _final_seed(seed), return_episode_returns=True)
     threshold = THRESHOLD[env_id]
     # the course's result.best_policy (the snapshot at its best periodic evaluation) on the same 20 fresh
     # episodes as the final policy, which the periodic evaluations never used; not measured for SB3
-    best = (evaluate(env_id, run["best_policy"], episodes=FINAL_EPISODES, seed=_final_seed(seed))
+    best = (evaluate_policy(run["best_policy"], env_id, FINAL_EPISODES, _final_seed(seed), return_episode_returns=True)
             if run.get("best_policy") is not None else None)
     means = np.asarray(run["eval_means"], dtype=float)
     return {"library": library, "algorithm": algorithm, "env": env_id, "total_steps": int(run["steps"]),

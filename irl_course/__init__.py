@@ -16,6 +16,7 @@ from irl_course.utils import (
     rollout,
     seed_everything,
 )
+from irl_course.utils.envs import evaluate_policy
 
 from irl_course.robot.envs.registration import register_envs
 
@@ -27,6 +28,7 @@ __all__ = [
     "QUICK_ENV_VAR",
     "budget",
     "evaluate",
+    "evaluate_policy",
     "make_env",
     "progress",
     "register_envs",

@@ -18,7 +18,7 @@ from irl_course.deep.nets import polyak_update
 from irl_course.deep.noise import GaussianNoise, OrnsteinUhlenbeckNoise
 from irl_course.deep.sac import sac
 from irl_course.deep.td3 import td3
-from irl_course.utils.envs import evaluate
+from irl_course.utils.envs import evaluate_policy
 from portable import assert_k_of_n, seeds
 
 
@@ -134,7 +134,7 @@ def test_evaluate_actor_matches_sequential_evaluation():
     torch.manual_seed(0)
     actor = DeterministicActor(3, np.array([-2.0]), np.array([2.0]), hidden=(8,))
     batched = evaluate_actor(actor, eval_env_copies(gym.make("Pendulum-v1"), 3), seed=7)
-    sequential = evaluate("Pendulum-v1", ActorPolicy(actor), episodes=3, seed=7)
+    sequential = evaluate_policy(ActorPolicy(actor), "Pendulum-v1", 3, 7, return_episode_returns=True)
     assert np.allclose(batched, sequential, atol=1e-3)
 
 
@@ -210,13 +210,13 @@ def test_quick_sac_beats_a_random_policy_on_pendulum():
     Measured pass rate (seed offsets 0-10 under the base, generic, AVX2 and one-thread variants): 21 of 25 single runs, so "2 of up to 5" fails about 0.3 % of the time."""
     rng = np.random.default_rng(0)
     random_policy = lambda obs: rng.uniform(-2.0, 2.0, size=1).astype(np.float32)  # noqa: E731
-    baseline = evaluate("Pendulum-v1", random_policy, episodes=5, seed=100).mean()
+    baseline = evaluate_policy(random_policy, "Pendulum-v1", 5, 100)[0]
 
     def gain(s):
         r = sac("Pendulum-v1", total_steps=2_500, seed=s, hidden=(64, 64), lr=3e-3, batch_size=64, eval_every=0,
                 progress=False)
         assert r.history["alpha"][-1] < 1.0    # the learned temperature moved down from its start at 1, in every run
-        return evaluate("Pendulum-v1", r.policy, episodes=5, seed=100).mean() - baseline
+        return evaluate_policy(r.policy, "Pendulum-v1", 5, 100)[0] - baseline
     assert_k_of_n((gain(s) for s in seeds(0, 1, 2, 3, 4)), lambda g: g > 120, 2,
            f"SAC return gain over random ({baseline:.0f})")
 

@@ -9,7 +9,7 @@ from irl_course.irl.bc import (
 )
 from irl_course.irl.demonstrations import Trajectories
 from irl_course.irl.experts import load_expert
-from irl_course.utils.envs import evaluate
+from irl_course.utils.envs import evaluate_policy
 from portable import assert_k_of_n, seeds
 
 
@@ -35,7 +35,7 @@ def test_bc_cartpole_from_10_trajectories_reaches_90_percent_of_expert():
     def fraction(s):
         result = behaviour_cloning(first_episodes(expert, 10), "CartPole-v1", epochs=30, seed=s, progress=False)
         assert result.history["loss"][-1] < result.history["loss"][0]
-        return evaluate("CartPole-v1", result.policy, episodes=10, seed=123).mean() / expert_return
+        return evaluate_policy(result.policy, "CartPole-v1", 10, 123)[0] / expert_return
     assert_k_of_n((fraction(s) for s in seeds(0, 1, 2)), lambda f: f >= 0.9, 2, "BC return / expert return")
 
 
@@ -50,7 +50,7 @@ def test_bc_pendulum_gaussian_nll_beats_random():
         result = behaviour_cloning(first_episodes(expert, 10), "Pendulum-v1", epochs=40, seed=s, progress=False)
         a = result.policy(expert.observations[0])
         assert a.shape == (1,) and a.dtype == np.float32
-        return evaluate("Pendulum-v1", result.policy, episodes=5, seed=123).mean()
+        return evaluate_policy(result.policy, "Pendulum-v1", 5, 123)[0]
     assert_k_of_n((mean_return(s) for s in seeds(0, 1, 2)), lambda m: m > -900, 2, "BC mean return on Pendulum")
 
 

@@ -14,11 +14,10 @@ import torch
 
 from irl_course.deep.ddpg import ddpg
 from irl_course.deep.dqn import dqn, greedy_returns
-from irl_course.deep.off_policy import (EVAL_SEED, HELDOUT_SEED, BestSnapshot, eval_env_copies, evaluate_heldout,
-                                        play_episodes)
+from irl_course.deep.off_policy import EVAL_SEED, HELDOUT_SEED, BestSnapshot, eval_env_copies, play_episodes
 from irl_course.deep.sac import sac
 from irl_course.deep.td3 import td3
-from irl_course.utils.envs import make_env
+from irl_course.utils.envs import evaluate_policy, make_env
 
 
 @pytest.fixture(autouse=True)
@@ -140,9 +139,45 @@ def test_heldout_episodes_start_where_no_training_evaluation_does():
         starts.append(np.asarray(obs).copy())
         return 0
 
-    evaluate_heldout("CartPole-v1", first_obs_policy, episodes=3, max_steps=1)
+    evaluate_policy(first_obs_policy, "CartPole-v1", 3, max_steps=1)     # the default seed: HELDOUT_SEED
     env = make_env("CartPole-v1")
     for i, start in enumerate(starts):
         np.testing.assert_array_equal(start, env.reset(seed=HELDOUT_SEED + i)[0])
         assert not np.array_equal(start, env.reset(seed=EVAL_SEED + i)[0])
     assert HELDOUT_SEED >= 100 * EVAL_SEED    # room for DQN's seed + EVAL_SEED + i with any test/benchmark seed
+
+
+# -- evaluation on means a best policy, whatever the budget ----------------------------------------------
+def _eval_on_but_rarely(name):
+    """Each trainer with evaluations every 10_000 env steps but a budget of a few hundred."""
+    from irl_course.deep.ppo import ppo
+    from irl_course.deep.trpo import trpo
+    from irl_course.deep.vpg import vpg
+
+    pg = dict(total_steps=256, n_envs=2, n_steps=64, hidden=(8,), eval_every=10_000, eval_episodes=1, progress=False,
+              device="cpu")
+    ac = {**TINY_AC, "total_steps": 300, "eval_every": 10_000, "eval_episodes": 1}
+    return {
+        "dqn": lambda: dqn("CartPole-v1", seed=0, **{**TINY_DQN, "total_steps": 400, "eval_every": 10_000}),
+        "vpg": lambda: vpg("CartPole-v1", **pg),
+        "trpo": lambda: trpo("CartPole-v1", **pg),
+        "ppo": lambda: ppo("CartPole-v1", **pg),
+        "ddpg": lambda: ddpg("Pendulum-v1", actor_hidden=(8,), critic_hidden=(8,), **ac),
+        "td3": lambda: td3("Pendulum-v1", hidden=(8,), **ac),
+        "sac": lambda: sac("Pendulum-v1", hidden=(8,), **ac),
+    }[name]()
+
+
+@pytest.mark.parametrize("name", ["dqn", "vpg", "trpo", "ppo", "ddpg", "td3", "sac"])
+def test_every_trainer_with_evaluations_has_a_best_policy(name):
+    # the final policy is always evaluated, so a run with evaluations on keeps a best policy even when
+    # eval_every exceeds its budget
+    result = _eval_on_but_rarely(name)
+    h = result.history
+    assert len(h.eval_steps) == 1 and h.best_eval_step == h.eval_steps[-1]
+    assert result.best_policy is not None
+
+
+def test_dqn_evaluates_its_final_network_too():
+    result = dqn("CartPole-v1", seed=0, **{**TINY_DQN, "total_steps": 600})    # eval_every=250
+    assert result.history.eval_steps.tolist() == [250, 500, 600]

@@ -9,7 +9,7 @@ import torch
 
 from irl_course.deep.dqn import check_dqn_env, dqn, dqn_loss, greedy_returns
 from irl_course.deep.q_networks import NoisyLinear, QNetwork, double_dqn_next_values, td_targets
-from irl_course.utils.envs import evaluate
+from irl_course.utils.envs import evaluate_policy
 from portable import assert_k_of_n, seeds
 
 
@@ -203,7 +203,7 @@ def test_batched_greedy_evaluation_matches_episode_by_episode_evaluation():
     result = _short()
     envs = [gym.make("CartPole-v1") for _ in range(3)]
     np.testing.assert_array_equal(greedy_returns(result.q_network, envs, seed=7),
-                                  evaluate("CartPole-v1", result.policy, episodes=3, seed=7))
+                                  evaluate_policy(result.policy, "CartPole-v1", 3, 7, return_episode_returns=True))
 
 
 # -- learning ---------------------------------------------------------------------------------

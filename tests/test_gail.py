@@ -22,7 +22,7 @@ from irl_course.irl.wrappers import (
     discretize_actions,
     fixed_horizon,
 )
-from irl_course.utils.envs import evaluate
+from irl_course.utils.envs import evaluate_policy
 from portable import assert_k_of_n, seeds
 
 
@@ -83,7 +83,7 @@ def test_gail_improves_true_return_on_fixed_horizon_cartpole():
         h = result.history
         true = h["true_return"][~np.isnan(h["true_return"])]
         assert set(h) >= {"steps", "d_loss", "d_acc_expert", "gail_reward", "policy_loss"}
-        final = evaluate("CartPole-v1", result.policy, episodes=10, seed=123 + s).mean()
+        final = evaluate_policy(result.policy, "CartPole-v1", 10, 123 + s)[0]
         return final, true[0], h["d_acc_policy"].max()
     # r[1] < 30: the initial, random-ish policy falls within ~20 steps
     assert_k_of_n((run(s) for s in seeds(0, 1, 2, 3)), lambda r: r[1] < 30 and r[0] >= max(40.0, 2 * r[1]) and r[2] > 0.7, 2,

@@ -5,14 +5,14 @@ import pytest
 import torch
 
 from irl_course.deep.distributions import make_policy
-from irl_course.deep.pg_common import HELDOUT_SEED, Evaluator, evaluate_heldout, frozen_policy
+from irl_course import evaluate_policy
+from irl_course.deep.pg_common import HELDOUT_SEED, Evaluator, frozen_policy
 from irl_course.deep.ppo import ppo
 from irl_course.deep.trpo import trpo
 from irl_course.deep.vpg import vpg
 from irl_course.irl.bc import first_episodes
 from irl_course.irl.experts import load_expert
 from irl_course.irl.gail import EVAL_SEEDS_FROM, gail
-from irl_course.utils.envs import evaluate
 
 
 def push_left(obs):
@@ -43,10 +43,10 @@ def test_evaluator_replaces_a_nan_first_evaluation_with_the_first_number(monkeyp
     import irl_course.deep.pg_common as pg
 
     evaluator = Evaluator(None, "CartPole-v1", 1, 2, eval_seed=10_000, snapshot=lambda: "snapshot")
-    real = pg.evaluate
-    monkeypatch.setattr(pg, "evaluate", lambda *a, **k: np.array([np.nan, np.nan]))
+    real = pg.evaluate_policy
+    monkeypatch.setattr(pg, "evaluate_policy", lambda *a, **k: np.array([np.nan, np.nan]))
     evaluator.maybe(1, push_left)
-    monkeypatch.setattr(pg, "evaluate", real)
+    monkeypatch.setattr(pg, "evaluate_policy", real)
     evaluator.maybe(2, push_left)
     assert evaluator.best_step == 2 and np.isfinite(evaluator.best_return)
 
@@ -67,8 +67,9 @@ def test_frozen_policy_does_not_follow_further_training():
 
 def test_heldout_seeds_are_not_training_evaluation_seeds():
     assert HELDOUT_SEED >= EVAL_SEEDS_FROM + 100_000  # far beyond seed + 10_000 + i and GAIL's seed + 50_000 + i
-    np.testing.assert_array_equal(evaluate_heldout("CartPole-v1", balance, episodes=3),
-                                  evaluate("CartPole-v1", balance, episodes=3, seed=HELDOUT_SEED))
+    # evaluate_policy's default seed is the held-out one
+    np.testing.assert_array_equal(evaluate_policy(balance, "CartPole-v1", 3, return_episode_returns=True),
+                                  evaluate_policy(balance, "CartPole-v1", 3, HELDOUT_SEED, return_episode_returns=True))
 
 
 RUNS = {
@@ -95,7 +96,7 @@ def test_best_policy_is_the_policy_of_the_best_evaluation(name):
     assert float(h["best_eval_return"]) == returns.max() and int(h["best_eval_step"]) == steps[best]
     # replaying the training evaluation gives back the recorded numbers: best_policy is that evaluation's policy
     def replay(policy):
-        return evaluate("CartPole-v1", policy, episodes=3, seed=eval_seed).mean()
+        return evaluate_policy(policy, "CartPole-v1", 3, eval_seed)[0]
     assert replay(result.best_policy) == returns.max()
     assert replay(result.policy) == returns[-1]
     obs = np.random.default_rng(0).normal(size=(256, 4)).astype(np.float32)
@@ -123,13 +124,13 @@ def test_gails_old_trpo_batch_size_keyword_still_means_the_value_fit():
 
 def test_batched_evaluation_plays_the_same_episodes_as_one_by_one():
     """Evaluator(batched=True) steps its episodes side by side (one forward pass per step for all of them);
-    the returns are those of evaluate() on the same seeds, episode by episode, for a trained PPO policy."""
+    the returns are those of evaluate_policy() on the same seeds, episode by episode, for a trained PPO policy."""
     result = ppo("CartPole-v1", total_steps=2_048, seed=3, n_envs=4, n_steps=128, eval_every=0, progress=False)
     one_by_one = Evaluator(None, "CartPole-v1", 1, 6, eval_seed=10_003)
     batched = Evaluator(None, "CartPole-v1", 1, 6, eval_seed=10_003, batched=True)
     assert len(batched.envs) == 6 and len(one_by_one.envs) == 1
     one_by_one.maybe(1, result.policy), batched.maybe(1, result.policy)
-    expected = evaluate("CartPole-v1", result.policy, episodes=6, seed=10_003)
+    expected = evaluate_policy(result.policy, "CartPole-v1", 6, 10_003, return_episode_returns=True)
     np.testing.assert_array_equal(batched.returns[0], expected)
     np.testing.assert_array_equal(one_by_one.returns[0], expected)
     assert len(set(expected)) > 1          # the episodes differ, so an order mix-up would show

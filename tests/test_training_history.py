@@ -19,7 +19,7 @@ from irl_course.deep.vpg import vpg
 from irl_course.irl.bc import first_episodes
 from irl_course.irl.experts import load_expert
 from irl_course.irl.gail import EVAL_SEEDS_FROM, gail
-from irl_course.utils.envs import EVAL_SEED, evaluate, training_eval_seed
+from irl_course.utils.envs import EVAL_SEED, evaluate_policy, training_eval_seed
 from irl_course.utils.history import TrainingHistory
 
 
@@ -64,7 +64,7 @@ def test_every_trainer_records_the_same_history_on_seeds_of_the_one_rule(name):
     assert h.best_eval_return == h.best_eval_mean
     # the final policy replayed on episodes seed + EVAL_SEED + i (GAIL: + 50_000) gives the last evaluation
     first = seed + EVAL_SEED + extra
-    replay = evaluate(env_id, result.policy, episodes=2, seed=first)
+    replay = evaluate_policy(result.policy, env_id, 2, first, return_episode_returns=True)
     np.testing.assert_allclose(replay, h.eval_returns[-1], rtol=1e-6, atol=1e-6)
 
 
@@ -72,7 +72,7 @@ def test_every_trainer_records_the_same_history_on_seeds_of_the_one_rule(name):
 def test_eval_seed_puts_several_runs_on_the_same_starts(name):
     train, env_id, _ = TRAINERS[name]
     result = train(seed=5, eval_seed=777)
-    replay = evaluate(env_id, result.policy, episodes=2, seed=777)
+    replay = evaluate_policy(result.policy, env_id, 2, 777, return_episode_returns=True)
     np.testing.assert_allclose(replay, result.history.eval_returns[-1], rtol=1e-6, atol=1e-6)
 
 

@@ -4,8 +4,10 @@ Chapter 03, value-based: :func:`~irl_course.deep.dqn.dqn` with its improvements 
 prioritised replay, noisy nets), the replay buffers and the Q-networks.
 Chapter 05, actor-critic for continuous control: :func:`~irl_course.deep.ddpg.ddpg`,
 :func:`~irl_course.deep.sac.sac` (v1 and v2), :func:`~irl_course.deep.td3.td3`, their networks and noise, and
-the loop and evaluation helpers they share (:mod:`irl_course.deep.off_policy`).
-Every trainer returns its ``result.history`` as one :class:`~irl_course.utils.history.TrainingHistory`.
+the plain helpers they share (:mod:`irl_course.deep.off_policy`).
+Every trainer returns its ``result.history`` as one :class:`~irl_course.utils.history.TrainingHistory`, keeps
+``result.best_policy`` when it evaluated, and writes its policy with ``result.save(path)``, which
+:func:`~irl_course.deep.saving.load_policy` reads back (:mod:`irl_course.deep.saving`).
 Chapter 04, policy gradients: :func:`~irl_course.deep.vpg.vpg`, :func:`~irl_course.deep.trpo.trpo`,
 :func:`~irl_course.deep.ppo.ppo`, the policy heads, the rollout buffer with GAE and the normalisers.
 """
@@ -19,13 +21,14 @@ from irl_course.deep.dqn import DQNResult, dqn, dqn_loss
 from irl_course.deep.n_step import NStepCollector
 from irl_course.deep.noise import GaussianNoise, OrnsteinUhlenbeckNoise
 from irl_course.deep.nets import mlp, polyak_update
-from irl_course.deep.off_policy import HELDOUT_SEED, BestSnapshot, evaluate_heldout, run_off_policy
+from irl_course.deep.off_policy import HELDOUT_SEED, BestSnapshot, evaluate_heldout
 from irl_course.deep.normalization import ObsNormalizer, RewardScaler, RunningMeanStd
 from irl_course.deep.pg_common import PolicyGradientResult, make_vector_env
 from irl_course.deep.ppo import ppo, ppo_clip_loss, ppo_update
 from irl_course.deep.prioritized_replay import PrioritizedReplayBuffer, SumTree
 from irl_course.deep.q_networks import NoisyLinear, QNetwork, double_dqn_next_values, td_targets
 from irl_course.deep.rollout_buffer import RolloutBuffer, gae, reward_to_go
+from irl_course.deep.saving import load_policy, save_policy
 from irl_course.deep.sac import pretrained_pendulum_actor, sac, sac_actor_loss, sac_alpha_loss, sac_critic_loss
 from irl_course.deep.td3 import td3, td3_update
 from irl_course.deep.trpo import conjugate_gradient, fisher_vector_product, trpo, trpo_step, trpo_update
@@ -48,7 +51,8 @@ __all__ = [
     "ddpg",
     "ddpg_update",
     "evaluate_heldout",
-    "run_off_policy",
+    "load_policy",
+    "save_policy",
     "sac_actor_loss",
     "sac_alpha_loss",
     "sac_critic_loss",

@@ -26,7 +26,7 @@ import torch
 from torch import nn
 import torch.nn.functional as F
 
-from irl_course.deep.nets import ACTIVATIONS, mlp
+from irl_course.deep.nets import ACTIVATIONS, architecture, mlp
 from irl_course.utils.atomic import atomic_write
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
@@ -64,6 +64,7 @@ class DeterministicActor(nn.Module):
     def __init__(self, obs_dim: int, low, high, hidden: Sequence[int] = (256, 256), activation: str = "relu"):
         super().__init__()
         act_dim = int(np.asarray(low).size)
+        self.architecture = architecture(obs_dim=obs_dim, low=low, high=high, hidden=hidden, activation=activation)
         self.net = mlp(obs_dim, act_dim, hidden, activation=activation, output_activation="tanh")
         self.rescale = _Rescale(low, high)
 
@@ -142,6 +143,7 @@ class SquashedGaussianActor(nn.Module):
     def __init__(self, obs_dim: int, low, high, hidden: Sequence[int] = (256, 256), activation: str = "relu"):
         super().__init__()
         act_dim = int(np.asarray(low).size)
+        self.architecture = architecture(obs_dim=obs_dim, low=low, high=high, hidden=hidden, activation=activation)
         self.trunk = mlp(obs_dim, hidden[-1], hidden[:-1], activation=activation, output_activation=activation)
         self.mu = nn.Linear(hidden[-1], act_dim)
         self.log_std = nn.Linear(hidden[-1], act_dim)

@@ -15,14 +15,16 @@ working implementation needs:
 * Line 5 reads ``mu(s | theta^Q)``; it is the actor's weights ``theta^mu``.
 * The first ``learning_starts`` steps use uniform random actions to fill the buffer.
 
-The interaction loop and the helpers DDPG shares with :mod:`irl_course.deep.sac` and
-:mod:`irl_course.deep.td3` (:func:`run_off_policy`, :func:`check_box_env`, :func:`evaluate_actor`,
-:class:`ACResult`, ...) live in :mod:`irl_course.deep.off_policy`; they are importable from here too.
+:func:`ddpg` holds the whole loop, as do :func:`~irl_course.deep.td3.td3` and :func:`~irl_course.deep.sac.sac`.
+The plain helpers the three share (:func:`~irl_course.deep.off_policy.update_due`, the evaluations and the best
+snapshot, :class:`~irl_course.deep.off_policy.ACResult`, ...) live in :mod:`irl_course.deep.off_policy`;
+they are importable from here too.
 """
 
 from __future__ import annotations
 
 import copy
+import time
 from typing import Sequence
 
 import numpy as np
@@ -32,12 +34,14 @@ from irl_course.deep.actor_critic_nets import ActorPolicy, DeterministicActor, Q
 from irl_course.deep.buffers import ReplayBuffer
 from irl_course.deep.nets import make_adam, polyak_update
 from irl_course.deep.noise import make_noise
-# Re-exported: older code and the notebooks import the shared off-policy helpers from this module.
-from irl_course.deep.off_policy import (EVAL_SEED, HELDOUT_SEED, ACHistory, ACResult, BestSnapshot,  # noqa: F401
-                                        check_box_env, eval_env_copies, evaluate_actor, evaluate_heldout,
-                                        first_step_reaching, play_episodes, run_off_policy, to_tensors, update_due)
+# Re-exported too: older code, robot/envs/transfer.py and the notebooks import these helpers from this module.
+from irl_course.deep.off_policy import (EVAL_SEED, HELDOUT_SEED, LOG_KEYS, ACHistory, ACResult,  # noqa: F401
+                                        BestSnapshot, Evaluations, check_box_env, check_off_policy_run,
+                                        eval_env_copies, evaluate_actor, evaluate_heldout, first_step_reaching,
+                                        off_policy_result, play_episodes, to_tensors, update_due)
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import make_env
+from irl_course.utils.progress import progress as progress_bar
 from irl_course.utils.validation import check_gamma, check_nonneg, check_nonneg_int, check_positive, check_positive_int, check_probability
 
 
@@ -77,6 +81,9 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
     check_nonneg(noise_sigma=noise_sigma)
     env = make_env(env)
     obs_dim, act_dim, low, high = check_box_env(env, "ddpg")
+    check_off_policy_run(total_steps=total_steps, learning_starts=learning_starts, batch_size=batch_size,
+                         buffer_size=buffer_size, eval_every=eval_every, eval_episodes=eval_episodes,
+                         eval_at_start=eval_at_start, log_every=log_every, train_every=train_every)
     device = resolve_device(device)
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
@@ -99,24 +106,63 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
     explore = make_noise(noise, (act_dim,), sigma=noise_sigma, seed=seed)
     half = (high - low) / 2
 
-    def update() -> tuple[torch.Tensor, torch.Tensor]:
-        batch = to_tensors(buffer.sample(batch_size, rng), device)                    # line 8
-        return ddpg_update(actor, critic, actor_targ, critic_targ, actor_opt, critic_opt, batch, gamma=gamma, tau=tau)
+    # lines 3-4: the loop over episodes and their steps, run as one stream of env steps
+    env.action_space.seed(seed)
+    obs, _ = env.reset(seed=seed)
+    obs = np.asarray(obs, dtype=np.float32)
+    explore.reset()                                   # a new random process N for each episode
+    evaluations = Evaluations(env, every=eval_every, episodes=eval_episodes, total_steps=total_steps, seed=seed,
+                              eval_seed=eval_seed, info_keys=eval_info, device=device)
+    episode_steps, episode_returns, ep_ret = [], [], 0.0
+    logs: dict[str, list] = {k: [] for k in LOG_KEYS}
+    bar = progress_bar(total=total_steps, desc="DDPG", disable=None if progress is None else not progress)
+    start, cpu_start = time.perf_counter(), time.process_time()
+    try:
+        if eval_at_start:
+            evaluations.run(0, actor)
+        for t in range(1, total_steps + 1):
+            if t <= learning_starts:                  # uniform random actions fill the buffer first
+                a = env.action_space.sample()
+            else:                                     # line 5: a = mu(s | theta^mu) + N, inside the box
+                with torch.no_grad():
+                    a = actor(torch.from_numpy(obs).to(device)).cpu().numpy()
+                a = np.clip(a + half * explore(), low, high).astype(np.float32)
+            next_obs, r, terminated, truncated, _ = env.step(a)                        # line 6
+            next_obs = np.asarray(next_obs, dtype=np.float32)
+            buffer.add(obs, a, r, next_obs, terminated)                                # line 7 (not truncated)
+            ep_ret += float(r)
+            if terminated or truncated:
+                episode_steps.append(t), episode_returns.append(ep_ret)
+                bar.set_postfix(ret=ep_ret)
+                obs, _ = env.reset()
+                obs, ep_ret = np.asarray(obs, dtype=np.float32), 0.0
+                explore.reset()
+            else:
+                obs = next_obs
 
-    @torch.no_grad()
-    def act(obs: np.ndarray) -> np.ndarray:                                            # line 5
-        a = actor(torch.from_numpy(obs).to(device)).cpu().numpy()
-        return np.clip(a + half * explore(), low, high).astype(np.float32)
-
-    return run_off_policy(
-        "DDPG", env, seed=seed, total_steps=total_steps, learning_starts=learning_starts, buffer=buffer,
-        act=act, update=update, on_reset=explore.reset, actor=actor, critic=critic, batch_size=batch_size,
-        eval_every=eval_every, eval_episodes=eval_episodes, eval_info=eval_info, eval_at_start=eval_at_start, eval_seed=eval_seed,
-        log_every=log_every, device=device, progress=progress, train_every=train_every,
+            if update_due(t, len(buffer), learning_starts=learning_starts, batch_size=batch_size,
+                          train_every=train_every):
+                batch = to_tensors(buffer.sample(batch_size, rng), device)                # line 8
+                critic_loss, actor_loss = ddpg_update(actor, critic, actor_targ, critic_targ, actor_opt,  # 9-12
+                                                      critic_opt, batch, gamma=gamma, tau=tau)
+                if t % log_every == 0:
+                    for k, v in zip(LOG_KEYS, (t, critic_loss.item(), actor_loss.item(), 0.0, float("nan"))):
+                        logs[k].append(v)
+            if evaluations.due(t):
+                evaluations.run(t, actor)
+            bar.update(1)
+    finally:
+        train_seconds = time.perf_counter() - start - evaluations.wall       # evaluations are not training
+        cpu_seconds = time.process_time() - cpu_start - evaluations.cpu
+        bar.close()
+        evaluations.close()
+    return off_policy_result(
+        "DDPG", actor=actor, critic=critic, episode_steps=episode_steps, episode_returns=episode_returns, logs=logs,
+        evaluations=evaluations, train_seconds=train_seconds, cpu_seconds=cpu_seconds, total_steps=total_steps,
+        device=device, extra={"actor_target": actor_targ, "critic_target": critic_targ},
         config=dict(**architecture, actor_lr=actor_lr, critic_lr=critic_lr, gamma=gamma, tau=tau, batch_size=batch_size,
                     learning_starts=learning_starts, noise=noise, noise_sigma=noise_sigma, updates_per_step=1 / train_every,
-                    init_from=None if init_from is None else init_from.config),
-        extra={"actor_target": actor_targ, "critic_target": critic_targ})
+                    init_from=None if init_from is None else init_from.config))
 
 
 def copies_to_continue(init_from: ACResult, obs_dim: int, low: np.ndarray, high: np.ndarray, device):

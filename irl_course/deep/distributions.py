@@ -28,7 +28,8 @@ import torch
 from gymnasium import spaces
 from torch import nn
 
-from irl_course.deep.nets import mlp
+from irl_course.deep.nets import architecture, mlp
+from irl_course.deep.normalization import ObsNormalizer
 
 
 class CategoricalDist:
@@ -94,6 +95,8 @@ class CategoricalPolicy(nn.Module):
     def __init__(self, obs_dim: int, n_actions: int, hidden: Sequence[int] = (64, 64), *, activation: str = "tanh",
                  start: int = 0):
         super().__init__()
+        self.architecture = architecture(obs_dim=obs_dim, n_actions=n_actions, hidden=hidden, activation=activation,
+                                         start=start)
         self.logits_net = orthogonal_init(mlp(obs_dim, n_actions, hidden, activation=activation), output_gain=0.01)
         self.start = int(start)  # Discrete(n, start=k): the env's actions are k, ..., k + n - 1
 
@@ -114,6 +117,8 @@ class GaussianPolicy(nn.Module):
     def __init__(self, obs_dim: int, act_dim: int, low: np.ndarray, high: np.ndarray,
                  hidden: Sequence[int] = (64, 64), *, activation: str = "tanh", log_std_init: float = 0.0):
         super().__init__()
+        self.architecture = architecture(obs_dim=obs_dim, act_dim=act_dim, low=low, high=high, hidden=hidden,
+                                         activation=activation, log_std_init=log_std_init)
         self.mean_net = orthogonal_init(mlp(obs_dim, act_dim, hidden, activation=activation), output_gain=0.01)
         self.log_std = nn.Parameter(torch.full((act_dim,), float(log_std_init)))
         self.register_buffer("low", torch.as_tensor(low, dtype=torch.float32))
@@ -172,3 +177,28 @@ def make_policy(observation_space: spaces.Space, action_space: spaces.Space, hid
                                  start=int(action_space.start))
     return GaussianPolicy(obs_dim, action_space.shape[0], action_space.low, action_space.high, hidden,
                           activation=activation, log_std_init=log_std_init)
+
+
+class PGPolicy:
+    """``policy(obs, deterministic=True) -> action`` of a policy-gradient actor, for one observation or a batch.
+
+    Deterministic uses the distribution's mode (argmax, or the Gaussian mean clipped to the bounds);
+    ``deterministic=False`` samples. Observations go through ``obs_normalizer`` first (its statistics are read,
+    never updated, so playing the policy does not move them). ``actor`` and ``obs_normalizer`` are what
+    ``result.save`` writes to disk.
+    """
+
+    def __init__(self, actor: nn.Module, obs_normalizer: ObsNormalizer | None, device: torch.device):
+        self.actor, self.obs_normalizer, self.device = actor, obs_normalizer, device
+
+    def __call__(self, obs, deterministic: bool = True):
+        x = np.asarray(obs, dtype=np.float32)
+        single = x.ndim == 1
+        x = x[None] if single else x
+        if self.obs_normalizer is not None:
+            x = self.obs_normalizer(x)
+        with torch.no_grad():
+            dist = self.actor(torch.as_tensor(x, device=self.device))
+            a = (dist.mode() if deterministic else dist.sample()).cpu().numpy()
+        a = self.actor.to_env(a)
+        return a[0] if single else a

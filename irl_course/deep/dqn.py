@@ -43,7 +43,8 @@ from irl_course.deep.n_step import NStepCollector
 from irl_course.deep.nets import make_adam, polyak_update
 from irl_course.deep.off_policy import BestSnapshot
 from irl_course.deep.prioritized_replay import PrioritizedReplayBuffer
-from irl_course.deep.q_networks import QNetwork, double_dqn_next_values, td_targets
+from irl_course.deep.q_networks import GreedyPolicy, QNetwork, double_dqn_next_values, td_targets
+from irl_course.deep.saving import save_result_policy
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import EVAL_SEED, make_env, play_lockstep, training_eval_seed  # noqa: F401
 from irl_course.utils.history import TrainingHistory
@@ -74,6 +75,15 @@ DQNHistory = TrainingHistory
 
 @dataclass
 class DQNResult:
+    """What :func:`dqn` returns.
+
+    ``best_policy`` is the greedy policy of ``best_q_network``, a frozen copy of the online network at
+    ``history.best_eval_step``, the greedy evaluation with the highest mean return (of tied ones the last). It
+    is there whenever the run evaluated (``eval_every`` set; the final network is always evaluated too) and
+    ``None`` when evaluation is off, the default. ``save(path)`` writes ``policy`` (``best=True``:
+    ``best_policy``) to one file that :func:`irl_course.deep.load_policy` reads back.
+    """
+
     q_network: QNetwork            # the online network, in eval mode (noisy layers use their means)
     target_network: QNetwork
     policy: "GreedyPolicy"         # obs -> argmax_a Q(obs, a)
@@ -84,6 +94,10 @@ class DQNResult:
     best_q_network: QNetwork | None = None   # a frozen copy of the online network at history.best_eval_step
     best_policy: "GreedyPolicy | None" = None  # its greedy policy (None without evaluations)
 
+    def save(self, path, *, best: bool = False):
+        """Write ``policy`` (or ``best_policy``) to ``path``: :func:`irl_course.deep.saving.save_policy`."""
+        return save_result_policy(self, path, best=best, trainer="DQN", config=self.config)
+
     @property
     def steps_per_second(self) -> float:
         return self.config["total_steps"] / self.train_seconds if self.train_seconds > 0 else float("nan")
@@ -91,22 +105,6 @@ class DQNResult:
     def first_solved_step(self, threshold: float) -> int | None:
         """The first evaluation step whose mean greedy return reached ``threshold`` (None if never)."""
         return self.history.first_step_reaching(threshold)
-
-
-class GreedyPolicy:
-    """``policy(obs) -> int``: the greedy action of a Q-network, with no autograd and no re-allocation."""
-
-    def __init__(self, q_network: nn.Module, obs_dim: int, device: torch.device):
-        self.q, self.device = q_network, device
-        self._obs = torch.zeros(1, obs_dim, device=device)   # reused for every single observation
-
-    @torch.no_grad()
-    def __call__(self, obs):
-        obs = np.asarray(obs, dtype=np.float32)
-        if obs.ndim == 2:                                     # a batch of observations -> array of actions
-            return self.q(torch.from_numpy(obs).to(self.device)).argmax(1).cpu().numpy()
-        self._obs[0].copy_(torch.from_numpy(obs))
-        return int(self.q(self._obs).argmax())
 
 
 def check_dqn_env(env: gym.Env) -> tuple[int, int]:
@@ -201,13 +199,13 @@ def dqn(env, *, total_steps: int = 50_000, seed: int = 0,
         Prioritized replay's exponent alpha and initial importance-sampling exponent beta (annealed
         linearly to 1 at ``total_steps``).
     eval_every, eval_episodes, eval_env, eval_seed:
-        Every ``eval_every`` steps, run ``eval_episodes`` greedy episodes (episode i reset with
+        Every ``eval_every`` steps and at the last, run ``eval_episodes`` greedy episodes (episode i reset with
         ``eval_seed + i``, default ``seed + 10_000 + i``: the course's one rule,
         :func:`~irl_course.utils.envs.training_eval_seed`) on copies of ``eval_env`` (default: ``env``'s
         registered spec).
         The network of the evaluation with the highest mean return is kept as ``result.best_policy``
-        (``result.policy`` is the last one); judge either with
-        :func:`~irl_course.deep.off_policy.evaluate_heldout`, on starts these evaluations never use.
+        (``result.policy`` is the last one; without evaluations, the default, ``best_policy`` is None); judge
+        either with :func:`irl_course.evaluate_policy`, whose default starts these evaluations never use.
     torch_threads:
         CPU threads torch may use while training (restored afterwards; None leaves torch's setting
         alone). Networks this small run fastest on one thread, and far slower on two busy cores.
@@ -342,7 +340,7 @@ def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy,
                 losses.append(gradient_step(beta))
         if step % target_update_interval == 0:
             polyak_update(target, q, tau)              # tau = 1: hard copy theta' <- theta
-        if eval_every and step % eval_every == 0:
+        if eval_every and (step % eval_every == 0 or step == total_steps):   # the final network too
             t0 = time.perf_counter()
             eval_steps.append(step)
             eval_returns.append(greedy_returns(q, eval_envs, seed=config["eval_seed"], device=device))
@@ -392,12 +390,12 @@ def greedy_returns(q: nn.Module, envs: list[gym.Env], *, seed: int, device="cpu"
 def demo_step(seed: int = 0, steps: int = 12_000) -> np.ndarray:
     """A short DQN run (``QUICK_CARTPOLE``) on CartPole-v1: print the greedy return, save the learning curve,
     return the 10 returns."""
-    from irl_course.utils.envs import evaluate
     from irl_course.utils import plotting
+    from irl_course.utils.envs import evaluate_policy
 
     result = dqn("CartPole-v1", total_steps=steps, seed=seed, progress=False, device="cpu", torch_threads=1,
                  **QUICK_CARTPOLE)
-    greedy = evaluate("CartPole-v1", result.policy, episodes=10, seed=1000)
+    greedy = evaluate_policy(result.policy, "CartPole-v1", 10, 1000, return_episode_returns=True)
     print(f"DQN (double, Polyak target) on CartPole-v1: {steps} env steps in {result.train_seconds:.1f} s "
           f"({result.steps_per_second:.0f} steps/s)")
     print(f"greedy return over 10 episodes: {greedy.mean():.1f} +- {greedy.std():.1f} (random play: about 22, max 500)")

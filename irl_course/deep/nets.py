@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -44,6 +45,18 @@ def mlp(in_dim: int, out_dim: int, hidden: Sequence[int] = (64, 64), *, activati
     return nn.Sequential(*layers)
 
 
+def architecture(**args) -> dict:
+    """A network's constructor arguments as plain JSON values (tuples and arrays become lists), kept on the
+    network as ``net.architecture`` so that :func:`irl_course.deep.load_policy` can build it again."""
+    def plain(v):
+        if isinstance(v, (np.ndarray, np.generic, torch.Tensor)):
+            return np.asarray(v.cpu() if isinstance(v, torch.Tensor) else v).tolist()
+        if isinstance(v, (list, tuple)):
+            return [plain(x) for x in v]
+        return v
+    return {k: plain(v) for k, v in args.items()}
+
+
 def count_parameters(module: nn.Module) -> int:
     return sum(p.numel() for p in module.parameters())
 
@@ -72,3 +85,10 @@ def make_adam(params, lr: float, *, eps: float = 1e-8) -> torch.optim.Adam:
         return torch.optim.Adam(params, lr=lr, eps=eps, fused=True)
     except (RuntimeError, TypeError, ValueError):
         return torch.optim.Adam(params, lr=lr, eps=eps)
+
+
+def gradient_step(optimizer: torch.optim.Optimizer, loss: torch.Tensor) -> None:
+    """One optimiser step on ``loss``: clear the old gradients, backpropagate, update."""
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    optimizer.step()

@@ -1,9 +1,11 @@
-"""The off-policy machinery DDPG, TD3 and SAC share (chapter 05), and the best-policy snapshot DQN uses too.
+"""The plain helpers DDPG, TD3 and SAC share (chapter 05), and the best-policy snapshot DQN uses too.
 
-:func:`run_off_policy` is the interaction loop of Algorithm 3 (thesis §3.3.1): act, step, store, and after
-the warm-up one gradient step per env step, or per ``train_every`` env steps (:func:`update_due`), with a deterministic evaluation every
-``eval_every`` steps. Each trainer passes in only what differs: how it explores (``act``) and how it
-learns from a minibatch (``update``).
+Each of :func:`~irl_course.deep.ddpg.ddpg`, :func:`~irl_course.deep.td3.td3` and :func:`~irl_course.deep.sac.sac`
+holds its own act-step-store-update loop (Algorithm 3, thesis §3.3.1). What they share lives here: the rule for
+when a gradient step follows an env step (:func:`update_due`), the checks of the loop's settings
+(:func:`check_off_policy_run`), the minibatch as tensors (:func:`to_tensors`), the training evaluations and the
+best actor they saw (:class:`Evaluations`, :class:`BestSnapshot`), and the result (:class:`ACResult`,
+:func:`off_policy_result`).
 
 Evaluation seeds, the rule of every trainer in the course (:func:`~irl_course.utils.envs.training_eval_seed`):
 
@@ -11,7 +13,8 @@ Evaluation seeds, the rule of every trainer in the course (:func:`~irl_course.ut
   episode ``i`` with ``eval_seed + i``, by default ``seed + EVAL_SEED + i``: a set per training seed, the
   same at every evaluation of the run. Pass one ``eval_seed`` to several runs to evaluate them all on the
   same starts (chapter 10 does, for the pre-trained and the from-scratch arm);
-* **held-out evaluations** (:func:`evaluate_heldout`, which judge a policy) use ``HELDOUT_SEED + i``,
+* **held-out evaluations** (:func:`irl_course.evaluate_policy` at its default seed, which judge a policy) use
+  ``HELDOUT_SEED + i``,
   a range no training evaluation reaches as long as ``seed + EVAL_SEED + eval_episodes <= HELDOUT_SEED``,
   so a policy picked as best is never scored on the episodes that picked it.
 
@@ -31,11 +34,10 @@ import torch
 from torch import nn
 
 from irl_course.deep.actor_critic_nets import ActorPolicy, box_bounds, freeze
-from irl_course.deep.buffers import ReplayBuffer
-from irl_course.utils.envs import (EVAL_SEED, HELDOUT_SEED, evaluate, evaluate_heldout, make_env,  # noqa: F401
+from irl_course.deep.saving import save_result_policy
+from irl_course.utils.envs import (EVAL_SEED, HELDOUT_SEED, evaluate, evaluate_heldout, evaluate_policy,  # noqa: F401
                                    play_lockstep, training_eval_seed)
 from irl_course.utils.history import TrainingHistory
-from irl_course.utils.progress import progress as progress_bar
 from irl_course.utils.validation import check_nonneg_int, check_positive_int
 
 # Kept for old imports: every trainer's history is now the one TrainingHistory (irl_course.utils.history).
@@ -44,7 +46,14 @@ ACHistory = TrainingHistory
 
 @dataclass
 class ACResult:
-    """What an actor-critic run learned: networks, a ``policy`` and the ``history``."""
+    """What a DDPG, TD3 or SAC run learned: networks, a ``policy`` and the ``history``.
+
+    ``best_policy`` is the deterministic policy of ``best_actor``, a frozen copy of the actor at
+    ``history.best_eval_step``, the training evaluation with the highest mean return (of tied ones the last). It
+    is there whenever the run evaluated (``eval_every > 0``, the default; the final actor is always evaluated
+    too) and ``None`` with ``eval_every=0``. ``save(path)`` writes ``policy`` (``best=True``: ``best_policy``)
+    to one file that :func:`irl_course.deep.load_policy` reads back.
+    """
 
     algorithm: str
     actor: nn.Module
@@ -63,6 +72,10 @@ class ACResult:
     @property
     def steps_per_second(self) -> float:
         return self.total_steps / max(self.train_seconds, 1e-9)
+
+    def save(self, path, *, best: bool = False):
+        """Write ``policy`` (or ``best_policy``) to ``path``: :func:`irl_course.deep.saving.save_policy`."""
+        return save_result_policy(self, path, best=best, trainer=self.algorithm, config=self.config)
 
 
 class BestSnapshot:
@@ -134,105 +147,20 @@ def play_episodes(actor: nn.Module, envs: list[gym.Env], *, seed: int, determini
     return play_lockstep(ActorPolicy(actor, deterministic=deterministic, device=device), envs, seed=seed)
 
 
-def run_off_policy(name: str, env: gym.Env, *, seed: int, total_steps: int, learning_starts: int,
-                   buffer: ReplayBuffer, act, update, on_reset, actor: nn.Module, critic: nn.Module,
-                   eval_every: int, eval_episodes: int, log_every: int, device, progress,
-                   config: dict, extra: dict, batch_size: int, logged=None, eval_info: Sequence[str] = (),
-                   eval_at_start: bool = False, eval_seed: int | None = None, train_every: int = 1) -> ACResult:
-    """The interaction loop shared by DDPG, TD3 and SAC (Algorithm 3, lines 3-7, then ``update``).
-
-    ``act(obs) -> action`` explores, ``update() -> (critic_loss, actor_loss)`` does one gradient step,
-    ``on_reset()`` runs at every episode start, ``logged()`` returns extra ``(alpha, entropy)``,
-    ``eval_info`` names final-``info`` keys to average over each evaluation's episodes; ``eval_at_start``
-    also evaluates before the first step; evaluation episode i resets with ``eval_seed + i`` (default
-    ``seed + EVAL_SEED + i``). After each evaluation a better mean return than any before
-    replaces the result's ``best_actor`` / ``best_policy`` (:class:`BestSnapshot`). ``update`` runs by one
-    rule for all three algorithms,
-    :func:`update_due`: after the ``learning_starts`` random steps and once the buffer holds ``batch_size``
-    transitions, at every ``train_every``-th env step. Evaluation copies of the env are closed at the end, also on errors.
-    """
+def check_off_policy_run(*, total_steps: int, learning_starts: int, batch_size: int, buffer_size: int,
+                         eval_every: int, eval_episodes: int, eval_at_start: bool, log_every: int,
+                         train_every: int) -> None:
+    """The checks DDPG, TD3 and SAC make on the settings of their loop; a ``ValueError`` names the first bad one."""
     check_positive_int(total_steps=total_steps, log_every=log_every, train_every=train_every)
     check_nonneg_int(learning_starts=learning_starts)
     if eval_every > 0:
         check_positive_int(eval_episodes=eval_episodes)   # 0 episodes would record NaN means
-    if batch_size < 1 or buffer.capacity < batch_size:
+    if batch_size < 1 or buffer_size < batch_size:
         raise ValueError(f"need 1 <= batch_size <= buffer_size, got batch_size={batch_size} and "
-                         f"buffer_size={buffer.capacity}: a smaller buffer never holds one batch, so nothing "
+                         f"buffer_size={buffer_size}: a smaller buffer never holds one batch, so nothing "
                          "would be learned")
     if eval_at_start and eval_every <= 0:
         raise ValueError("eval_at_start=True needs evaluations: set eval_every > 0")
-    env.action_space.seed(seed)
-    obs, _ = env.reset(seed=seed)
-    obs = np.asarray(obs, dtype=np.float32)
-    on_reset()
-    eval_envs = eval_env_copies(env, eval_episodes) if eval_every > 0 else []
-    first_eval_seed = training_eval_seed(seed, eval_seed)
-    config = {**config, "eval_seed": first_eval_seed}
-    ep_steps, ep_returns, ev_steps, ev_returns = [], [], [], []
-    ev_info: dict[str, list] = {k: [] for k in eval_info}
-    logs: dict[str, list] = {k: [] for k in ("step", "critic", "actor", "alpha", "entropy")}
-    ep_ret = 0.0
-    clocks = {"eval_wall": 0.0, "eval_cpu": 0.0}
-
-    best = BestSnapshot()
-
-    def evaluate(t: int) -> None:   # deterministic policy, fixed seeds; its time is not training time
-        e0, c0 = time.perf_counter(), time.process_time()
-        returns, infos = play_episodes(actor, eval_envs, seed=first_eval_seed, device=device)
-        ev_steps.append(t), ev_returns.append(returns)
-        best.offer(t, returns.mean(), actor)
-        for k in eval_info:
-            ev_info[k].append(np.mean([float(i.get(k, np.nan)) for i in infos]))
-        clocks["eval_wall"] += time.perf_counter() - e0
-        clocks["eval_cpu"] += time.process_time() - c0
-
-    start, cpu_start = time.perf_counter(), time.process_time()
-    bar = progress_bar(total=total_steps, desc=name, disable=None if progress is None else not progress)
-    try:
-        if eval_every > 0 and eval_at_start:
-            evaluate(0)
-        for t in range(1, total_steps + 1):                                  # lines 3-4
-            a = env.action_space.sample() if t <= learning_starts else act(obs)
-            next_obs, r, terminated, truncated, _ = env.step(a)              # line 6
-            next_obs = np.asarray(next_obs, dtype=np.float32)
-            buffer.add(obs, a, r, next_obs, terminated)                      # line 7 (terminated only, not truncated)
-            ep_ret += float(r)
-            if terminated or truncated:
-                ep_steps.append(t), ep_returns.append(ep_ret)
-                bar.set_postfix(ret=ep_ret)
-                obs, _ = env.reset()
-                obs, ep_ret = np.asarray(obs, dtype=np.float32), 0.0
-                on_reset()
-            else:
-                obs = next_obs
-            if update_due(t, len(buffer), learning_starts=learning_starts, batch_size=batch_size,
-                          train_every=train_every):
-                critic_loss, actor_loss = update()
-                if t % log_every == 0:
-                    logs["step"].append(t), logs["critic"].append(critic_loss.item())
-                    logs["actor"].append(actor_loss.item())
-                    alpha, entropy = logged() if logged is not None else (0.0, float("nan"))
-                    logs["alpha"].append(alpha), logs["entropy"].append(entropy)
-            if eval_every > 0 and (t % eval_every == 0 or t == total_steps):
-                evaluate(t)
-            bar.update(1)
-    finally:
-        train_time = time.perf_counter() - start - clocks["eval_wall"]
-        cpu_time = time.process_time() - cpu_start - clocks["eval_cpu"]
-        bar.close()
-        for e in eval_envs:
-            e.close()
-    history = TrainingHistory(
-        ep_steps, ep_returns, ev_steps, np.array(ev_returns, dtype=float).reshape(len(ev_steps), eval_episodes),
-        best_eval_step=best.step, best_eval_mean=best.mean,
-        logs={"log_steps": np.array(logs["step"]), "critic_loss": np.array(logs["critic"]),
-              "actor_loss": np.array(logs["actor"]), "alpha": np.array(logs["alpha"]),
-              "entropy": np.array(logs["entropy"])},
-        eval_info={k: np.array(v) for k, v in ev_info.items()})
-    best_policy = None if best.module is None else ActorPolicy(best.module, deterministic=True, device=device)
-    return ACResult(name, actor, critic, ActorPolicy(actor, deterministic=True, device=device),
-                    ActorPolicy(actor, deterministic=False, device=device), history, train_time, cpu_time, total_steps,
-                    config, extra, best.module, best_policy)
 
 
 def update_due(t: int, stored: int, *, learning_starts: int, batch_size: int, train_every: int = 1) -> bool:
@@ -246,6 +174,67 @@ def update_due(t: int, stored: int, *, learning_starts: int, batch_size: int, tr
     fewer backward passes, which is where DDPG spends most of its time.
     """
     return t > learning_starts and stored >= batch_size and t % train_every == 0
+
+
+class Evaluations:
+    """The training evaluations of one DDPG / TD3 / SAC run, and the best actor they saw.
+
+    ``due(t)``: every ``every`` env steps and at the last one (``every = 0``: never). ``run(t, actor)``
+    plays one deterministic episode in each of ``episodes`` copies of ``env`` (episode i reset with
+    ``eval_seed + i``, :func:`~irl_course.utils.envs.training_eval_seed`), records the returns and the
+    mean of the final-``info`` keys ``info_keys``, and offers ``actor`` to a :class:`BestSnapshot`.
+    ``wall`` / ``cpu`` add up the seconds spent evaluating, so that the trainer can leave them out of its
+    training time. ``close()`` closes the copies.
+    """
+
+    def __init__(self, env: gym.Env, *, every: int, episodes: int, total_steps: int, seed: int,
+                 eval_seed: int | None, info_keys: Sequence[str] = (), device="cpu"):
+        self.every, self.episodes, self.total_steps, self.device = int(every), int(episodes), int(total_steps), device
+        self.seed = training_eval_seed(seed, eval_seed)
+        self.envs = eval_env_copies(env, episodes) if every > 0 else []
+        self.info_keys = tuple(info_keys)
+        self.steps, self.returns = [], []
+        self.info: dict[str, list] = {k: [] for k in self.info_keys}
+        self.best = BestSnapshot()
+        self.wall = self.cpu = 0.0
+
+    def due(self, t: int) -> bool:
+        return self.every > 0 and (t % self.every == 0 or t == self.total_steps)
+
+    def run(self, t: int, actor: nn.Module) -> None:
+        wall, cpu = time.perf_counter(), time.process_time()
+        returns, infos = play_episodes(actor, self.envs, seed=self.seed, device=self.device)
+        self.steps.append(t), self.returns.append(returns)
+        self.best.offer(t, returns.mean(), actor)
+        for k in self.info_keys:
+            self.info[k].append(np.mean([float(i.get(k, np.nan)) for i in infos]))
+        self.wall += time.perf_counter() - wall
+        self.cpu += time.process_time() - cpu
+
+    def close(self) -> None:
+        for e in self.envs:
+            e.close()
+
+
+# What DDPG, TD3 and SAC log every ``log_every`` env steps (when that step took a gradient step).
+LOG_KEYS = ("log_steps", "critic_loss", "actor_loss", "alpha", "entropy")
+
+
+def off_policy_result(name: str, *, actor: nn.Module, critic: nn.Module, episode_steps: list, episode_returns: list,
+                      logs: dict[str, list], evaluations: Evaluations, train_seconds: float, cpu_seconds: float,
+                      total_steps: int, config: dict, extra: dict, device) -> ACResult:
+    """The :class:`ACResult` of a finished DDPG / TD3 / SAC run: its history, policies and best snapshot."""
+    history = TrainingHistory(
+        episode_steps, episode_returns, evaluations.steps,
+        np.array(evaluations.returns, dtype=float).reshape(len(evaluations.steps), evaluations.episodes),
+        best_eval_step=evaluations.best.step, best_eval_mean=evaluations.best.mean,
+        logs={k: np.array(v) for k, v in logs.items()},
+        eval_info={k: np.array(v) for k, v in evaluations.info.items()})
+    best = evaluations.best.module
+    return ACResult(name, actor, critic, ActorPolicy(actor, deterministic=True, device=device),
+                    ActorPolicy(actor, deterministic=False, device=device), history, train_seconds, cpu_seconds,
+                    total_steps, {**config, "eval_seed": evaluations.seed}, extra, best,
+                    None if best is None else ActorPolicy(best, deterministic=True, device=device))
 
 
 def first_step_reaching(history: TrainingHistory, threshold: float) -> int | None:

@@ -11,7 +11,8 @@ Evaluation seeds (the rule chapter 05's off-policy trainers follow too):
   demonstrations' 10_000 .. 10_024): :func:`~irl_course.utils.envs.training_eval_seed`. They draw the
   learning curve and choose ``result.best_policy``, the policy of the evaluation with the highest mean
   return (of tied ones, the last).
-* **held-out evaluations** (:func:`evaluate_heldout`), which judge a trained policy, reset episode ``i``
+* **held-out evaluations** (:func:`irl_course.evaluate_policy` at its default seed), which judge a trained
+  policy, reset episode ``i``
   with ``HELDOUT_SEED + i`` = 1_000_000 + i, which no training evaluation reaches while
   ``seed + 50_000 + eval_episodes <= 1_000_000``: a best policy is never scored on the episodes that chose it.
 """
@@ -30,11 +31,13 @@ import torch
 from gymnasium import spaces
 from torch import nn
 
-from irl_course.deep.distributions import check_spaces
+from irl_course.deep.distributions import PGPolicy, check_spaces  # noqa: F401 (PGPolicy: re-exported)
 from irl_course.deep.nets import make_adam as _make_adam
 from irl_course.deep.normalization import ObsNormalizer, RewardScaler
 from irl_course.deep.rollout_buffer import RolloutBuffer
-from irl_course.utils.envs import HELDOUT_SEED, evaluate, evaluate_heldout, make_env, play_lockstep  # noqa: F401 (re-exported)
+from irl_course.deep.saving import save_result_policy
+from irl_course.utils.envs import (HELDOUT_SEED, evaluate, evaluate_heldout, evaluate_policy,  # noqa: F401
+                                   make_env, play_lockstep)   # HELDOUT_SEED, evaluate, evaluate_heldout: re-exported
 from irl_course.utils.history import TrainingHistory
 from irl_course.utils.validation import check_positive as _check_positive
 
@@ -92,13 +95,19 @@ class PolicyGradientResult:
     deterministic uses the distribution's mode (argmax, or the Gaussian mean, clipped to the bounds).
     ``history`` is the course's :class:`~irl_course.utils.history.TrainingHistory`: per finished training
     episode ``episode_steps`` and ``episode_returns``; per evaluation ``eval_steps``, ``eval_returns``
-    (evaluations x episodes) and ``eval_mean``; ``best_eval_step`` / ``best_eval_mean``, the first evaluation
+    (evaluations x episodes) and ``eval_mean``; ``best_eval_step`` / ``best_eval_mean``, the evaluation
     with the highest mean return (None and NaN without evaluations); and in its ``logs``, per update
     ``steps``, ``policy_loss``, ``value_loss``, ``entropy``, ``approx_kl`` (and the algorithm's own
     diagnostics), read as ``history["policy_loss"]``.
 
-    ``policy`` is the policy at the end of training; ``best_policy`` a frozen copy of the policy at
-    ``best_eval_step`` (``None`` without evaluations). Judge either with :func:`evaluate_heldout`.
+    ``policy`` is the policy at the end of training (a :class:`PGPolicy`). ``best_policy`` is a frozen copy of
+    the policy at ``best_eval_step``, the training evaluation with the highest mean return (of tied ones the
+    last). It is there whenever the run evaluated (``eval_every > 0``; the final policy is always evaluated
+    too, so one evaluation suffices) and ``None`` when evaluation is off, the default. Judge either with
+    :func:`irl_course.evaluate_policy`, whose default seeds no training evaluation uses.
+
+    ``save(path)`` writes ``policy`` (``best=True``: ``best_policy``) to one file that
+    :func:`irl_course.deep.load_policy` reads back.
     """
 
     policy: Callable[..., Any]
@@ -110,27 +119,19 @@ class PolicyGradientResult:
     env_steps: int = 0
     info: dict = field(default_factory=dict)
     best_policy: Callable[..., Any] | None = None
+    algorithm: str = ""                     # "VPG", "TRPO" or "PPO"
+
+    def save(self, path, *, best: bool = False):
+        """Write ``policy`` (or ``best_policy``) to ``path``: :func:`irl_course.deep.saving.save_policy`."""
+        return save_result_policy(self, path, best=best, trainer=self.algorithm, config={})
 
 
-def make_policy_fn(actor: nn.Module, obs_normalizer: ObsNormalizer | None, device: torch.device) -> Callable:
-    """``policy(obs, deterministic=True) -> action`` for one observation or a batch (frozen normaliser)."""
-
-    def policy(obs, deterministic: bool = True):
-        x = np.asarray(obs, dtype=np.float32)
-        single = x.ndim == 1
-        x = x[None] if single else x
-        if obs_normalizer is not None:
-            x = obs_normalizer(x)
-        with torch.no_grad():
-            dist = actor(torch.as_tensor(x, device=device))
-            a = (dist.mode() if deterministic else dist.sample()).cpu().numpy()
-        a = actor.to_env(a)
-        return a[0] if single else a
-
-    return policy
+def make_policy_fn(actor: nn.Module, obs_normalizer: ObsNormalizer | None, device: torch.device) -> PGPolicy:
+    """``policy(obs, deterministic=True) -> action`` for one observation or a batch (:class:`PGPolicy`)."""
+    return PGPolicy(actor, obs_normalizer, device)
 
 
-def frozen_policy(actor: nn.Module, obs_normalizer: ObsNormalizer | None, device: torch.device) -> Callable:
+def frozen_policy(actor: nn.Module, obs_normalizer: ObsNormalizer | None, device: torch.device) -> PGPolicy:
     """:func:`make_policy_fn` on copies of ``actor`` and ``obs_normalizer`` as they are now: training on
     changes neither."""
     actor = copy.deepcopy(actor).eval().requires_grad_(False)
@@ -251,7 +252,7 @@ class Evaluator:
         if len(self.envs) == self.episodes:     # the same episodes (env i reset with eval_seed + i), batched
             returns, _ = play_lockstep(policy, self.envs, seed=self.eval_seed)
         else:
-            returns = evaluate(self.env, policy, episodes=self.episodes, seed=self.eval_seed)
+            returns = evaluate_policy(policy, self.env, self.episodes, self.eval_seed, return_episode_returns=True)
         mean = float(np.mean(returns))
         self.steps.append(step)
         self.returns.append(returns)

@@ -169,7 +169,8 @@ def ppo(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
     envs.close()
     return PolicyGradientResult(policy=policy, actor=actor, critic=critic, obs_normalizer=collector.obs_normalizer,
                                 history=finish_history(logs, collector, evaluator), train_seconds=train_seconds,
-                                env_steps=collector.total_steps, best_policy=evaluator.best_policy)
+                                env_steps=collector.total_steps, best_policy=evaluator.best_policy,
+                                algorithm="PPO")
 
 
 def check_ppo_settings(*, n_envs, n_steps, batch_size, n_epochs, gamma, gae_lambda, clip, lr, vf_coef, ent_coef,
@@ -199,7 +200,8 @@ def demo_step(seed: int, steps: int = 25_000, anneal: bool = True) -> None:
     """
     import matplotlib.pyplot as plt
 
-    from irl_course.utils import evaluate, plotting
+    from irl_course.utils import plotting
+    from irl_course.utils.envs import evaluate_policy
 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # tiny networks: one thread is fastest
@@ -209,7 +211,7 @@ def demo_step(seed: int, steps: int = 25_000, anneal: bool = True) -> None:
     finally:
         torch.set_num_threads(threads)
     h = result.history
-    random_return = evaluate("CartPole-v1", None, episodes=10, seed=seed).mean()
+    random_return = evaluate_policy(None, "CartPole-v1", 10, seed)[0]
     best = int(np.argmax(h["eval_mean"]))
     print(f"  PPO on CartPole-v1: final deterministic 10-episode evaluation {h['eval_mean'][-1]:.1f} after "
           f"{h['eval_steps'][-1]} env steps; best {h['eval_mean'][best]:.1f} at step {h['eval_steps'][best]} "

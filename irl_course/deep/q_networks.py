@@ -23,10 +23,11 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
+import numpy as np
 import torch
 from torch import nn
 
-from irl_course.deep.nets import mlp
+from irl_course.deep.nets import architecture, mlp
 
 
 class NoisyLinear(nn.Module):
@@ -82,6 +83,8 @@ class QNetwork(nn.Module):
         if len(hidden) < 1:
             raise ValueError("hidden must name at least one layer size")
         self.dueling, self.noisy = dueling, noisy
+        self.architecture = architecture(obs_dim=obs_dim, n_actions=n_actions, hidden=hidden, dueling=dueling,
+                                         noisy=noisy, activation=activation, sigma0=sigma0)
         width = hidden[-1]
         # Body: obs -> hidden[0] -> ... -> hidden[-1], with the activation after every layer.
         self.body = mlp(obs_dim, width, hidden[:-1], activation=activation, output_activation=activation)
@@ -122,3 +125,19 @@ def td_targets(rewards: torch.Tensor, terminated: torch.Tensor, discounts: torch
 
     A truncated transition is not terminated, so it bootstraps (its next state still has a value)."""
     return rewards + discounts * (~terminated).to(rewards.dtype) * next_values
+
+
+class GreedyPolicy:
+    """``policy(obs) -> int``: the greedy action of a Q-network, with no autograd and no re-allocation."""
+
+    def __init__(self, q_network: nn.Module, obs_dim: int, device: torch.device):
+        self.q, self.device = q_network, device
+        self._obs = torch.zeros(1, obs_dim, device=device)   # reused for every single observation
+
+    @torch.no_grad()
+    def __call__(self, obs):
+        obs = np.asarray(obs, dtype=np.float32)
+        if obs.ndim == 2:                                     # a batch of observations -> array of actions
+            return self.q(torch.from_numpy(obs).to(self.device)).argmax(1).cpu().numpy()
+        self._obs[0].copy_(torch.from_numpy(obs))
+        return int(self.q(self._obs).argmax())

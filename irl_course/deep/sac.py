@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import copy
 import math
+import time
 from typing import Sequence
 
 import numpy as np
@@ -37,10 +38,12 @@ import torch
 
 from irl_course.deep.actor_critic_nets import EnsembleQ, SquashedGaussianActor, ValueNet, freeze
 from irl_course.deep.buffers import ReplayBuffer
-from irl_course.deep.nets import make_adam, polyak_update
-from irl_course.deep.off_policy import ACResult, check_box_env, run_off_policy, to_tensors
+from irl_course.deep.nets import gradient_step, make_adam, polyak_update
+from irl_course.deep.off_policy import (LOG_KEYS, ACResult, Evaluations, check_box_env, check_off_policy_run,
+                                        off_policy_result, to_tensors, update_due)
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import make_env
+from irl_course.utils.progress import progress as progress_bar
 from irl_course.utils.validation import check_gamma, check_nonneg_int, check_positive, check_positive_int, check_probability
 
 
@@ -68,6 +71,8 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
     One gradient step per env step after ``learning_starts`` uniform-random steps, once the buffer holds
     ``batch_size`` transitions (the rule of :func:`~irl_course.deep.off_policy.update_due`). ``eval_info``,
     ``eval_at_start``, ``eval_seed`` and ``train_every`` as in :func:`~irl_course.deep.ddpg.ddpg`.
+    ``history.logs`` hold, every ``log_every`` env steps, the critic and actor losses, ``alpha`` and the
+    policy's entropy ``-mean(log pi)`` on the last minibatch.
     """
     check_positive_int(total_steps=total_steps, batch_size=batch_size, buffer_size=buffer_size, n_critics=n_critics,
                        train_every=train_every)
@@ -81,16 +86,21 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
         raise ValueError(f"alpha must be 'auto' or a non-negative number, got {alpha!r}")
     env = make_env(env)
     obs_dim, act_dim, low, high = check_box_env(env, "sac")
+    check_off_policy_run(total_steps=total_steps, learning_starts=learning_starts, batch_size=batch_size,
+                         buffer_size=buffer_size, eval_every=eval_every, eval_episodes=eval_episodes,
+                         eval_at_start=eval_at_start, log_every=log_every, train_every=train_every)
     device = resolve_device(device)
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
 
+    # The networks: actor pi(a|s), the critics Q_k(s, a), and v2's target critics or v1's V(s) and V'(s)
     actor = SquashedGaussianActor(obs_dim, low, high, hidden, activation).to(device)
     critic = EnsembleQ(obs_dim, act_dim, hidden, n_critics, activation).to(device)
     actor_opt = make_adam(actor.parameters(), lr)
     critic_opt = make_adam(critic.parameters(), lr)
     buffer = ReplayBuffer(buffer_size, (obs_dim,), action_shape=(act_dim,), action_dtype=np.float32)
 
+    # The temperature: log alpha, learned (alpha="auto") or fixed
     learn_alpha = alpha == "auto"
     target_entropy = default_target_entropy(low, high) if target_entropy is None else float(target_entropy)
     log_alpha = torch.zeros((), device=device, requires_grad=learn_alpha)   # alpha starts at 1
@@ -98,36 +108,12 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
         with torch.no_grad():
             log_alpha.fill_(math.log(alpha) if alpha > 0 else -math.inf)
     alpha_opt = make_adam([log_alpha], lr) if learn_alpha else None
-    last = {"alpha": log_alpha.detach(), "entropy": float("nan")}
     extra: dict = {"log_alpha": log_alpha}
-
-    def step(opt, loss) -> None:
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-
-    def actor_and_alpha(o):
-        """Eq. 3.24 (both variants), then the temperature."""
-        actor_loss, logp, q_pi = sac_actor_loss(actor, critic, o, alpha=log_alpha.exp().detach())
-        step(actor_opt, actor_loss)
-        if learn_alpha:
-            step(alpha_opt, sac_alpha_loss(log_alpha, logp, target_entropy))
-        last["alpha"], last["entropy"] = log_alpha.detach(), logp
-        return actor_loss, logp, q_pi
 
     if variant == "v2":
         critic_targ = copy.deepcopy(critic)
         freeze(critic_targ)
         extra["critic_target"] = critic_targ
-
-        def update():
-            batch = to_tensors(buffer.sample(batch_size, rng), device)
-            critic_loss = sac_critic_loss(critic, critic_targ, actor, batch, alpha=log_alpha.exp().detach(),
-                                          gamma=gamma)
-            step(critic_opt, critic_loss)
-            actor_loss, *_ = actor_and_alpha(batch[0])
-            polyak_update(critic_targ, critic, tau)
-            return critic_loss.detach(), actor_loss.detach()
     else:
         value = ValueNet(obs_dim, hidden, activation).to(device)
         value_targ = copy.deepcopy(value)
@@ -135,35 +121,79 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
         value_opt = make_adam(value.parameters(), lr)
         extra.update(value=value, value_target=value_targ)
 
-        def update():
-            batch = to_tensors(buffer.sample(batch_size, rng), device)
+    def update(batch) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """One gradient step of every network on a minibatch; returns the critic loss, the actor loss and
+        log pi of the fresh actions (all detached)."""
+        a = log_alpha.exp().detach()
+        if variant == "v2":                                                          # Eq. 3.23, v2's target
+            critic_loss = sac_critic_loss(critic, critic_targ, actor, batch, alpha=a, gamma=gamma)
+        else:                                                                        # Eq. 3.23 with V'
             critic_loss = sac_v1_critic_loss(critic, value_targ, batch, gamma=gamma)
-            step(critic_opt, critic_loss)
-            actor_loss, logp, q_pi = actor_and_alpha(batch[0])
-            step(value_opt, sac_value_loss(value, batch[0], q_pi, logp, alpha=log_alpha.exp().detach()))
+        gradient_step(critic_opt, critic_loss)
+        actor_loss, logp, q_pi = sac_actor_loss(actor, critic, batch[0], alpha=a)    # Eq. 3.24
+        gradient_step(actor_opt, actor_loss)
+        if learn_alpha:                                                              # the temperature
+            gradient_step(alpha_opt, sac_alpha_loss(log_alpha, logp, target_entropy))
+        if variant == "v2":
+            polyak_update(critic_targ, critic, tau)
+        else:                                                                        # Eq. 3.22, new alpha
+            gradient_step(value_opt, sac_value_loss(value, batch[0], q_pi, logp, alpha=log_alpha.exp().detach()))
             polyak_update(value_targ, value, tau)
-            return critic_loss.detach(), actor_loss.detach()
+        return critic_loss.detach(), actor_loss.detach(), logp
 
-    @torch.no_grad()
-    def act(obs: np.ndarray) -> np.ndarray:
-        a, _ = actor(torch.from_numpy(obs).to(device), with_log_prob=False)
-        return a.cpu().numpy()
+    # The loop: act, step, store, learn (Haarnoja et al. 2018b, Algorithm 1)
+    env.action_space.seed(seed)
+    obs, _ = env.reset(seed=seed)
+    obs = np.asarray(obs, dtype=np.float32)
+    evaluations = Evaluations(env, every=eval_every, episodes=eval_episodes, total_steps=total_steps, seed=seed,
+                              eval_seed=eval_seed, info_keys=eval_info, device=device)
+    episode_steps, episode_returns, ep_ret = [], [], 0.0
+    logs: dict[str, list] = {k: [] for k in LOG_KEYS}
+    bar = progress_bar(total=total_steps, desc=f"SAC-{variant}", disable=None if progress is None else not progress)
+    start, cpu_start = time.perf_counter(), time.process_time()
+    try:
+        if eval_at_start:
+            evaluations.run(0, actor)
+        for t in range(1, total_steps + 1):
+            if t <= learning_starts:                      # fill the buffer with uniform random actions first
+                a = env.action_space.sample()
+            else:                                         # then sample a ~ pi(.|s)
+                with torch.no_grad():
+                    a = actor(torch.from_numpy(obs).to(device), with_log_prob=False)[0].cpu().numpy()
+            next_obs, r, terminated, truncated, _ = env.step(a)
+            next_obs = np.asarray(next_obs, dtype=np.float32)
+            buffer.add(obs, a, r, next_obs, terminated)   # terminated only: a time limit still bootstraps
+            ep_ret += float(r)
+            if terminated or truncated:
+                episode_steps.append(t), episode_returns.append(ep_ret)
+                bar.set_postfix(ret=ep_ret)
+                obs, _ = env.reset()
+                obs, ep_ret = np.asarray(obs, dtype=np.float32), 0.0
+            else:
+                obs = next_obs
 
-    def logged() -> tuple[float, float]:
-        return float(last["alpha"].exp()) if torch.is_tensor(last["alpha"]) else last["alpha"], \
-            float(-last["entropy"].mean()) if torch.is_tensor(last["entropy"]) else last["entropy"]
-
-    return run_off_policy(
-        f"SAC-{variant}", env, seed=seed, total_steps=total_steps, learning_starts=learning_starts, buffer=buffer,
-        act=act, update=update, on_reset=lambda: None, actor=actor, critic=critic, batch_size=batch_size,
-        eval_every=eval_every,
-        eval_episodes=eval_episodes, eval_info=eval_info, eval_at_start=eval_at_start, eval_seed=eval_seed,
-        log_every=log_every, train_every=train_every,
-        device=device, progress=progress, logged=logged,
+            if update_due(t, len(buffer), learning_starts=learning_starts, batch_size=batch_size,
+                          train_every=train_every):
+                critic_loss, actor_loss, logp = update(to_tensors(buffer.sample(batch_size, rng), device))
+                if t % log_every == 0:
+                    alpha_now, entropy = float(log_alpha.detach().exp()), float(-logp.mean())
+                    for k, v in zip(LOG_KEYS, (t, critic_loss.item(), actor_loss.item(), alpha_now, entropy)):
+                        logs[k].append(v)
+            if evaluations.due(t):
+                evaluations.run(t, actor)
+            bar.update(1)
+    finally:
+        train_seconds = time.perf_counter() - start - evaluations.wall       # evaluations are not training
+        cpu_seconds = time.process_time() - cpu_start - evaluations.cpu
+        bar.close()
+        evaluations.close()
+    return off_policy_result(
+        f"SAC-{variant}", actor=actor, critic=critic, episode_steps=episode_steps, episode_returns=episode_returns,
+        logs=logs, evaluations=evaluations, train_seconds=train_seconds, cpu_seconds=cpu_seconds,
+        total_steps=total_steps, extra=extra, device=device,
         config=dict(variant=variant, hidden=tuple(hidden), activation=activation, lr=lr, gamma=gamma, tau=tau,
                     batch_size=batch_size, learning_starts=learning_starts, alpha=alpha,
-                    target_entropy=target_entropy, n_critics=n_critics, updates_per_step=1 / train_every),
-        extra=extra)
+                    target_entropy=target_entropy, n_critics=n_critics, updates_per_step=1 / train_every))
 
 
 # ----------------------------------------------------------------------------------------------------

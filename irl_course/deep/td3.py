@@ -14,6 +14,7 @@ Algorithm 3:
 from __future__ import annotations
 
 import copy
+import time
 from typing import Sequence
 
 import numpy as np
@@ -22,10 +23,12 @@ import torch
 from irl_course.deep.actor_critic_nets import DeterministicActor, EnsembleQ, freeze
 from irl_course.deep.buffers import ReplayBuffer
 from irl_course.deep.nets import make_adam, polyak_update
-from irl_course.deep.off_policy import ACResult, check_box_env, run_off_policy, to_tensors
 from irl_course.deep.noise import make_noise
+from irl_course.deep.off_policy import (LOG_KEYS, ACResult, Evaluations, check_box_env, check_off_policy_run,
+                                        off_policy_result, to_tensors, update_due)
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import make_env
+from irl_course.utils.progress import progress as progress_bar
 from irl_course.utils.validation import check_gamma, check_nonneg, check_nonneg_int, check_positive, check_positive_int, check_probability
 
 
@@ -47,10 +50,14 @@ def td3(env, *, total_steps: int = 15_000, seed: int = 0, hidden: Sequence[int] 
     check_nonneg(noise_sigma=noise_sigma, target_noise=target_noise, target_noise_clip=target_noise_clip)
     env = make_env(env)
     obs_dim, act_dim, low, high = check_box_env(env, "td3")
+    check_off_policy_run(total_steps=total_steps, learning_starts=learning_starts, batch_size=batch_size,
+                         buffer_size=buffer_size, eval_every=eval_every, eval_episodes=eval_episodes,
+                         eval_at_start=eval_at_start, log_every=log_every, train_every=train_every)
     device = resolve_device(device)
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
 
+    # The networks: actor mu(s), twin critics Q_1, Q_2 (one EnsembleQ), and their targets
     actor = DeterministicActor(obs_dim, low, high, hidden, activation).to(device)
     critic = EnsembleQ(obs_dim, act_dim, hidden, 2, activation).to(device)
     actor_targ, critic_targ = copy.deepcopy(actor), copy.deepcopy(critic)
@@ -62,35 +69,70 @@ def td3(env, *, total_steps: int = 15_000, seed: int = 0, hidden: Sequence[int] 
     half_t = torch.as_tensor(half, dtype=torch.float32, device=device)
     low_t = torch.as_tensor(low, dtype=torch.float32, device=device)
     high_t = torch.as_tensor(high, dtype=torch.float32, device=device)
-    state = {"updates": 0, "actor_loss": torch.zeros(())}
 
-    def update():
-        batch = to_tensors(buffer.sample(batch_size, rng), device)
-        state["updates"] += 1
-        critic_loss, actor_loss = td3_update(
-            actor, critic, actor_targ, critic_targ, actor_opt, critic_opt, batch, gamma=gamma, tau=tau,
-            target_noise=target_noise, target_noise_clip=target_noise_clip, half=half_t, low=low_t, high=high_t,
-            update_actor=state["updates"] % policy_delay == 0)
-        if actor_loss is not None:
-            state["actor_loss"] = actor_loss
-        return critic_loss, state["actor_loss"]
+    # The loop of DDPG's Algorithm 3 with TD3's update (Fujimoto et al. 2018, Algorithm 1)
+    env.action_space.seed(seed)
+    obs, _ = env.reset(seed=seed)
+    obs = np.asarray(obs, dtype=np.float32)
+    explore.reset()
+    evaluations = Evaluations(env, every=eval_every, episodes=eval_episodes, total_steps=total_steps, seed=seed,
+                              eval_seed=eval_seed, info_keys=eval_info, device=device)
+    episode_steps, episode_returns, ep_ret = [], [], 0.0
+    logs: dict[str, list] = {k: [] for k in LOG_KEYS}
+    updates, actor_loss = 0, torch.zeros(())          # the actor's last loss, logged between its updates
+    bar = progress_bar(total=total_steps, desc="TD3", disable=None if progress is None else not progress)
+    start, cpu_start = time.perf_counter(), time.process_time()
+    try:
+        if eval_at_start:
+            evaluations.run(0, actor)
+        for t in range(1, total_steps + 1):
+            if t <= learning_starts:                      # fill the buffer with uniform random actions first
+                a = env.action_space.sample()
+            else:                                         # then mu(s) plus exploration noise, inside the box
+                with torch.no_grad():
+                    a = actor(torch.from_numpy(obs).to(device)).cpu().numpy()
+                a = np.clip(a + half * explore(), low, high).astype(np.float32)
+            next_obs, r, terminated, truncated, _ = env.step(a)
+            next_obs = np.asarray(next_obs, dtype=np.float32)
+            buffer.add(obs, a, r, next_obs, terminated)   # terminated only: a time limit still bootstraps
+            ep_ret += float(r)
+            if terminated or truncated:
+                episode_steps.append(t), episode_returns.append(ep_ret)
+                bar.set_postfix(ret=ep_ret)
+                obs, _ = env.reset()
+                obs, ep_ret = np.asarray(obs, dtype=np.float32), 0.0
+                explore.reset()
+            else:
+                obs = next_obs
 
-    @torch.no_grad()
-    def act(obs: np.ndarray) -> np.ndarray:
-        a = actor(torch.from_numpy(obs).to(device)).cpu().numpy()
-        return np.clip(a + half * explore(), low, high).astype(np.float32)
-
-    return run_off_policy(
-        "TD3", env, seed=seed, total_steps=total_steps, learning_starts=learning_starts, buffer=buffer, act=act,
-        update=update, on_reset=explore.reset, actor=actor, critic=critic, batch_size=batch_size,
-        eval_every=eval_every,
-        eval_episodes=eval_episodes, eval_info=eval_info, eval_at_start=eval_at_start, eval_seed=eval_seed,
-        log_every=log_every, train_every=train_every,
-        device=device, progress=progress,
+            if update_due(t, len(buffer), learning_starts=learning_starts, batch_size=batch_size,
+                          train_every=train_every):
+                updates += 1
+                critic_loss, new_actor_loss = td3_update(
+                    actor, critic, actor_targ, critic_targ, actor_opt, critic_opt,
+                    to_tensors(buffer.sample(batch_size, rng), device), gamma=gamma, tau=tau,
+                    target_noise=target_noise, target_noise_clip=target_noise_clip, half=half_t, low=low_t,
+                    high=high_t, update_actor=updates % policy_delay == 0)                    # fix 3
+                if new_actor_loss is not None:
+                    actor_loss = new_actor_loss
+                if t % log_every == 0:
+                    for k, v in zip(LOG_KEYS, (t, critic_loss.item(), actor_loss.item(), 0.0, float("nan"))):
+                        logs[k].append(v)
+            if evaluations.due(t):
+                evaluations.run(t, actor)
+            bar.update(1)
+    finally:
+        train_seconds = time.perf_counter() - start - evaluations.wall       # evaluations are not training
+        cpu_seconds = time.process_time() - cpu_start - evaluations.cpu
+        bar.close()
+        evaluations.close()
+    return off_policy_result(
+        "TD3", actor=actor, critic=critic, episode_steps=episode_steps, episode_returns=episode_returns, logs=logs,
+        evaluations=evaluations, train_seconds=train_seconds, cpu_seconds=cpu_seconds, total_steps=total_steps,
+        device=device, extra={"actor_target": actor_targ, "critic_target": critic_targ},
         config=dict(hidden=tuple(hidden), activation=activation, lr=lr, gamma=gamma, tau=tau, batch_size=batch_size,
                     learning_starts=learning_starts, noise=noise, noise_sigma=noise_sigma, target_noise=target_noise,
-                    target_noise_clip=target_noise_clip, policy_delay=policy_delay, updates_per_step=1 / train_every),
-        extra={"actor_target": actor_targ, "critic_target": critic_targ})
+                    target_noise_clip=target_noise_clip, policy_delay=policy_delay, updates_per_step=1 / train_every))
 
 
 def td3_update(actor, critic, actor_targ, critic_targ, actor_opt, critic_opt, batch, *, gamma: float, tau: float,

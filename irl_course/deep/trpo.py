@@ -185,7 +185,8 @@ def trpo(env, *, total_steps: int, seed: int = 0, n_envs: int = 2, n_steps: int 
     envs.close()
     return PolicyGradientResult(policy=policy, actor=actor, critic=critic, obs_normalizer=collector.obs_normalizer,
                                 history=finish_history(logs, collector, evaluator), train_seconds=train_seconds,
-                                env_steps=collector.total_steps, best_policy=evaluator.best_policy)
+                                env_steps=collector.total_steps, best_policy=evaluator.best_policy,
+                                algorithm="TRPO")
 
 
 def check_trpo_settings(*, n_envs, n_steps, gamma, gae_lambda, max_kl, cg_iters, damping, vf_lr, vf_epochs,

@@ -106,4 +106,5 @@ def vpg(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
     envs.close()
     return PolicyGradientResult(policy=policy, actor=actor, critic=critic, obs_normalizer=collector.obs_normalizer,
                                 history=finish_history(logs, collector, evaluator), train_seconds=train_seconds,
-                                env_steps=collector.total_steps, best_policy=evaluator.best_policy)
+                                env_steps=collector.total_steps, best_policy=evaluator.best_policy,
+                                algorithm="VPG")

@@ -2,7 +2,8 @@
 
 Every entry point in the course accepts an environment as a Gymnasium id (``"FrozenLake-v1"``), a
 zero-argument factory (``lambda: gym.make("Taxi-v4", is_rainy=True)``) or an environment instance.
-:func:`make_env` turns any of these into an ``Env``; :func:`rollout` plays one episode.
+:func:`make_env` turns any of these into an ``Env``; :func:`rollout` plays one episode, and
+:func:`evaluate_policy` scores a policy on seeded episodes (the course's one evaluation).
 """
 
 from __future__ import annotations
@@ -109,14 +110,13 @@ def rollout(env, policy=None, *, seed: int | None = None, max_steps: int | None 
 
 
 def evaluate(env, policy, *, episodes: int = 10, seed: int = 0, max_steps: int | None = None) -> np.ndarray:
-    """Undiscounted returns of ``episodes`` episodes of ``policy``, seeded ``seed, seed + 1, ...``.
+    """The returns of :func:`evaluate_policy` ``(policy, env, episodes, seed, return_episode_returns=True)``.
 
-    Used for the "greedy evaluation" of every learning chapter: pass the deterministic policy.
+    Kept until its last callers move to :func:`evaluate_policy`.
     """
-    if episodes < 1:
-        raise ValueError(f"episodes must be at least 1, got {episodes}")
-    env = make_env(env)
-    return np.array([rollout(env, policy, seed=seed + i, max_steps=max_steps).total_reward for i in range(episodes)])
+    return evaluate_policy(policy, env, episodes, seed, max_steps=max_steps, return_episode_returns=True)
+
+
 # Seeds of the *training* evaluations, one rule for every trainer (dqn, vpg/trpo/ppo, ddpg/td3/sac, gail):
 # evaluation episode i of a run with training seed s resets with s + EVAL_SEED + i, unless the run is given
 # its own ``eval_seed`` (several runs evaluated on the same starts, as chapter 10's transfer study does).
@@ -158,9 +158,34 @@ HELDOUT_SEED = 1_000_000
 
 
 def evaluate_heldout(env, policy: Callable | None, *, episodes: int = 20, max_steps: int | None = None) -> np.ndarray:
-    """Returns of ``episodes`` deterministic episodes of ``policy`` (obs -> action; ``None``: random actions),
-    episode i reset with seed ``HELDOUT_SEED + i``. The one rule for judging ``result.policy`` and
-    ``result.best_policy`` of every trainer. ``env`` is a Gymnasium id, a factory or an env instance."""
-    return evaluate(make_env(env), policy, episodes=episodes, seed=HELDOUT_SEED, max_steps=max_steps)
+    """The returns of :func:`evaluate_policy` ``(policy, env, episodes, HELDOUT_SEED, return_episode_returns=True)``.
+
+    Kept until its last callers move to :func:`evaluate_policy`.
+    """
+    return evaluate_policy(policy, env, episodes, HELDOUT_SEED, max_steps=max_steps, return_episode_returns=True)
 
 
+def evaluate_policy(policy, env, n_episodes: int = 10, seed: int = HELDOUT_SEED, *, max_steps: int | None = None,
+                    return_episode_returns: bool = False):
+    """Play ``n_episodes`` episodes of ``policy`` on ``env``; return the ``(mean, std)`` of their undiscounted returns.
+
+    The one evaluation of the course, for chapters, tests and benchmarks alike. Episode ``i`` resets the env
+    and seeds its action space with ``seed + i``, so the same policy gets the same score wherever it is
+    evaluated. The default ``seed``, ``HELDOUT_SEED``, starts where no trainer's training evaluations reach
+    (they reset from ``seed + 10_000``, or ``seed + 50_000`` in GAIL): a ``best_policy`` chosen by those is
+    not scored on the episodes that chose it.
+
+    ``policy`` is a callable ``obs -> action`` (pass the deterministic one: every trainer's ``result.policy``
+    and ``result.best_policy`` are), ``None`` for uniform random actions, or a tabular policy (an int array
+    indexed by state). ``env`` is a Gymnasium id, a zero-argument factory or an env instance.
+    ``max_steps`` caps each episode (default 10_000). ``return_episode_returns=True`` returns the
+    ``(n_episodes,)`` array of returns instead of their mean and standard deviation.
+    """
+    if isinstance(n_episodes, bool) or not isinstance(n_episodes, (int, np.integer)) or n_episodes < 1:
+        raise ValueError(f"n_episodes must be a positive integer, got {n_episodes!r}")
+    env = make_env(env)
+    returns = np.array([rollout(env, policy, seed=int(seed) + i, max_steps=max_steps).total_reward
+                        for i in range(int(n_episodes))])
+    if return_episode_returns:
+        return returns
+    return float(returns.mean()), float(returns.std())
