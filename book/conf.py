@@ -1,7 +1,8 @@
 """Sphinx configuration of the course website (make book / make book-quick; see the README).
 
 The source folder is book/: ``notebooks`` and ``exercises`` here are links to the repository's folders, so the
-paths inside the site mirror the repository's and the README (the landing page) links work in both places.
+paths inside the site mirror the repository's. The home page (index.md) includes the README's introduction; the
+pages under generated/ are rewritten from the records before every build (_ext/generated_pages.py).
 Chapters are executed into a jupyter-cache, one cache per budget (IRL_COURSE_QUICK), so an unchanged chapter is
 not rerun and a quick build never serves as a full one; the chapters the cache lacks are executed in parallel
 (_ext/parallel_execute.py, IRL_COURSE_BOOK_JOBS at a time, default the CPU count) before myst-nb reads them.
@@ -37,16 +38,17 @@ extensions = [
     "sphinx.ext.viewcode",
     "sphinx.ext.mathjax",
     "course_links",
+    "generated_pages",  # book/generated/*.md rewritten from the records and --help (benchmarks/make_pages.py)
     "parallel_execute",  # the chapters the cache lacks, executed side by side before Sphinx reads them
 ]
 
 root_doc = "index"
 exclude_patterns = [
     "_build", "**/.ipynb_checkpoints", "exercises/solutions", "exercises/**/*.py", "notebooks/outputs",
-    "**/__pycache__",
+    "**/__pycache__", "_page_templates",
 ]
 templates_path = ["_templates"]
-suppress_warnings = ["myst.header"]  # README and notebooks start at H1 and may skip levels inside cells
+suppress_warnings = ["myst.header"]  # notebooks start at H1 and may skip levels inside cells
 
 # --- MyST and notebook execution -------------------------------------------------------------------------
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]

@@ -50,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--version", action="version", version=f"irl_course {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     demo = sub.add_parser("demo", help="run one quick, real result from every chapter and save figures under outputs/")
-    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--seed", type=int, default=0, help="the seed every chapter step starts from (default 0)")
 
     rlc = sub.add_parser("rlc", help="score, rank and plot RL use cases with the RLC method (chapter 08)",
                          description=RLC_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)

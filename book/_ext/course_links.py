@@ -5,7 +5,6 @@
 * Inline code that names a library object (``irl_course.irl.gail``, ``irl_course.deep.sac.sac``) becomes a link
   to its API entry.
 * The ``# NBVAL_...`` markers (for the test runner, not the reader) are dropped from the cells shown.
-* ``{cli-help}`` prints the command line's ``--help`` texts, so the CLI reference cannot drift from the code.
 * ``irl_course_budget`` ("full" or "quick") is a config value that invalidates the environment when it changes,
   so a quick build never leaves its pages behind in a full one (the execution caches are kept apart by conf.py).
 """
@@ -15,16 +14,13 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 from docutils import nodes
 from sphinx.application import Sphinx
-from sphinx.util.docutils import SphinxDirective
 from sphinx.util.osutil import relative_uri
 
-# Chapter number -> the modules that back it (the chapter map of the README and the course design notes).
+# Chapter number -> the modules that back it (the chapter map of the course design notes).
 CHAPTER_MODULES = {
     "00": [],
     "01": ["tabular.mdp", "tabular.dp"],
@@ -136,7 +132,7 @@ def _exercise_box(app: Sphinx, docname: str, number: str) -> nodes.Element | Non
     para = nodes.paragraph()
     para += nodes.Text("This exercise belongs to ")
     para += _ref(app.env.titles[chapter].astext(), _link(app, docname, chapter))
-    para += nodes.Text(". Fill it in in Jupyter and check it as the README says; this page shows the stub.")
+    para += nodes.Text(". Fill it in in Jupyter and check it as the Setup page says; this page shows the stub.")
     box += para
     return box
 
@@ -249,51 +245,8 @@ def write_api_pages(app: Sphinx) -> None:
             stale.unlink()
 
 
-# Prints each command's --help text as JSON: one Python for all of them (each start imports torch: seconds).
-_HELP_SCRIPT = """
-import contextlib, io, json, sys
-from irl_course.__main__ import main
-texts = []
-for command in sys.argv[1:]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code = main([*command.split(), "--help"])
-        except SystemExit as exc:
-            code = exc.code
-    texts.append([command, code or 0, out.getvalue(), err.getvalue()])
-print(json.dumps(texts))
-"""
-
-
-class CliHelp(SphinxDirective):
-    """The ``--help`` text of ``python -m irl_course`` and of each sub-command given as an argument."""
-
-    optional_arguments = 20
-    has_content = False
-
-    def run(self):
-        import json
-        import os
-
-        commands = [""] + list(self.arguments)
-        env = {**os.environ, "COLUMNS": "80"}  # argparse wraps to the terminal: the same width everywhere
-        done = subprocess.run([sys.executable, "-c", _HELP_SCRIPT, *commands], capture_output=True, text=True,
-                              timeout=300, cwd=Path(self.env.srcdir).parent, env=env)
-        if done.returncode != 0:
-            raise self.error(f"the --help texts: python exited {done.returncode}: {done.stderr[-2000:]}")
-        out = []
-        for command, code, stdout, stderr in json.loads(done.stdout.strip().splitlines()[-1]):
-            if code != 0:
-                raise self.error(f"python -m irl_course {command} --help exited {code}: {stderr[-2000:]}")
-            out.append(nodes.rubric("", f"python -m irl_course {command} --help".replace("  ", " ")))
-            out.append(nodes.literal_block(stdout, stdout, language="text"))
-        return out
-
-
 def setup(app: Sphinx):
     app.add_config_value("irl_course_budget", "full", "env")
-    app.add_directive("cli-help", CliHelp)
     app.connect("builder-inited", write_api_pages)
     app.connect("doctree-read", on_doctree_read)
     app.connect("autodoc-process-docstring", on_process_docstring)

@@ -241,8 +241,8 @@ def pendulum_irl(*, method: str = "projection", iterations: int = 3, sac_steps: 
                  eval_episodes: int = 20, gamma: float = 0.99, seed: int = 0,
                  progress: bool | None = None) -> ContinuousIRLResult:
     """Thesis section 8.1.3: phi = [theta^2, theta_dot^2, u^2], the shipped SAC expert (25 episodes), SAC with
-    ``sac_steps`` per solve in the loop. Measured with these defaults (benchmarks/make_irl_continuous.py): the
-    projection variant's answer scores -153 on the true reward; ``method="lp"`` lands on w = -(1, 1, 1) and -1567."""
+    ``sac_steps`` per solve in the loop. ``benchmarks/make_irl_continuous.py`` runs it for the shipped artefact;
+    what that run reached is on the benchmarks page (book/generated/benchmarks.md)."""
     from irl_course.irl.experts import load_expert
 
     solver = sac_solver("Pendulum-v1", pendulum_features, total_steps=sac_steps, seed=seed)
@@ -255,8 +255,8 @@ def mountaincar_irl(*, method: str = "lp", n_features: int = 50, sigma: float = 
                     dqn_steps: int = 40_000, expert_episodes: int = 20, episodes: int = 10, eval_episodes: int = 20,
                     gamma: float = 0.99, seed: int = 0, progress: bool | None = None, **dqn_kwargs) -> ContinuousIRLResult:
     """Thesis section 8.1.2: N Gaussian bumps over the position (Eq. 8.1), the energy-pumping expert,
-    DQN with ``dqn_steps`` per solve in the loop. Measured with these defaults: the final policy reaches the flag
-    in 16 of 20 unseen episodes, true return -139 (expert -120)."""
+    DQN with ``dqn_steps`` per solve in the loop. ``benchmarks/make_irl_continuous.py`` runs it for the shipped
+    artefact; what that run reached is on the benchmarks page (book/generated/benchmarks.md)."""
     features = mountaincar_features(n_features, sigma=sigma)
     expert = collect("MountainCar-v0", energy_pumping_policy, episodes=expert_episodes, seed=seed + 20_000)
     dqn_run = dqn_solver("MountainCar-v0", features, total_steps=dqn_steps, seed=seed, **dqn_kwargs)

@@ -32,17 +32,9 @@ continuous actions as they are sent to the env (clipped to the bounds); or ``"st
 transitions without actions, as in imitation from observation (Torabi et al. 2019, GAIfO), for an expert whose
 actions were never recorded (a human demonstrator tracked by a VIVE, chapter 09) or live in another action space.
 
-Measured (``python -m benchmarks gail``, 3 seeds, greedy evaluation from start states the demonstrations never
-used; 2 shared CPU cores, ~20 CPU s per 200k-step CartPole run): CartPole under FixedHorizon(500) reaches 0.9 x
-the expert's return in 2 of 3 seeds (with 10 or 25 demonstrations); the failing seed sits for the whole budget on
-a policy that drops the pole after ~50 steps while D rejects all its pairs (a saturated reward: -log(1 - D) ~ 0
-for all of them). Gradient penalty, a weaker or stronger D, the log D or logit rewards, reward normalisation,
-longer rollouts and fewer PPO epochs did not remove that failure in single-seed trials. Over 5 seeds
-(``benchmarks/gail_remedies.py``, 10 demonstrations, 20 held-out episodes of the final policy) the defaults solve 2 of
-5; label smoothing 0.1 also 2 (seeds 1, 2 against 0, 1), the logit reward and spectral normalisation 0, an entropy bonus of 0.01
-0 (its best policy 2), so none of them is a default. Pendulum-v1
-(``HYPERPARAMETERS``, 10 demonstrations) passes 0.8 of the way from random to expert within 300k steps in 3 of 3
-seeds; with gamma 0.9 and no gradient penalty it passed in none.
+A failure to know: the discriminator can saturate, rejecting every pair the policy makes, so that
+-log(1 - D) is about 0 everywhere and the policy step has nothing to climb. Measured results (CartPole under a
+fixed horizon, Pendulum, the remedies tried for saturation) are on the benchmarks page (book/generated/benchmarks.md).
 """
 
 from __future__ import annotations

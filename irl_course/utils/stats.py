@@ -3,10 +3,10 @@
 The percentile bootstrap (Efron & Tibshirani 1993, ch. 13): resample the n values with replacement
 ``n_resamples`` times, compute the statistic on each resample, and take the (1 - level) / 2 and
 (1 + level) / 2 quantiles of those statistics as the interval. Seeded, so a table comes out the same on every
-run. Used for means and for rliable's interquartile mean over seeds (Agarwal et al., 2021).
+run. Used for means and for rliable's interquartile mean over seeds (Agarwal et al., 2021)::
 
     mean, low, high = bootstrap_ci([0.9, 1.0, 0.7, 1.0, 0.95])
-    (mean, iqm), (low, high) = bootstrap_ci(x, statistic=mean_and_iqm)   # several statistics, same resamples
+    (mean, iqm), low, high = bootstrap_ci(x, statistic=mean_and_iqm)   # two statistics from the same resamples
 """
 
 from __future__ import annotations

@@ -1,6 +1,8 @@
-"""Markdown tables: the one formatter behind every table the package and its benchmarks print.
+"""Markdown tables: the one formatter behind every table the package and its benchmarks print. For example::
 
     print(markdown_table(["method", "success %"], [["LP IRL", 100], ["BC", 0]]))
+
+prints::
 
     | method | success % |
     |---|---|
