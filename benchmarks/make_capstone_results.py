@@ -30,14 +30,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks._common import machine  # noqa: E402
-from irl_course.capstone import grid as grid
-from irl_course.capstone import protocol as protocol
+from irl_course.capstone import grid, protocol  # noqa: E402
 from irl_course.sweep import load_records, sweep  # noqa: E402
 from irl_course.utils.atomic import atomic_write  # noqa: E402
 
 SPEC = ROOT / "benchmarks" / "capstone_grid.json"
-KEEP = ("method", "viapoints", "seed", "mu_source", "network", "variant", "n_actions", "planner", "stage", "weights", "weights_history", "mu_expert",
-        "mu_history") + grid.SUMMARY_METRICS + ("steps", "train_env_steps", "before_ur5_success_rate",
+KEEP = ("method", "viapoints", "seed", "mu_source", "network", "variant", "n_actions", "planner", "stage", "weights",
+        "weights_history", "mu_expert", "mu_history", "action_spread", "paths_fingerprint", "curve") + grid.SUMMARY_METRICS + ("steps", "train_env_steps", "before_ur5_success_rate",
                                                "before_ur5_contact_rate", "before_ur5_final_distance",
                                                "before_ur5_contact_steps", "ur5_contact_steps", "ur5_final_distance",
                                                "finetune_steps", "contact_penalty")
@@ -49,6 +48,22 @@ IDENTITY = ("method", "viapoints", "seed", "mu_source", "network", "variant", "n
 
 def identity(trial: dict) -> tuple:
     return tuple(str(trial.get(k)) for k in IDENTITY)
+
+
+def recount_planner_steps(trial: dict) -> dict:
+    """A shipped trial of the planner (or an IRL loop with the planner in it) with ``train_env_steps`` as the
+    current count gives it: trials recorded before the count was fixed show half the model steps. The
+    planner's model steps: starting guesses x population x iterations x T per start, for the 20 evaluation
+    starts, plus one solve from the 10 demonstration starts per IRL iteration and one more for pi_0."""
+    from irl_course.capstone.methods.planner import _model_steps
+
+    planner_loop = trial["method"] in ("lp_irl", "projection", "max_margin") and not trial.get("network")
+    if trial.get("stage", "tcp") != "tcp" or trial.get("planner") or not (trial["method"] == "rl_planner" or planner_loop):
+        return trial
+    steps = _model_steps({}, 20)
+    if planner_loop:
+        steps += (len(trial.get("weights_history") or []) + 1) * _model_steps({}, 10)
+    return dict(trial, train_env_steps=int(steps))
 
 
 def merge_shipped(shipped: list[dict], new: list[dict]) -> list[dict]:
@@ -133,7 +148,7 @@ def main(argv=None) -> int:
     wall_before = 0.0
     if args.shipped:
         before = json.loads(Path(args.out).read_text())
-        trials = merge_shipped([round_floats(t) for t in before["trials"]], trials)
+        trials = merge_shipped([recount_planner_steps(round_floats(t)) for t in before["trials"]], trials)
         wall_before = before["meta"].get("wall_s_total", 0.0)
     failed = [r for r in records if r["status"] != "ok"]
     out = {"trials": trials, "summary": grid.summarise(trials), "human": protocol.human_reference(),

@@ -6,18 +6,12 @@ import re
 import numpy as np
 import pytest
 
-from irl_course.capstone import grid as grid
-from irl_course.capstone.methods import irl_loop as irl_loop
+from irl_course.capstone import grid
+from irl_course.capstone.methods import irl_loop
 from irl_course.robot.envs import meat_hook_env as mhe
 from irl_course.robot.envs import meat_hook_task as mht
-from irl_course.capstone import protocol as protocol
-from irl_course.capstone.methods import transfer as transfer
-from irl_course.capstone import grid as grid
-from irl_course.capstone.methods import irl_loop as irl_loop
-from irl_course.robot.envs import meat_hook_env as mhe
-from irl_course.robot.envs import meat_hook_task as mht
-from irl_course.capstone import protocol as protocol
-from irl_course.capstone.methods import transfer as transfer
+from irl_course.capstone import protocol
+from irl_course.capstone.methods import transfer
 from irl_course.capstone.demonstrations import expert_paths
 from irl_course.robot.envs.meat_hook_env import TCPMeatHookEnv
 from irl_course.robot.envs.meat_hook_task import MeatHookTask, STEP_SIZE, baseline_weights
@@ -155,24 +149,52 @@ def test_evaluation_starts_are_the_envs_and_unseen():
     assert np.min(np.linalg.norm(a[:, None] - demo_starts[None], axis=-1)) > 1e-3     # none is a demo's start
 
 
-def test_bootstrap_ci():
-    m, lo, hi = grid.bootstrap_ci([1.0, 2.0, 3.0, 4.0])
-    assert m == 2.5 and lo < m < hi and 1.0 <= lo and hi <= 4.0
-    assert grid.bootstrap_ci([0.7] * 5) == (0.7, 0.7, 0.7)
-    assert all(math.isnan(v) for v in grid.bootstrap_ci([]))
-
-
 def test_run_cell_irl_and_table():
     rec = grid.run_cell("lp_irl", 2, 0, irl_iterations=2, n_eval=2, **SMALL)
     assert rec["method"] == "lp_irl" and rec["viapoints"] == 2 and rec["seed"] == 0
     assert np.linalg.norm(rec["weights"]) == pytest.approx(1.0)
     assert len(rec["weights_history"]) == 2 and len(rec["episodes"]["success"]) == 2
-    table = grid.markdown_table(grid.summarise([rec, dict(rec, seed=1)]))
+    other = [dict(rec, seed=k, paths_fingerprint=f"seed {k}") for k in (1, 2)]   # as if run on seeds 1 and 2
+    table = grid.markdown_table(grid.summarise([rec, other[0]]))
     assert "| 2 | lp_irl (demos) | 2 |" in table
-    three = grid.markdown_table(grid.summarise([rec, dict(rec, seed=1), dict(rec, seed=2)]))
+    three = grid.markdown_table(grid.summarise([rec, *other]))
     assert "| 2 | lp_irl (demos) | 3 | " in three and "[" in three.splitlines()[-1]   # intervals from 3 seeds on
     with pytest.raises(ValueError, match="method must be one of"):
         grid.run_cell("dagger", 2, 0)
+
+
+def _trial(method="rl_ddpg", seed=0, n=2, success=0.0, fingerprint=None, spread=0.3, **kw):
+    return {"method": method, "viapoints": n, "seed": seed, "success_rate": success, "frechet": 0.1, "dtw": 1.0,
+            "final_distance": 0.5 + 0.01 * seed + 0.001 * n, "path_length": 1.0, "jerk": 1e-6, "train_seconds": 1.0,
+            "train_env_steps": 100, "action_spread": spread, "paths_fingerprint": fingerprint or f"{method}{seed}{n}",
+            **kw}
+
+
+def test_degenerate_trials_are_flagged_and_left_out_of_the_mean():
+    trials = [_trial(seed=0, success=1.0), _trial(seed=1, success=1.0),
+              _trial(seed=2, spread=0.0),                                   # one constant action throughout
+              _trial(seed=3, fingerprint="same"), _trial(seed=0, n=100, fingerprint="same")]   # identical paths
+    flags = grid.flag_degenerate(trials)
+    assert flags == [None, None, "constant actions", "paths identical to another trial's",
+                     "paths identical to another trial's"]
+    rows = {r["viapoints"]: r for r in grid.summarise(trials)}
+    assert rows["2"]["seeds"] == 2 and rows["2"]["excluded"] == 2 and rows["2"]["success_rate"][0] == 1.0
+    table = grid.markdown_table(list(rows.values()))
+    assert "2 (+2 excluded: constant actions; paths identical to another trial's)" in table
+    # the deterministic baselines may agree with each other: not flagged
+    assert grid.flag_degenerate([_trial("promp", fingerprint="p"), _trial("promp", seed=1, fingerprint="p")]) == [None, None]
+    # an older trial without the hash is compared by its end-point measures
+    old = [{k: v for k, v in _trial(seed=s).items() if k not in ("paths_fingerprint", "action_spread")} for s in (0, 1)]
+    old[1]["final_distance"] = old[0]["final_distance"]
+    assert grid.flag_degenerate(old) == ["paths identical to another trial's"] * 2
+
+
+def test_one_experiment_shown_twice_is_one_row():
+    shared = [dict(_trial(m, seed=s, fingerprint=f"f{s}"), network="DDPG thesis in the loop", mu_source="demos")
+              for m in ("projection", "max_margin") for s in (0, 1, 2)]
+    # identical paths under two method names are one experiment, not degenerate: compare within the pair
+    rows = grid.summarise(shared)
+    assert len(rows) == 1 and rows[0]["method"] == "max_margin = projection"
 
 
 def test_command_line_runs_a_cell(tmp_path, capsys):
@@ -205,3 +227,45 @@ def test_transfer_to_the_ur5_replays_the_same_paths():
         grid.run_cell("promp", 2, 0, stage="real robot")
     with pytest.raises(ValueError, match="run_transfer takes"):
         transfer.run_transfer("bc", 2, 0)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--method", "dagger"], "invalid choice"),
+    (["--viapoints", "3"], "invalid choice"),
+    (["--workers", "-1"], "--workers must be at least 1"),
+    (["--seeds", "0"], "--seeds must be at least 1"),
+    (["--out", "{tmp}"], "is a folder"),
+    (["--out", "{tmp}/missing/cells.jsonl"], "does not exist"),
+    (["--out", "{tmp}/notes.txt"], "not a JSON-lines records file"),
+])
+def test_command_line_refuses_bad_input_in_one_line(tmp_path, capsys, args, message):
+    from irl_course.__main__ import main
+
+    notes = tmp_path / "notes.txt"
+    notes.write_text("my own notes\n")
+    before = sorted(p.name for p in tmp_path.rglob("*"))
+    with pytest.raises(SystemExit) as exc:
+        main(["capstone", "--method", "promp", *[a.format(tmp=tmp_path) for a in args]])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert message in err[-1] and "Traceback" not in "\n".join(err)
+    assert sorted(p.name for p in tmp_path.rglob("*")) == before and notes.read_text() == "my own notes\n"
+
+
+def test_command_line_exits_non_zero_when_a_cell_failed(tmp_path, monkeypatch, capsys):
+    from irl_course.__main__ import main
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("the planner diverged")
+    monkeypatch.setattr(grid, "run_promp", broken)
+    assert main(["capstone", "--method", "promp", "--viapoints", "2", "--out", str(tmp_path / "c.jsonl")]) == 1
+    assert "1 cell(s) failed" in capsys.readouterr().err
+
+
+def test_rl_ppo_cell_runs_and_reports_its_learning_curve():
+    rec = grid.run_cell("rl_ppo", 2, 0, total_steps=2400, n_eval=2)
+    assert rec["method"] == "rl_ppo" and rec["train_env_steps"] >= 2400 and len(rec["episodes"]["success"]) == 2
+    assert rec["curve"]["steps"] and all(0.0 <= s <= 1.0 for s in rec["curve"]["success"])
+    assert rec["action_spread"] > 1e-3 and len(rec["paths_fingerprint"]) == 16   # an untrained Gaussian policy moves
+    with pytest.raises(ValueError, match="viapoints must be one of"):
+        grid.run_cell("rl_ppo", 3, 0)

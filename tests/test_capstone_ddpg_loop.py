@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from irl_course.capstone.methods import ddpg as ddpg_m
-from irl_course.capstone import grid as grid
-from irl_course.capstone.methods import irl_loop as irl_loop
-from irl_course.capstone import protocol as protocol
+from irl_course.capstone import grid
+from irl_course.capstone.methods import irl_loop
+from irl_course.capstone import protocol
 from irl_course.robot.envs.meat_hook_task import MeatHookTask, baseline_weights
 from irl_course.capstone.planner import plan_paths
 

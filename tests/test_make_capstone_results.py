@@ -4,7 +4,7 @@ import json
 import shutil
 
 from benchmarks import make_capstone_results as mcr
-from irl_course.capstone import grid as grid
+from irl_course.capstone import grid
 
 
 def trial(method="rl_ddpg", viapoints=4, seed=0, success=0.0, **extra):

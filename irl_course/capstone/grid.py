@@ -34,6 +34,7 @@ from irl_course.capstone.methods.irl_loop import MU_SOURCES, run_irl
 from irl_course.capstone.methods.planner import run_rl_planner
 from irl_course.capstone.methods.transfer import run_transfer
 from irl_course.capstone.protocol import N_EVAL, VIAPOINT_SETS, degenerate_reason, human_reference
+from irl_course.utils.stats import bootstrap_ci
 
 METHODS = ("rl_planner", "rl_ppo", "rl_ddpg", "lp_irl", "projection", "max_margin", "gail", "bc", "promp")
 STAGES = ("tcp", "ur5", "ur5_finetune")
@@ -77,47 +78,104 @@ def run_cell(method: str, viapoints=2, seed: int = 0, stage: str = "tcp", **kwar
 
 
 # -- aggregating ------------------------------------------------------------------------------------------
-def bootstrap_ci(values, *, n_boot: int = 5000, level: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
-    """(mean, low, high): the mean of ``values`` and a percentile bootstrap interval over them."""
-    x = np.asarray(values, dtype=float)
-    x = x[np.isfinite(x)]
-    if x.size == 0:
-        return float("nan"), float("nan"), float("nan")
-    rng = np.random.default_rng(seed)
-    means = x[rng.integers(0, x.size, size=(n_boot, x.size))].mean(axis=1)
-    a = (1 - level) / 2
-    return float(x.mean()), float(np.quantile(means, a)), float(np.quantile(means, 1 - a))
-
-
 SUMMARY_METRICS = ("success_rate", "frechet", "dtw", "final_distance", "path_length", "jerk", "train_seconds",
                    "train_env_steps", "ur5_success_rate", "ur5_contact_rate")
+PLANNER_LABEL = "optimal-agent reference: test-time optimisation with the exact model, from-above guess, per start"
+
+
+def trial_fingerprint(record: dict) -> str:
+    """What two trials share if they played the same paths: the paths' hash where the trial has one
+    (:func:`~irl_course.capstone.protocol.paths_fingerprint`), else its end-point measures to 6 digits (a
+    trial recorded before the hash was kept)."""
+    if record.get("paths_fingerprint"):
+        return str(record["paths_fingerprint"])
+    return "|".join(f"{float(record.get(k, float('nan'))):.6g}" for k in ("final_distance", "jerk", "path_length", "dtw"))
+
+
+def flag_degenerate(records: Sequence[dict]) -> list[str | None]:
+    """Per trial, why it is left out of the table's means, or None: constant actions
+    (:func:`~irl_course.capstone.protocol.degenerate_reason`), or paths identical to those of a trial with
+    another N, seed, mu source or setting (a learner that plays the same saturated action from every start
+    and under every reward). Two methods that end on the same reward in the same cell (projection and
+    max-margin, say) play the same paths too: that is one experiment shown twice (:func:`summarise` merges
+    the rows), not a degenerate run. Only learners are compared (:func:`_is_learner`).""" 
+    contexts: dict[str, set] = {}
+    for r in records:        # a UR5 stage replays its TCP trial's policy: the same paths are expected there
+        cell = (r.get("viapoints"), r.get("seed"), r.get("mu_source"), _group_key(r)[3])
+        contexts.setdefault(trial_fingerprint(r), set()).add(cell)
+    out = []
+    for r in records:
+        reason = degenerate_reason(r)
+        if reason is None and _is_learner(r) and len(contexts[trial_fingerprint(r)]) > 1:
+            reason = "paths identical to another trial's"
+        out.append(reason)
+    return out
+
+
+def _is_learner(r: dict) -> bool:
+    """A trial whose paths come from a trained policy (RL, GAIL, or an IRL loop with a learner in it); the
+    planner, the ProMP and BC are deterministic given the seed's starts and are not compared."""
+    return r.get("method") in ("rl_ddpg", "rl_ppo", "gail") or bool(r.get("network"))
+
+
+def _group_key(r: dict) -> tuple:
+    # DDPG's net (and its update rate), GAIL's variant, LP IRL's pick, an older planner; the fine-tuning
+    # stage names itself
+    variant = None if r.get("stage") == "ur5_finetune" else r.get("variant")
+    setting = ", ".join(p for p in (r.get("network"), variant, r.get("planner")) if p)
+    return (str(r["viapoints"]), r["method"], r.get("mu_source", ""), setting, r.get("stage", "tcp"))
 
 
 def summarise(records: Sequence[dict], metrics: Sequence[str] = SUMMARY_METRICS) -> list[dict]:
-    """One row per (method, mu_source, setting (DDPG's network, GAIL's variant or an older planner), stage, viapoints): n seeds and, per metric, mean with a 95 %
-    bootstrap interval over the seeds (NaNs where a record lacks the metric, e.g. UR5 measures of a TCP run)."""
-    groups: dict[tuple, list[dict]] = {}
-    for r in records:
-        # DDPG's net (and its update rate), GAIL's variant, LP IRL's pick, an older planner; the fine-tuning
-        # stage names itself
-        variant = None if r.get("stage") == "ur5_finetune" else r.get("variant")
-        setting = ", ".join(p for p in (r.get("network"), variant, r.get("planner")) if p)
-        key = (str(r["viapoints"]), r["method"], r.get("mu_source", ""), setting, r.get("stage", "tcp"))
-        groups.setdefault(key, []).append(r)
+    """One row per (method, mu_source, setting (DDPG's network, GAIL's variant or an older planner), stage,
+    viapoints): n seeds and, per metric, mean with a 95 % bootstrap interval over the seeds (NaNs where a
+    record lacks the metric, e.g. UR5 measures of a TCP run). Degenerate trials (:func:`flag_degenerate`) are
+    left out of the means and counted in ``excluded`` (with their reasons). Two rows whose trials measured the
+    same numbers seed for seed (e.g. projection and max-margin when both end on the same reward) are one
+    experiment: they are merged into one row naming both methods."""
+    flags = flag_degenerate(records)
+    groups: dict[tuple, list[tuple[dict, str | None]]] = {}
+    for r, flag in zip(records, flags):
+        groups.setdefault(_group_key(r), []).append((r, flag))
     rows = []
     for (n, method, source, setting, stage), recs in sorted(
             groups.items(), key=lambda kv: (int(kv[0][0]) if kv[0][0].isdigit() else 10**6,) + kv[0][1:]):
+        kept = [r for r, flag in recs if flag is None]
+        reasons = sorted({flag for _, flag in recs if flag})
         row = {"method": method, "mu_source": source, "setting": setting, "stage": stage, "viapoints": n,
-               "seeds": len(recs)}
+               "seeds": len(kept), "excluded": len(recs) - len(kept), "excluded_reasons": reasons,
+               "_signature": tuple(sorted((r.get("seed"), trial_fingerprint(r), round(float(r["success_rate"]), 6))
+                                          for r, _ in recs))}
         for m in metrics:
-            row[m] = bootstrap_ci([r[m] for r in recs if m in r])
+            values = [r[m] for r in kept if m in r]
+            row[m] = tuple(float(v) for v in bootstrap_ci(values, n_resamples=5000))
         rows.append(row)
-    return rows
+    merged, seen = [], {}
+    for row in rows:                       # one experiment shown twice: merge rows with the same trials
+        key = (row["viapoints"], row["mu_source"], row["setting"], row["stage"], row.pop("_signature"))
+        if key in seen and row["method"] != seen[key]["method"]:
+            seen[key]["method"] = " = ".join(sorted({*seen[key]["method"].split(" = "), row["method"]}))
+            continue
+        seen[key] = row
+        merged.append(row)
+    return merged
+
+
+def row_name(r: dict) -> str:
+    """A summary row's label: method, mu source, setting and stage."""
+    stage = {"ur5": " → UR5", "ur5_finetune": " → UR5, fine-tuned there"}.get(r.get("stage"), "")
+    setting = r["setting"]
+    if r["method"] == "rl_planner" and not setting:
+        setting = "the exact model, per start"
+    return (r["method"] + (f" ({r['mu_source']})" if r["mu_source"] else "") + (f" ({setting})" if setting else "")
+            + stage)
 
 
 def markdown_table(rows: Sequence[dict]) -> str:
     """The summary as a markdown table (distances in cm, success in %): means with their 95 % bootstrap
-    interval over seeds from 3 seeds on (a percentile bootstrap over 5 seeds covers somewhat less than 95 %)."""
+    interval over seeds from 3 seeds on (a percentile bootstrap over 5 seeds covers somewhat less than 95 %).
+    ``rl_planner`` is the optimal-agent reference (:data:`PLANNER_LABEL`), not a learner; trials left out as
+    degenerate are counted in the seeds column ("3 (+2 excluded: constant actions)")."""
     head = ("| N | method | seeds | success % | Fréchet to nearest demo (cm) | DTW (m) | final distance (cm) "
             "| path (m) | jerk (m²/step⁶) | train s | train env steps | UR5 success % | UR5 episodes with a contact % |\n"
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|")
@@ -130,39 +188,69 @@ def markdown_table(rows: Sequence[dict]) -> str:
             if np.isnan(m):
                 return "—"
             return f"{m:.{digits}f}" if few else f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
-        name = r["method"] + (f" ({r['mu_source']})" if r["mu_source"] else "") + (
-            f" ({r['setting']})" if r["setting"] else "") + {"ur5": " → UR5", "ur5_finetune": " → UR5, fine-tuned there"}.get(
-            r.get("stage"), "")
         ur5 = (f" | {fmt(r['ur5_success_rate'], 100, 0)} | {fmt(r['ur5_contact_rate'], 100, 0)} |"
                if r.get("stage") in ("ur5", "ur5_finetune") and "ur5_success_rate" in r else " | — | — |")
-        lines.append(f"| {r['viapoints']} | {name} | {r['seeds']} | {fmt(r['success_rate'], 100, 0)} "
+        seeds = str(r["seeds"])
+        if r.get("excluded"):
+            seeds += f" (+{r['excluded']} excluded: {'; '.join(r['excluded_reasons'])})"
+        steps = r["train_env_steps"][0]
+        lines.append(f"| {r['viapoints']} | {row_name(r)} | {seeds} | {fmt(r['success_rate'], 100, 0)} "
                      f"| {fmt(r['frechet'], 100)} | {fmt(r['dtw'], 1, 2)} | {fmt(r['final_distance'], 100)} "
                      f"| {fmt(r['path_length'], 1, 2)} | {r['jerk'][0]:.1e} | {fmt(r['train_seconds'], 1, 0)} "
-                     f"| {r['train_env_steps'][0]:.2g}" + ur5)
+                     f"| {'—' if np.isnan(steps) else f'{steps:.2g}'}" + ur5)
     return "\n".join(lines)
+
+
+def _check_out(path: Path) -> str | None:
+    """Why ``--out`` cannot take the records, or None: a folder, a missing parent folder, or an existing file
+    that is not JSON lines of sweep records (appending would mix them)."""
+    if path.is_dir():
+        return f"--out {path} is a folder; give a .jsonl file for the records"
+    if not path.parent.exists():
+        return f"--out {path}: the folder {path.parent} does not exist"
+    if path.exists() and path.stat().st_size:
+        first = path.read_text(encoding="utf-8", errors="replace").lstrip().splitlines()[:1]
+        try:
+            ok = bool(first) and "trial_id" in json.loads(first[0])
+        except (ValueError, TypeError):
+            ok = False
+        if not ok:
+            return f"--out {path} exists and is not a JSON-lines records file of a sweep; refusing to append to it"
+    return None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m irl_course capstone``: run cells of the grid through the sweep runner (resumable, in
-    parallel with ``--workers``), then print the table of every finished cell in ``--out``."""
+    parallel with ``--workers``), then print the table of every finished cell in ``--out``. Bad input gives
+    one line and exit 2, with nothing written; a run in which a cell failed exits 1."""
     import argparse
 
     from irl_course.sweep import load_records, sweep
+    from irl_course.utils.cli import program_name
 
-    ap = argparse.ArgumentParser(prog="python -m irl_course capstone", description=(
+    ap = argparse.ArgumentParser(prog=program_name("capstone"), description=(
         "Chapter 11: learn the meat-hook task from the expert. Runs method x viapoints x seed cells, measured on "
-        f"{N_EVAL} unseen starts; without --method, every method of the grid. The whole shipped grid: "
-        "python -m benchmarks.make_capstone_results."))
-    ap.add_argument("--method", nargs="+", choices=METHODS, default=[m for m in METHODS if m not in ("rl_ddpg", "gail")],
-                    help="default: every method but the slow learners rl_ddpg and gail (minutes per seed)")
+        f"{N_EVAL} unseen starts; without --method, every method of the grid but the slow learners. The whole "
+        "shipped grid: python -m benchmarks.make_capstone_results."))
+    ap.add_argument("--method", nargs="+", choices=METHODS,
+                    default=[m for m in METHODS if m not in ("rl_ddpg", "rl_ppo", "gail")],
+                    help="default: every method but the learners rl_ppo, rl_ddpg and gail (minutes per seed)")
     ap.add_argument("--viapoints", nargs="+", type=int, choices=VIAPOINT_SETS, default=[2, 4])
     ap.add_argument("--seeds", type=int, default=1, help="seeds 0 .. K-1 (default 1)")
     ap.add_argument("--mu-source", choices=MU_SOURCES, default="demos", help="the expert's mu for the IRL methods")
-    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--workers", type=int, default=1, help="cells run side by side (default 1)")
     ap.add_argument("--out", default="outputs/capstone_cells.jsonl", help="JSON-lines records (a rerun resumes)")
     args = ap.parse_args(argv)
     if args.seeds < 1:
         ap.error(f"--seeds must be at least 1, got {args.seeds}")
+    if args.workers < 1:
+        ap.error(f"--workers must be at least 1, got {args.workers}")
+    out = Path(args.out)
+    if out == Path("outputs/capstone_cells.jsonl"):
+        out.parent.mkdir(parents=True, exist_ok=True)       # the default folder is the course's own
+    problem = _check_out(out)
+    if problem:
+        ap.error(problem)
     irl = [m for m in args.method if m in ("lp_irl", "projection", "max_margin")]
     other = [m for m in args.method if m not in irl]
     grids = []
@@ -171,11 +259,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     if other:
         grids.append({"settings": {"method": other, "viapoints": args.viapoints}})
     spec = {"target": "irl_course.capstone.grid:run_cell", "seeds": args.seeds, "grids": grids}
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    sweep(spec, out=args.out, workers=args.workers)
-    records = [r["result"] for r in load_records(args.out) if r["status"] == "ok"]
-    print(markdown_table(summarise(records)))
+    sweep(spec, out=str(out), workers=args.workers)
+    records = load_records(out)
+    print(markdown_table(summarise([r["result"] for r in records if r["status"] == "ok"])))
     print(f"human demonstrations: median pairwise Fréchet {100 * human_reference()['human_spread_frechet']:.1f} cm")
+    failed = [r for r in records if r["status"] != "ok"]
+    if failed:
+        print(f"{len(failed)} cell(s) failed; their errors are in {out}", file=__import__("sys").stderr)
+        return 1
     return 0
 
 
@@ -255,5 +346,5 @@ def load_results(path=RESULTS_PATH) -> dict:
     return data
 
 
-__all__ = ["METHODS", "STAGES", "MU_SOURCES", "RESULTS_PATH", "run_cell", "bootstrap_ci", "summarise",
+__all__ = ["METHODS", "STAGES", "MU_SOURCES", "RESULTS_PATH", "run_cell", "summarise", "flag_degenerate",
            "markdown_table", "main", "load_results"]

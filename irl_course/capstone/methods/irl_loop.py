@@ -46,12 +46,14 @@ def expert_feature_expectations(viapoints=2, *, gamma: float = GAMMA, source: st
 
 def run_irl(method: str = "lp_irl", viapoints=2, seed: int = 0, *, mu_source: str = "demos", irl_iterations: int = 8,
             n_eval: int = N_EVAL, progress: bool | None = False, solver: str = "planner", ddpg_steps: int = 30_000,
-            network: str = "thesis", lp_pick: str = "last", **plan_kwargs) -> dict:
+            network: str = "thesis", ppo_steps: int | None = None, lp_pick: str = "last", **plan_kwargs) -> dict:
     """LP IRL (Algorithm 4) or apprenticeship learning (Algorithm 5, ``"projection"`` / ``"max_margin"``)
     with a solver in the loop, then the final reward's behaviour measured on unseen starts.
     ``solver="planner"``: the trajectory optimiser (what an optimal agent does under each reward);
     ``"ddpg"``: a DDPG agent trained ``ddpg_steps`` steps per reward with the ``network`` of
-    :data:`DDPG_NETWORKS` (the thesis's Algorithm 7), and the final policy is one more DDPG run.
+    :data:`DDPG_NETWORKS` (the thesis's Algorithm 7), and the final policy is one more DDPG run;
+    ``"ppo"``: the same with the configured PPO learner (:mod:`~irl_course.capstone.methods.ppo`,
+    ``ppo_steps`` per reward, default its full budget).
     ``lp_pick`` (LP IRL only): ``"last"`` returns the last LP iterate, as Algorithm 4 does; ``"nearest"``
     returns the iterate whose solved policy came closest to the expert, min_i ||mu(pi_{w_i}) - mu_E||
     (the rule apprenticeship learning uses to pick its policy; it costs one more evaluation, of the last
@@ -63,19 +65,25 @@ def run_irl(method: str = "lp_irl", viapoints=2, seed: int = 0, *, mu_source: st
 
     if method not in ("lp_irl", "projection", "max_margin"):
         raise ValueError(f"method must be 'lp_irl', 'projection' or 'max_margin', got {method!r}")
-    if solver not in ("planner", "ddpg"):
-        raise ValueError(f"solver must be 'planner' or 'ddpg', got {solver!r}")
+    if solver not in ("planner", "ddpg", "ppo"):
+        raise ValueError(f"solver must be 'planner', 'ddpg' or 'ppo', got {solver!r}")
     if lp_pick not in ("last", "nearest"):
         raise ValueError(f"lp_pick must be 'last' or 'nearest', got {lp_pick!r}")
     if lp_pick != "last" and method != "lp_irl":
         raise ValueError("lp_pick applies to LP IRL only (apprenticeship learning picks its own policy)")
-    if solver == "ddpg" and plan_kwargs:
-        raise ValueError(f"planner settings {sorted(plan_kwargs)} make no sense with solver='ddpg'")
+    if solver != "planner" and plan_kwargs:
+        raise ValueError(f"planner settings {sorted(plan_kwargs)} make no sense with solver={solver!r}")
     mu_E = expert_feature_expectations(viapoints, source=mu_source)
     if solver == "planner":
         solve, evaluate = planner_solver(viapoints, seed=seed, **plan_kwargs), plan_feature_expectations
-    else:
+    elif solver == "ddpg":
         solve = ddpg_solver(viapoints, seed=seed, total_steps=ddpg_steps, network=network)
+        evaluate = lambda policy: policy_feature_expectations(policy, viapoints)  # noqa: E731
+    else:
+        from irl_course.capstone.methods.ppo import default_steps, ppo_solver
+
+        ppo_steps = default_steps() if ppo_steps is None else int(ppo_steps)
+        solve = ppo_solver(viapoints, seed=seed, total_steps=ppo_steps)
         evaluate = lambda policy: policy_feature_expectations(policy, viapoints)  # noqa: E731
     t0 = time.perf_counter()
     if method == "lp_irl":
@@ -102,10 +110,17 @@ def run_irl(method: str = "lp_irl", viapoints=2, seed: int = 0, *, mu_source: st
     if solver == "planner":
         out = run_rl_planner(viapoints, seed, n_eval=n_eval, weights=w_unit, **plan_kwargs)
         steps_per_solve = _model_steps(plan_kwargs, len(training_starts()))
-    else:
+    elif solver == "ddpg":
         out = run_rl_ddpg(viapoints, seed, total_steps=ddpg_steps, network=network, n_eval=n_eval, weights=w_unit)
         out["network"] = f"DDPG {network} in the loop"
         steps_per_solve = ddpg_steps
+    else:
+        from irl_course.capstone.methods.ppo import run_rl_ppo
+
+        out = run_rl_ppo(viapoints, seed, total_steps=ppo_steps, n_eval=n_eval, weights=w_unit)
+        out.pop("curve", None)
+        out["network"] = "PPO in the loop"
+        steps_per_solve = ppo_steps
     if lp_pick != "last":
         out["variant"] = f"{lp_pick} iterate"
         out["lp_pick_distances"] = pick_distances.tolist()    # ||mu(pi_{w_i}) - mu_E|| per iterate w_i

@@ -104,11 +104,13 @@ def run_rl_ppo(viapoints=2, seed: int = 0, *, total_steps: int | None = None, n_
                progress: bool | None = False, **ppo_kwargs) -> dict:
     """PPO on the hand-made reward -(d_g + sum d_v) (or ``weights``), measured on ``n_eval`` unseen starts:
     the protocol's measures plus ``train_env_steps``, ``train_seconds`` and the success ``curve``."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     result, log = train_ppo(viapoints, seed, total_steps=total_steps, weights=weights, progress=progress, **ppo_kwargs)
-    seconds = time.perf_counter() - t0
-    out = measure_policy(greedy_policy(result), evaluation_starts(seed, n_eval, viapoints), viapoints)
-    out.update(method="rl_ppo", train_seconds=seconds, train_env_steps=int(result.env_steps), curve=log.curve())
+    seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
+    out, paths = measure_policy(greedy_policy(result), evaluation_starts(seed, n_eval, viapoints), viapoints,
+                                return_paths=True)
+    out.update(method="rl_ppo", train_seconds=seconds, train_cpu_seconds=cpu, train_env_steps=int(result.env_steps),
+               curve=log.curve(), final_points=[p[-1].tolist() for p in paths])
     if ppo_kwargs:
         out["variant"] = ", ".join(f"{k}={v}" for k, v in sorted(ppo_kwargs.items()))
     return out
