@@ -16,7 +16,8 @@ fills; no measured number is typed into a page by hand:
 
 A record file (``benchmarks/records/TOPIC.json``) is ``{"title", "about", "measurements": [...]}``; each
 measurement has ``what`` and ``results`` (label -> value) and may have ``date``, ``command``, ``machine``,
-``versions``, ``commit``, ``conditions`` and ``notes`` (a list of sentences). The Sphinx build runs this
+``versions``, ``commit``, ``conditions``, ``notes`` (a list of sentences) and ``lines`` (a benchmark's own JSON
+lines, as ``python -m benchmarks.record TOPIC`` keeps them; shown as a table). The Sphinx build runs this
 script first (``book/_ext/generated_pages.py``), so the site never shows a stale page; the committed copies are
 for reading on GitHub, and ``tests/test_generated_pages.py`` fails when they drift from the records.
 """
@@ -77,8 +78,26 @@ def _measurement(m: dict) -> str:
     if facts:
         lines += ["(" + "; ".join(facts) + ")", ""]
     lines += [_table(["", "result"], [[label, value] for label, value in m["results"].items()]), ""]
+    if m.get("lines"):  # a benchmark's own JSON lines (benchmarks/record.py): one row each
+        keys = list(dict.fromkeys(k for line in m["lines"] for k in line if k != "benchmark"))
+        lines += [_table(keys, [[_value(line.get(k)) for k in keys] for line in m["lines"]]), ""]
     lines += [f"- {note}" for note in m.get("notes", [])]
     return "\n".join(lines).rstrip() + "\n"
+
+
+def _value(value) -> str:
+    if value is None:
+        return "–"
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, float):
+        return f"{value:,.4g}" if abs(value) < 1e5 else f"{value:,.0f}"
+    if isinstance(value, int):
+        return f"{value:,}"
+    if isinstance(value, (dict, list)):
+        text = json.dumps(value)
+        return text if len(text) <= 80 else text[:77] + "..."
+    return str(value)
 
 
 def recorded_measurements() -> str:

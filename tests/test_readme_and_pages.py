@@ -82,6 +82,9 @@ def test_every_record_is_on_the_benchmarks_page(pages):
         for m in record.get("measurements", []):
             for label, value in m["results"].items():
                 assert f"| {label} | {value} |" in page, (path.name, label)
+            for line in m.get("lines", []):  # a benchmark's own JSON lines: one table row each
+                texts = [str(v) for k, v in line.items() if k != "benchmark" and isinstance(v, str)]
+                assert any(f"| {t} |" in page for t in texts), (path.name, line)
     for script in (ROOT / "benchmarks").glob("bench_*.py"):
         assert f"`{script.stem.removeprefix('bench_')}`" in pages["benchmarks"]
 
