@@ -6,7 +6,8 @@ every image loaded (naturalWidth > 0), no cell output showing an error or traceb
 MathJax with no TeX error; the search page finds "Bellman" and "GAIL"; screenshots of a chapter page, of chapter
 07's BC-versus-GAIL figure and of the API page go to _build/screenshots/. Without Chromium or Playwright those
 tests are skipped with a message that says so. The file checks need no browser and always run: every internal
-link and fragment of every page resolves, no page outweighs 5 MB, figures are PNG.
+link and fragment of every page resolves, no page outweighs 5 MB, figures are PNG, the home page is the README's
+introduction and the pages moved out of the README exist.
 
     IRL_COURSE_BOOK_TEST=1 .venv/bin/python -m pytest tests/browser -p no:cacheprovider
 """
@@ -14,9 +15,11 @@ link and fragment of every page resolves, no page outweighs 5 MB, figures are PN
 from __future__ import annotations
 
 import functools
+import html
 import html.parser
 import http.server
 import os
+import re
 import shutil
 import threading
 import urllib.parse
@@ -79,6 +82,27 @@ def test_every_chapter_and_the_api_have_a_page():
     assert not missing, f"chapters without a page: {missing}"
     assert (SITE / "api" / "index.html").is_file() and (SITE / "search.html").is_file()
     assert (SITE / "api" / "generated" / "irl_course.irl.gail.html").is_file(), "API pages not generated"
+
+
+def _text(path: Path) -> str:
+    """The visible words of a page's article, one space between them."""
+    page = path.read_text(encoding="utf-8")
+    article = page[page.find("<article"):page.rfind("</article>")] if "<article" in page else page
+    return " ".join(html.unescape(re.sub(r"<[^>]+>", " ", article)).split())
+
+
+def test_the_home_page_is_the_readme_introduction_and_the_moved_pages_exist():
+    _site_or_fail()
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    intro = readme.split("<!-- intro-start -->")[1].split("<!-- intro-end -->")[0]
+    home = _text(SITE / "index.html")
+    first_words = " ".join(re.sub(r"[*`]", "", intro).split()[:12])
+    assert first_words in home, f"the home page does not open with the README's introduction: {first_words!r}"
+    assert "The test command is" not in home and "Quick start" not in home, "the home page has more than the intro"
+    assert _parse(SITE / "index.html").images, "the README's figure is not on the home page"
+    for page in ("setup", "development", "generated/benchmarks", "generated/vs_sb3", "generated/cli"):
+        assert (SITE / f"{page}.html").is_file(), f"{page} has no page on the site"
+    assert "sweep-table" in _text(SITE / "generated" / "cli.html")
 
 
 def test_every_internal_link_resolves():
