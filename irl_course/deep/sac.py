@@ -124,13 +124,13 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
     def update(batch) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """One gradient step of every network on a minibatch; returns the critic loss, the actor loss and
         log pi of the fresh actions (all detached)."""
-        a = log_alpha.exp().detach()
+        alpha_now = log_alpha.exp().detach()
         if variant == "v2":                                                          # Eq. 3.23, v2's target
-            critic_loss = sac_critic_loss(critic, critic_targ, actor, batch, alpha=a, gamma=gamma)
+            critic_loss = sac_critic_loss(critic, critic_targ, actor, batch, alpha=alpha_now, gamma=gamma)
         else:                                                                        # Eq. 3.23 with V'
             critic_loss = sac_v1_critic_loss(critic, value_targ, batch, gamma=gamma)
         gradient_step(critic_opt, critic_loss)
-        actor_loss, logp, q_pi = sac_actor_loss(actor, critic, batch[0], alpha=a)    # Eq. 3.24
+        actor_loss, logp, q_pi = sac_actor_loss(actor, critic, batch[0], alpha=alpha_now)  # Eq. 3.24
         gradient_step(actor_opt, actor_loss)
         if learn_alpha:                                                              # the temperature
             gradient_step(alpha_opt, sac_alpha_loss(log_alpha, logp, target_entropy))

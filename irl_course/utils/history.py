@@ -12,7 +12,8 @@ Whatever trained the policy (``dqn``, ``vpg`` / ``trpo`` / ``ppo``, ``ddpg`` / `
 ``eval_mean``            (K,) their mean; ``eval_std`` their standard deviation
 ``best_eval_step``       the evaluation with the highest mean, of tied ones the last (``None`` without
                          evaluations): where ``result.best_policy`` was copied; ``best_eval_mean`` that mean
-                         (NaN without)
+                         (NaN without). Every trainer evaluates its final policy too, so a run with
+                         evaluations on always has one
 ``logs``                 the trainer's own diagnostics, e.g. DQN ``losses``, PPO ``policy_loss`` / ``approx_kl``,
                          SAC ``alpha``, GAIL ``d_acc_expert``; the docstring of each trainer lists its keys
 ``eval_info``            per evaluation, the mean of a final-``info`` key over its episodes (``ddpg(eval_info=...)``)
