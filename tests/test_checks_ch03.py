@@ -6,7 +6,9 @@ import pytest
 import torch
 
 from irl_course.checks import ExerciseCheckFailed, ch03
+from irl_course.deep.nets import polyak_update
 from irl_course.deep.prioritized_replay import SumTree
+from irl_course.deep.q_networks import double_dqn_next_values
 
 
 # -- correct answers --------------------------------------------------------------------------
@@ -261,7 +263,10 @@ def test_sum_tree_find_bugs_are_caught(bug, message):
         ch03.sum_tree_find(bug)
 
 
-# -- Exercise 3.5: assemble DQN ----------------------------------------------------------------
+# -- Exercise 3.5: assemble double DQN with Polyak averaging ---------------------------------------
+EX35 = r"^Exercise 3\.5 \(assemble double DQN with Polyak averaging\): "
+
+
 def _untrained(env, total_steps, seed):
     """Steps the env within budget with random actions and returns a network that never learned."""
     from irl_course.deep.q_networks import QNetwork
@@ -284,24 +289,103 @@ def _over_budget(env, total_steps, seed):
     return _untrained(env, 0, seed)
 
 
+def _random_loop(*, target_every=1, tau=0.01, double=True):
+    """A loop that steps the env with random actions and calls the target-network pieces as a learner's loop
+    would, without learning: it shows what the check sees of the variant, in a second. (The two pieces are this
+    module's globals, as a notebook's imports are the learner's.)"""
+    import copy
+
+    from irl_course.deep.q_networks import QNetwork
+
+    def loop(env, total_steps, seed):
+        torch.manual_seed(seed)
+        q = QNetwork(4, 2, hidden=(8,))
+        q_target, probe = copy.deepcopy(q), torch.zeros(1, 4)
+        env.reset(seed=seed)
+        for t in range(total_steps):
+            _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+            if terminated or truncated:
+                env.reset()
+            with torch.no_grad():
+                next_values = double_dqn_next_values(q(probe), q_target(probe)) if double \
+                    else q_target(probe).max(dim=1).values
+            if t % target_every == 0:
+                polyak_update(q_target, q, tau)
+        return q, next_values
+
+    return lambda env, total_steps, seed: loop(env, total_steps, seed)[0]
+
+
+def _library_trainer(env, total_steps, seed):
+    from irl_course.deep.dqn import dqn
+
+    return dqn(env, total_steps=total_steps, seed=seed, double=True).q_network
+
+
+def _library_loss(env, total_steps, seed):
+    import importlib
+
+    dqn_module = importlib.import_module("irl_course.deep.dqn")   # the package's `dqn` is the trainer function
+    q = _untrained(env, total_steps, seed)
+    batch = torch.zeros(2, 4)
+    dqn_module.dqn_loss(q, q, batch, torch.zeros(2, dtype=torch.long), torch.zeros(2), batch,
+                                 torch.zeros(2, dtype=torch.bool), torch.ones(2), double=True)
+    return q
+
+
 @pytest.mark.parametrize("bug, message", [
     (stub, "not implemented yet"),
     (lambda env, total_steps, seed: None, "never stepped"),
     (_over_budget, "the budget is total_steps"),
     (lambda env, total_steps, seed: (env.reset(), env.step(0), None)[-1], "return the trained network"),
-    (_untrained, "did not learn"),
-])
+    (_library_trainer, r"called the library's dqn\(\)"),
+    (_library_loss, r"called the library's dqn_loss\(\)"),
+    (_untrained, "polyak_update ran 0 times"),
+    (_random_loop(target_every=200, tau=1.0), "polyak_update ran 25 times"),          # the chapter's hard copy
+    (_random_loop(tau=1.0), "tau = 1: that is .*a hard copy"),
+    (_random_loop(double=False), "double_dqn_next_values ran 0 times"),              # plain DQN's target
+    (_random_loop(), "did not learn"),                                               # the variant, but no learning
+], ids=["stub", "never stepped", "over budget", "returns None", "calls dqn()", "calls dqn_loss()",
+        "no Polyak averaging", "hard copy every 200 steps", "tau = 1", "no double DQN", "does not learn"])
 def test_train_dqn_rejects_the_stub_and_broken_loops(bug, message):
-    with pytest.raises(ExerciseCheckFailed, match=r"^Exercise 3\.5 \(assemble DQN\): .*" + message):
+    with pytest.raises(ExerciseCheckFailed, match=EX35 + ".*" + message):
         ch03.train_dqn(bug)
+
+
+def test_train_dqn_puts_the_library_back():
+    """The check swaps the refused and counted library functions only while the learner's loop runs."""
+    import importlib
+
+    dqn_module, nets = importlib.import_module("irl_course.deep.dqn"), importlib.import_module("irl_course.deep.nets")
+    originals = dqn_module.dqn, dqn_module.dqn_loss, nets.polyak_update, polyak_update
+    with pytest.raises(ExerciseCheckFailed):
+        ch03.train_dqn(_library_trainer)
+    assert (dqn_module.dqn, dqn_module.dqn_loss, nets.polyak_update, polyak_update) == originals
+
+
+@pytest.mark.learning
+@pytest.mark.parametrize("old, new", [
+    ("td_targets(r, d,", "td_targets(r, ~d,"),                                  # bootstrap only at the terminal
+    ("polyak_update(q_target, q, tau)", "polyak_update(q, q_target, tau)"),    # the online net follows the target
+], ids=["terminal mask inverted", "polyak_update arguments swapped"])
+# Measured on seeds 0-2 (OMP_NUM_THREADS=1): the inverted mask 27, 10, 11; the swapped arguments 15, 11, 63;
+# the solution 319, 89, 178, 180, 169, 139, 213, 169 on seeds 0-7.
+def test_train_dqn_rejects_a_planted_bug(old, new):
+    """One planted bug in the solution loop, one training run (seeds (0, 1): the first failure decides)."""
+    from assembled_agents import solution_function
+    from portable import seeds
+
+    buggy = solution_function("03_deep_q_learning.ipynb", "train_dqn", replace=(old, new))
+    with pytest.raises(ExerciseCheckFailed, match=EX35 + "the trained policy did not learn"):
+        ch03.train_dqn(buggy, seeds=seeds(0, 1))
 
 
 @pytest.mark.learning
 def test_train_dqn_passes_the_notebook_solution(capsys):
-    """The solution loop of exercises/solutions/03 passes the check (2 of 3 seeds reach 100) on shifted seeds."""
+    """The solution loop of exercises/solutions/03 passes the check (2 of 3 seeds reach the bar) on shifted seeds."""
     from assembled_agents import solution_function
     from portable import rerun_only, seeds
 
-    rerun_only("exercise 3.5 (assemble DQN), the solution")
+    rerun_only("exercise 3.5 (assemble double DQN), the solution")
     ch03.train_dqn(solution_function("03_deep_q_learning.ipynb", "train_dqn"), seeds=seeds(0, 1, 2))
     assert "\u2714 Exercise 3.5" in capsys.readouterr().out

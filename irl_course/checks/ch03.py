@@ -8,7 +8,11 @@ standard deviations, so a correct answer fails with a probability far below one 
 
 from __future__ import annotations
 
+import contextlib
+import functools
+import importlib
 import numbers
+import sys
 
 import numpy as np
 import torch
@@ -267,27 +271,104 @@ def sum_tree_find(fn) -> None:
     passed(ex, len(cases) + 1)
 
 
+# -- "assemble the agent" exercises: which library functions did the learner's loop call? ----------------
+@contextlib.contextmanager
+def watching(ex: str, fn, *, refuse=(), count=()):
+    """While the block runs, swap library functions for stand-ins wherever they are bound: in every loaded
+    ``irl_course`` module and in the namespace the learner's ``fn`` was defined in (a notebook's globals).
+
+    ``refuse`` and ``count`` are ``(module, name)`` pairs. A refused function fails the check when called (an
+    assemble exercise asks for a loop the library's trainer does not write for you); a counted one runs as before
+    and records the arguments of each call in the yielded dict, ``calls[name]``. Everything is put back after."""
+    calls = {name: [] for _, name in count}
+    stand_ins = {}                                   # id(original) -> (original, stand-in)
+
+    def refusal(label):
+        def refused(*args, **kwargs):
+            fail(ex, f"{getattr(fn, '__name__', 'your function')} called the library's {label}(); this exercise asks "
+                     "you to write that part of the loop yourself, from the pieces it lists")
+        return refused
+
+    def counter(original, name):
+        @functools.wraps(original)
+        def counted(*args, **kwargs):
+            calls[name].append((args, kwargs))
+            return original(*args, **kwargs)
+        return counted
+
+    for module, name in refuse:
+        original = getattr(importlib.import_module(module), name)
+        stand_ins[id(original)] = (original, refusal(name))
+    for module, name in count:
+        original = getattr(importlib.import_module(module), name)
+        stand_ins[id(original)] = (original, counter(original, name))
+    namespaces = [vars(m) for key, m in list(sys.modules.items()) if key.split(".")[0] == "irl_course" and m]
+    namespaces.append(getattr(fn, "__globals__", {}))
+    swapped = []
+    for namespace in namespaces:
+        for key, value in list(namespace.items()):
+            entry = stand_ins.get(id(value))
+            if entry is not None and entry[0] is value:
+                namespace[key] = entry[1]
+                swapped.append((namespace, key, value))
+    try:
+        yield calls
+    finally:
+        for namespace, key, value in swapped:
+            namespace[key] = value
+
+
 # -- Exercise 3.5 -------------------------------------------------------------------------------
-# Measured with the notebook's solution (5,000 steps, OMP_NUM_THREADS=1): greedy means 138, 101, 146 for seeds
-# 0-2, and 138 for seed 0 under ATEN_CPU_CAPABILITY=default; about 20 s of CPU per run on a loaded machine.
-# The final policy of a short DQN run swings from seed to seed and CPU to CPU, so the bar sits at 75 (three
-# times random play) and two of four seeds must clear it.
+# Measured with the notebook's solution (double DQN, Polyak tau = 0.01, 5,000 steps, OMP_NUM_THREADS=1): see
+# tests/test_checks_ch03.py for the seeds it is held to. The final policy of a short DQN run swings from seed to
+# seed and CPU to CPU, so the bar sits at 75 (three times random play) and two of four seeds must clear it. The
+# planted bugs of the tests (target and online network swapped in polyak_update; the terminal mask inverted) end
+# far below the bar.
 DQN_STEPS = 5000          # environment steps per training run
 DQN_THRESHOLD = 75.0      # greedy mean return over 5 episodes (random play: about 22; the maximum: 500)
+EX35 = "Exercise 3.5 (assemble double DQN with Polyak averaging)"
 
 
-@exercise("Exercise 3.5 (assemble DQN)")
+def _expect_double_polyak(calls: dict, total_steps: int) -> None:
+    """The loop's own target: double_dqn_next_values and a Polyak-averaged target network, at (nearly) every
+    gradient step; a hard copy now and then, even by polyak_update(tau=1), is the chapter's loop, not this one."""
+    polyak, double = calls["polyak_update"], calls["double_dqn_next_values"]
+    if len(polyak) < total_steps // 10:
+        fail(EX35, f"polyak_update ran {len(polyak)} times in {total_steps} env steps; Polyak averaging moves the "
+                   "target network a little after every gradient step: polyak_update(q_target, q, tau=0.01)")
+    taus = [kwargs["tau"] if "tau" in kwargs else args[2] for args, kwargs in polyak]
+    if max(taus) > 0.1:
+        fail(EX35, f"polyak_update was called with tau = {max(taus):g}: that is (close to) a hard copy; Polyak "
+                   "averaging takes a small step, tau = 0.01")
+    if len(double) < total_steps // 10:
+        fail(EX35, f"double_dqn_next_values ran {len(double)} times in {total_steps} env steps; the double DQN target "
+                   "needs it at every gradient step: the online network picks a', the target network values it")
+
+
+@exercise(EX35)
 def train_dqn(fn, *, seeds=(0, 1, 2, 3)) -> None:
-    """Exercise 3.5: ``fn(env, total_steps, seed)`` trains DQN on ``env`` (CartPole-v1) for ``total_steps`` env
-    steps and returns the Q-network; its greedy policy must average >= 75 over 5 episodes in 2 of the 4 seeds
-    (training stops once two have passed)."""
-    ex = "Exercise 3.5 (assemble DQN)"
-    means = check_learns(
-        ex, fn, env_id="CartPole-v1", total_steps=DQN_STEPS, seeds=tuple(seeds), k=2, threshold=DQN_THRESHOLD,
-        random_level=22,
-        hints="The usual causes: epsilon does not fall to about 0.05 within the first half of the budget; the "
-              "target is not computed under torch.no_grad() from the *target* network, or that network is never "
-              "synced with the online one; the bootstrap is masked with `truncated` instead of `terminated`; "
-              "optimizer.zero_grad() is missing; the loss compares y with all of Q(s, .) instead of "
-              "Q(s, .).gather(1, a); updates start before the buffer holds a few hundred transitions.")
-    passed(ex, len(means))
+    """Exercise 3.5: ``fn(env, total_steps, seed)`` trains double DQN with a Polyak-averaged target network on
+    ``env`` (CartPole-v1) for ``total_steps`` env steps and returns the online Q-network. The library's ``dqn()`` and
+    ``dqn_loss()`` are refused; ``polyak_update`` (small tau) and ``double_dqn_next_values`` must run at (nearly)
+    every gradient step; the greedy policy must average >= 75 over 5 episodes in 2 of the 4 seeds (training stops
+    once two have passed)."""
+    refuse = [("irl_course.deep.dqn", "dqn"), ("irl_course.deep.dqn", "dqn_loss")]
+    count = [("irl_course.deep.nets", "polyak_update"), ("irl_course.deep.q_networks", "double_dqn_next_values")]
+    with watching(EX35, fn, refuse=refuse, count=count) as calls:
+        @functools.wraps(fn)
+        def watched(env, total_steps, seed):
+            for record in calls.values():
+                record.clear()
+            agent = fn(env, total_steps, seed)
+            if 0 < env.steps <= total_steps and callable(agent):   # the rest is check_learns's to report
+                _expect_double_polyak(calls, total_steps)
+            return agent
+
+        means = check_learns(
+            EX35, watched, env_id="CartPole-v1", total_steps=DQN_STEPS, seeds=tuple(seeds), k=2,
+            threshold=DQN_THRESHOLD, random_level=22,
+            hints="The usual causes: the terminal mask is inverted (the bootstrap must be cut where `terminated` is "
+                  "True, and td_targets does that when given `terminated` itself); polyak_update's arguments are "
+                  "swapped (the first one is the network that moves: polyak_update(q_target, q, tau)), so the "
+                  "online network is dragged back to the target's initial weights.")
+    passed(EX35, len(means))
