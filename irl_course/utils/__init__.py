@@ -6,10 +6,15 @@ Each helper lives in a module of its own so that a reader can open the one they 
 ``runmode``        quick vs. full budgets (the ``IRL_COURSE_QUICK`` variable)
 ``seeding``        ``seed_everything`` and the pattern for seeding Gymnasium
 ``device``         ``resolve_device("auto")`` for torch code
-``progress``       a progress bar that is silent when nobody is watching
+``progress``       tqdm progress bars that stay silent when nobody is watching
 ``plotting``       the course's matplotlib house style and figure saving
 ``envs``           ``make_env`` (id, factory or instance), ``rollout``, the evaluation seeds
 ``history``        ``TrainingHistory``: the one record every deep-RL / GAIL trainer returns
+``stats``          ``bootstrap_ci``: percentile-bootstrap intervals (scipy.stats.bootstrap), the IQM
+``tables``         ``markdown_table``: the one markdown-table formatter
+``cli``            ``program_name``: what the command line calls itself
+``atomic``         whole-file writes that an interruption cannot leave half done
+``validation``     the checks every entry point runs on its numbers (one-line errors)
 =================  ==========================================================
 """
 
