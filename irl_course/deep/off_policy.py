@@ -14,9 +14,9 @@ Evaluation seeds, the rule of every trainer in the course (:func:`~irl_course.ut
   same at every evaluation of the run. Pass one ``eval_seed`` to several runs to evaluate them all on the
   same starts (chapter 10 does, for the pre-trained and the from-scratch arm);
 * **held-out evaluations** (:func:`irl_course.evaluate_policy` at its default seed, which judge a policy) use
-  ``HELDOUT_SEED + i``,
-  a range no training evaluation reaches as long as ``seed + EVAL_SEED + eval_episodes <= HELDOUT_SEED``,
-  so a policy picked as best is never scored on the episodes that picked it.
+  ``HELDOUT_SEED + i``, a range no training evaluation reaches as long as
+  ``seed + EVAL_SEED + eval_episodes <= HELDOUT_SEED``, so a policy picked as best is never scored on the
+  episodes that picked it.
 
 The training env itself is reset once with ``seed`` and then runs on from its own random state.
 """
