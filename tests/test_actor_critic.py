@@ -295,3 +295,15 @@ def test_td3_update_delays_the_actor_and_the_targets():
     assert actor_loss is not None
     for module, before in zip((actor, actor_targ, critic_targ), snapshot):
         assert not all(torch.equal(p, b) for p, b in zip(module.parameters(), before))
+
+
+@pytest.mark.parametrize("name", ["ddpg", "td3", "sac"])
+def test_each_trainer_holds_its_own_loop(name):
+    """DDPG, TD3 and SAC read top to bottom: act, step, store and update are in the trainer itself."""
+    import importlib
+    import inspect
+
+    source = inspect.getsource(getattr(importlib.import_module(f"irl_course.deep.{name}"), name))
+    for step in ("env.action_space.sample()", "env.step(", "buffer.add(", "buffer.sample(", "update_due("):
+        assert step in source, f"{name}() does not call {step}"
+    assert not hasattr(importlib.import_module("irl_course.deep.off_policy"), "run_off_policy")
