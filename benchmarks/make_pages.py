@@ -44,10 +44,11 @@ PAGES = ("benchmarks", "vs_sb3", "cli")
 CLI_COMMANDS = ("", "demo", "rlc", "rlc score", "rlc rank", "rlc plot", "rlc template", "calibrate", "sweep",
                 "sweep-table", "capstone")
 SLOT = re.compile(r"\{\{\s*(\w+)\s*\}\}")
+if str(ROOT) not in sys.path:  # run as a script or from the Sphinx build: the repository's packages first
+    sys.path.insert(0, str(ROOT))
 
 
 def _table(header, rows) -> str:
-    sys.path.insert(0, str(ROOT))
     from irl_course.utils.tables import markdown_table
 
     return markdown_table(header, rows)
@@ -161,7 +162,6 @@ def vs_sb3_results() -> str:
     parts = []
     trial_files = sorted(RECORDS.glob("vs_sb3*.jsonl"))
     if trial_files:
-        sys.path.insert(0, str(ROOT))
         from benchmarks import vs_sb3
         from irl_course.sweep import load_records
 
@@ -188,7 +188,6 @@ def vs_sb3_results() -> str:
 
 def cli_help() -> str:
     """Every command's ``--help``, as ``python -m irl_course`` prints it at 100 columns."""
-    sys.path.insert(0, str(ROOT))
     from irl_course.__main__ import main
 
     saved = os.environ.get("COLUMNS"), sys.argv

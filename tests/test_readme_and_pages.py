@@ -102,3 +102,21 @@ def test_the_cli_page_holds_every_commands_help(pages):
     for command in ("sweep-table", "calibrate", "capstone", "rlc score"):
         assert f"### `python -m irl_course {command}`" in pages["cli"]
     assert "usage: python -m irl_course [-h] [--version]" in pages["cli"]
+
+
+def test_vs_sb3_trial_records_are_summarised_by_the_scripts_own_table(tmp_path, monkeypatch):
+    sys.path.insert(0, str(ROOT))
+    from benchmarks import make_pages
+
+    lines = []
+    for library, base in (("course", 450.0), ("sb3", 400.0)):
+        for seed in range(3):
+            result = {"algorithm": "ppo", "library": library, "final_return": base + seed, "solved": seed > 0,
+                      "steps_per_s": 500.0, "train_cpu_s": 20.0, "first_solve_step": 1000 * (seed + 1)}
+            lines.append(json.dumps({"trial_id": f"{library}{seed}", "status": "ok", "seed": seed, "result": result,
+                                     "settings": {"algorithm": "ppo", "library": library}}))
+    (tmp_path / "vs_sb3.jsonl").write_text("\n".join(lines) + "\n")
+    monkeypatch.setattr(make_pages, "RECORDS", tmp_path)
+    text = make_pages.vs_sb3_results()
+    assert "From the trial records (6 trials" in text
+    assert "| PPO | CartPole-v1 | course | 3 | 451 [" in text and "| PPO | CartPole-v1 | SB3 (RL Zoo) | 3 | 401 [" in text
