@@ -136,7 +136,10 @@ def test_forming_extra_products_is_caught():
         ch04.conjugate_gradient(wasteful)
 
 
-# -- Exercise 4.5: assemble PPO ----------------------------------------------------------------
+# -- Exercise 4.5: assemble PPO with an entropy bonus and early stopping ------------------------------
+EX45 = r"^Exercise 4\.5 \(assemble PPO with an entropy bonus\): "
+
+
 def _untrained_policy(env, total_steps, seed):
     """Spends the budget on random actions and returns a policy that never learned."""
     from irl_course.deep.distributions import CategoricalPolicy
@@ -150,6 +153,23 @@ def _untrained_policy(env, total_steps, seed):
     return CategoricalPolicy(4, 2)
 
 
+def _entropy_in_the_loss(env, total_steps, seed):
+    """Spends the budget on random actions and puts the policy's entropy into a loss once per rollout, as the
+    variant's loop does, without learning anything: what the check sees of the entropy bonus."""
+    policy = _untrained_policy(env, total_steps, seed)
+    for _ in range(total_steps // 512):
+        (-0.01 * policy(torch.zeros(8, 4)).entropy().mean()).backward()
+    return policy
+
+
+def _entropy_without_gradient(env, total_steps, seed):
+    policy = _untrained_policy(env, total_steps, seed)
+    with torch.no_grad():
+        for _ in range(total_steps // 512):
+            policy(torch.zeros(8, 4)).entropy()
+    return policy
+
+
 def _ppo_over_budget(env, total_steps, seed):
     env.reset(seed=seed)
     for _ in range(total_steps + 1):
@@ -159,16 +179,64 @@ def _ppo_over_budget(env, total_steps, seed):
     return _untrained_policy(env, 0, seed)
 
 
+def _library_trainer(env, total_steps, seed):
+    from irl_course.deep.ppo import ppo
+
+    return ppo(env, total_steps=total_steps, seed=seed, ent_coef=0.01, target_kl=0.02).actor
+
+
+def _library_update(env, total_steps, seed):
+    import importlib
+
+    ppo_module = importlib.import_module("irl_course.deep.ppo")
+    policy = _untrained_policy(env, total_steps, seed)
+    ppo_module.ppo_update(policy, policy, None, {}, n_epochs=1, batch_size=64, clip=0.2)
+    return policy
+
+
 @pytest.mark.parametrize("bug, message", [
     (stub, "not implemented yet"),
     (lambda env, total_steps, seed: None, "never stepped"),
     (_ppo_over_budget, "the budget is total_steps"),
     (lambda env, total_steps, seed: (env.reset(), env.step(0), "policy")[-1], "return the trained network"),
-    (_untrained_policy, "did not learn"),
-])
+    (_library_trainer, r"called the library's ppo\(\)"),
+    (_library_update, r"called the library's ppo_update\(\)"),
+    (_untrained_policy, "entropy entered the loss 0 times in 20 rollouts"),        # the chapter's loop: no bonus
+    (_entropy_without_gradient, "entropy entered the loss 0 times"),
+    (_entropy_in_the_loss, "did not learn"),                                        # the bonus, but no learning
+], ids=["stub", "never stepped", "over budget", "returns a string", "calls ppo()", "calls ppo_update()",
+        "no entropy bonus", "entropy without gradient", "does not learn"])
 def test_train_ppo_rejects_the_stub_and_broken_loops(bug, message):
-    with pytest.raises(ExerciseCheckFailed, match=r"^Exercise 4\.5 \(assemble PPO\): .*" + message):
+    with pytest.raises(ExerciseCheckFailed, match=EX45 + ".*" + message):
         ch04.train_ppo(bug)
+
+
+def test_train_ppo_puts_the_library_back():
+    import importlib
+
+    from irl_course.deep.distributions import CategoricalDist
+
+    ppo_module = importlib.import_module("irl_course.deep.ppo")
+    originals = ppo_module.ppo, ppo_module.ppo_update, CategoricalDist.entropy
+    with pytest.raises(ExerciseCheckFailed):
+        ch04.train_ppo(_library_trainer)
+    assert (ppo_module.ppo, ppo_module.ppo_update, CategoricalDist.entropy) == originals
+
+
+@pytest.mark.learning
+@pytest.mark.parametrize("old, new", [
+    ("library_ppo_clip_loss(log_probs, old_log_probs[idx],", "library_ppo_clip_loss(old_log_probs[idx], log_probs,"),
+    ("                loss.backward()\n", "                (-loss).backward()\n"),
+], ids=["log-probabilities swapped: ratio pi_old / pi", "loss maximised"])
+# Measured on seeds 0-2 (OMP_NUM_THREADS=1): swapped 16, 16, 16; maximised 9, 58, 9; the solution 160-500 on seeds 0-7.
+def test_train_ppo_rejects_a_planted_bug(old, new):
+    """One planted bug in the solution loop, one training run (seeds (0, 1): the first failure decides)."""
+    from assembled_agents import solution_function
+    from portable import seeds
+
+    buggy = solution_function("04_policy_gradients.ipynb", "train_ppo", replace=(old, new))
+    with pytest.raises(ExerciseCheckFailed, match=EX45 + "the trained policy did not learn"):
+        ch04.train_ppo(buggy, seeds=seeds(0, 1))
 
 
 @pytest.mark.learning
@@ -177,6 +245,6 @@ def test_train_ppo_passes_the_notebook_solution(capsys):
     from assembled_agents import solution_function
     from portable import rerun_only, seeds
 
-    rerun_only("exercise 4.5 (assemble PPO), the solution")
+    rerun_only("exercise 4.5 (assemble PPO with an entropy bonus), the solution")
     ch04.train_ppo(solution_function("04_policy_gradients.ipynb", "train_ppo"), seeds=seeds(0, 1, 2, 3))
     assert "\u2714 Exercise 4.5" in capsys.readouterr().out

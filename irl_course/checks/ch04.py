@@ -14,6 +14,9 @@ Hand-worked cases (gamma = 0.5 unless stated):
 
 from __future__ import annotations
 
+import contextlib
+import functools
+
 import numpy as np
 
 from irl_course.checks import call, check_learns, exercise, expect_array, expect_scalar, fail, passed
@@ -190,26 +193,62 @@ def conjugate_gradient(fn) -> None:
 # -- Exercise 4.5 -------------------------------------------------------------------------------
 # The policy is judged by its *sampled* actions: acted on greedily, an untrained policy network is a fixed
 # controller that balanced CartPole for 100 and 207 steps on two of three seeds. Sampled, untrained policies score
-# 16-20. Measured with the notebook's solution (OMP_NUM_THREADS=1) after 10,240 steps: sampled mean 473 for seed 0
-# (greedy 488, 500, 500 for seeds 0-2), about 18 s of CPU per run on a loaded machine. The bar of 150 sits far from
+# 16-20. Measured (OMP_NUM_THREADS=1, 10,240 steps, sampled means over 5 episodes): the notebook's solution 388, 366,
+# 500, 500, 397, 160, 463, 394 on seeds 0-7 (about 9 s of CPU per run); the planted bugs of tests/test_checks_ch04.py
+# 16, 16, 16 (log-probabilities swapped) and 9, 58, 9 (loss maximised) on seeds 0-2. The bar of 150 sits far from
 # both, and two of four seeds must clear it.
 PPO_STEPS = 10_240        # environment steps per training run (20 rollouts of 512)
 PPO_THRESHOLD = 150.0     # mean return over 5 episodes, sampling actions (untrained: 16-20; the maximum: 500)
+EX45 = "Exercise 4.5 (assemble PPO with an entropy bonus)"
 
 
-@exercise("Exercise 4.5 (assemble PPO)")
+@contextlib.contextmanager
+def _entropy_calls():
+    """Count the calls of the categorical policy's entropy() whose result carries a gradient (it entered a loss)."""
+    from irl_course.deep.distributions import CategoricalDist
+
+    original, calls = CategoricalDist.entropy, []
+
+    def entropy(self):
+        value = original(self)
+        if value.requires_grad:
+            calls.append(1)
+        return value
+
+    CategoricalDist.entropy = entropy
+    try:
+        yield calls
+    finally:
+        CategoricalDist.entropy = original
+
+
+@exercise(EX45)
 def train_ppo(fn, *, seeds=(0, 1, 2, 3)) -> None:
-    """Exercise 4.5: ``fn(env, total_steps, seed)`` trains PPO on ``env`` (CartPole-v1) for ``total_steps`` env
-    steps and returns the policy (observations -> action distribution); acting by sampling from it, it must average
-    >= 150 over 5 episodes in 2 of the 4 seeds (training stops once two have passed)."""
-    ex = "Exercise 4.5 (assemble PPO)"
-    means = check_learns(
-        ex, fn, env_id="CartPole-v1", total_steps=PPO_STEPS, seeds=tuple(seeds), k=2, threshold=PPO_THRESHOLD,
-        random_level=20, sample=True,
-        hints="The usual causes: old_log_probs were not computed once per rollout, before the update epochs (so "
-              "the ratio is always 1 and nothing is clipped), or they carry a gradient; the advantages come from "
-              "a critic that is never trained, or they are not normalised; the last step of a rollout is not "
-              "marked as truncated, so GAE runs into the next rollout; `terminated` and `truncated` are swapped "
-              "in gae(); the loss is maximised instead of minimised (ppo_clip_loss already returns the negative "
-              "objective).")
-    passed(ex, len(means))
+    """Exercise 4.5: ``fn(env, total_steps, seed)`` trains PPO with an entropy bonus and KL early stopping on ``env``
+    (CartPole-v1) for ``total_steps`` env steps and returns the policy (observations -> action distribution). The
+    library's ``ppo()`` and ``ppo_update()`` are refused; the policy's entropy must enter the loss, with its
+    gradient, at least once per rollout; acting by sampling from the policy, it must average >= 150 over 5 episodes
+    in 2 of the 4 seeds (training stops once two have passed)."""
+    from irl_course.checks.ch03 import watching
+
+    refuse = [("irl_course.deep.ppo", "ppo"), ("irl_course.deep.ppo", "ppo_update")]
+    with watching(EX45, fn, refuse=refuse), _entropy_calls() as entropy:
+        @functools.wraps(fn)
+        def watched(env, total_steps, seed):
+            entropy.clear()
+            agent = fn(env, total_steps, seed)
+            rollouts = total_steps // 512
+            if 0 < env.steps <= total_steps and callable(agent) and len(entropy) < rollouts:
+                fail(EX45, f"the policy's entropy entered the loss {len(entropy)} times in {rollouts} rollouts: add "
+                           "the bonus to every minibatch's loss, loss = policy_loss + 0.5 * value_loss - ent_coef * "
+                           "policy(obs).entropy().mean(), computed with its gradient (not under torch.no_grad())")
+            return agent
+
+        means = check_learns(
+            EX45, watched, env_id="CartPole-v1", total_steps=PPO_STEPS, seeds=tuple(seeds), k=2,
+            threshold=PPO_THRESHOLD, random_level=20, sample=True,
+            hints="The usual causes: the log-probabilities go to library_ppo_clip_loss in the wrong order (it takes "
+                  "the new ones first, then pi_old's; swapped, the ratio is pi_old / pi_theta and every step goes the "
+                  "wrong way); the loss is maximised instead of minimised (ppo_clip_loss already returns the negative "
+                  "objective, and the entropy bonus is subtracted from the loss).")
+    passed(EX45, len(means))
