@@ -9,7 +9,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.irl_course-installed
 
 .PHONY: setup demo test test-portable pass-rates fuzz exercises check-exercise check-exercise-strict jupyter bench clean \
-	book book-quick book-test book-setup
+	book book-quick book-test book-setup pages
 
 setup: $(STAMP)
 
@@ -76,6 +76,10 @@ jupyter: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m benchmarks
+
+# The website's generated pages (benchmarks, results against SB3, CLI reference) from the records in benchmarks/.
+pages: $(STAMP)
+	$(PY) -m benchmarks.make_pages
 
 # The course website (Sphinx + myst-nb; needs the [book] extra: make book-setup). `make book` executes every
 # chapter at its full budget; executed notebooks are cached per budget under _build/.jupyter_cache, so an

@@ -269,3 +269,34 @@ def test_rl_ppo_cell_runs_and_reports_its_learning_curve():
     assert rec["action_spread"] > 1e-3 and len(rec["paths_fingerprint"]) == 16   # an untrained Gaussian policy moves
     with pytest.raises(ValueError, match="viapoints must be one of"):
         grid.run_cell("rl_ppo", 3, 0)
+
+
+def test_running_minimum_shaping_changes_the_return_by_the_start_potential_only():
+    """Potential-based shaping: along any episode, sum_t gamma^t r'_t = sum_t gamma^t r_t + gamma^T Phi(s_T)
+    - Phi(s_0) (Phi(s_T) = 0 at a success), so every policy's return moves by the same start term and the
+    best policy stays the best (Ng et al. 1999)."""
+    from irl_course.capstone.methods.ppo import RunningMinimumShaping
+    from irl_course.robot.envs.meat_hook_env import MeatHookVectorEnv
+
+    rng = np.random.default_rng(0)
+    w = -rng.uniform(0.1, 1.0, 5)
+    plain, shaped_env = MeatHookVectorEnv(3, viapoints=4, weights=w), MeatHookVectorEnv(3, viapoints=4, weights=w)
+    shaped = RunningMinimumShaping(shaped_env, w, 4, gamma=0.99)
+    o, _ = plain.reset(seed=5)
+    o2, _ = shaped.reset(seed=5)
+    phi0 = o[:, 3:7] @ w[1:] / 0.01
+    G, G2, disc = np.zeros(3), np.zeros(3), np.ones(3)
+    for _ in range(mht.MAX_STEPS):
+        a = rng.uniform(-0.02, 0.02, (3, 3))
+        o, r, te, tr, _ = plain.step(a)
+        o2, r2, te2, tr2, _ = shaped.step(a)
+        np.testing.assert_array_equal(o, o2)
+        G += disc * r
+        G2 += disc * r2
+        disc *= 0.99
+    # every episode was truncated at T = 75: the end potential stays in
+    end = disc * (o[:, 3:7] @ w[1:] / 0.01)
+    np.testing.assert_allclose(G2, G + end - phi0, rtol=1e-9, atol=1e-6)
+    o, r, *_ = plain.step(np.zeros((3, 3)))
+    _, r2, *_ = shaped.step(np.zeros((3, 3)))
+    assert np.all(r == 0) and np.all(r2 == 0)                 # the NEXT_STEP reset step pays nothing

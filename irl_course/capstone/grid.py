@@ -166,7 +166,7 @@ def row_name(r: dict) -> str:
     stage = {"ur5": " → UR5", "ur5_finetune": " → UR5, fine-tuned there"}.get(r.get("stage"), "")
     setting = r["setting"]
     if r["method"] == "rl_planner" and not setting:
-        setting = "the exact model, per start"
+        setting = "reference: test-time optimisation with the exact model, from-above guess, per start"
     return (r["method"] + (f" ({r['mu_source']})" if r["mu_source"] else "") + (f" ({setting})" if setting else "")
             + stage)
 

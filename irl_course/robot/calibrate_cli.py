@@ -30,7 +30,9 @@ Long logs (30 Hz): keep 50-100 poses (every k-th row of both files) or use --pai
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m irl_course calibrate", description=DESCRIPTION,
+    from irl_course.utils.cli import program_name
+
+    p = argparse.ArgumentParser(prog=program_name("calibrate"), description=DESCRIPTION,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("poses", metavar="POSES.csv", help="robot tool poses T_base_tool")
     p.add_argument("tracker", metavar="TRACKER.csv", help="VIVE tracker poses T_world_tracker, as reported")

@@ -40,6 +40,47 @@ DEFAULT_STEPS = 600_000
 QUICK_STEPS = 24_000
 
 
+class RunningMinimumShaping(gym.vector.VectorWrapper):
+    """Potential-based shaping (Ng, Harada & Russell 1999) that pays the viapoint terms as improvements.
+
+    The reward w . phi(s') pays ``M(s') = sum_i w_i d_v,i(s')`` at every step, and d_v,i is a running
+    minimum: one good move early is paid again at every later step, so the return's variance is dominated
+    by where the episode started, not by what an action did. With the potential Phi(s) = M(s) / (1 - gamma),
+
+        r' = r + gamma Phi(s') - Phi(s) = w_g d_g(s') + (M(s') - M(s)) / (1 - gamma),
+
+    each step pays what it improved, and Phi(terminal) = 0 keeps the success step's worth (the penalties it
+    avoids). Shaping of this form leaves the optimal policies unchanged (Ng et al., Theorem 1), so the
+    learner still solves the task's own reward; the env itself is unchanged and the evaluation uses it.
+    """
+
+    def __init__(self, env: gym.vector.VectorEnv, weights, n_viapoints: int, gamma: float = GAMMA,
+                 include_goal: bool = False):
+        super().__init__(env)
+        w = np.asarray(weights, dtype=float)
+        self.w_v, self.w_g, self.n, self.gamma = w[1:], (w[0] if include_goal else 0.0), int(n_viapoints), float(gamma)
+        self.prev = np.zeros(env.num_envs)
+        self.restart = np.zeros(env.num_envs, dtype=bool)
+
+    def _potential(self, obs) -> np.ndarray:
+        o = np.asarray(obs, dtype=float)
+        return (o[:, 3:3 + self.n] @ self.w_v + self.w_g * o[:, 3 + self.n]) / (1.0 - self.gamma)
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self.prev, self.restart[:] = self._potential(obs), False
+        return obs, info
+
+    def step(self, actions):
+        obs, reward, terminated, truncated, info = self.env.step(actions)
+        phi = self._potential(obs)
+        after = np.where(terminated, 0.0, phi)                     # Phi(terminal) = 0
+        shaped = np.asarray(reward, dtype=float) + self.gamma * after - self.prev
+        shaped[self.restart] = 0.0                                  # NEXT_STEP: a reset step pays nothing
+        self.prev, self.restart = phi, np.asarray(terminated) | np.asarray(truncated)
+        return obs, shaped, terminated, truncated, info
+
+
 class SuccessLog(gym.vector.VectorWrapper):
     """Records, for every episode that ends in the wrapped vector env, the env steps so far and whether it
     ended at the hook (``terminated``): the training success curve, at no extra cost."""
@@ -77,17 +118,22 @@ def default_steps() -> int:
     return QUICK_STEPS if quick_mode() else DEFAULT_STEPS
 
 
-def train_ppo(viapoints=2, seed: int = 0, *, total_steps: int | None = None, weights=None,
+def train_ppo(viapoints=2, seed: int = 0, *, total_steps: int | None = None, weights=None, shaping: bool | str = False,
               progress: bool | None = False, **ppo_kwargs):
     """PPO on the reward ``weights . phi`` (default: the hand-made one) in the batched TCP simulation, with
-    :data:`PPO_SETTINGS` (``ppo_kwargs`` override them). Returns the PPO result and its :class:`SuccessLog`."""
+    :data:`PPO_SETTINGS` (``ppo_kwargs`` override them); ``shaping=True`` learns it through
+    :class:`RunningMinimumShaping`. Returns the PPO result and its :class:`SuccessLog`."""
     from irl_course.deep.ppo import ppo
 
     settings = {**PPO_SETTINGS, **ppo_kwargs}
     settings.setdefault("device", "cpu")
     total_steps = default_steps() if total_steps is None else int(total_steps)
-    envs = SuccessLog(ScaledVectorActions(MeatHookVectorEnv(settings["n_envs"], viapoints=viapoints,
-                                                            weights=weights)))
+    base = MeatHookVectorEnv(settings["n_envs"], viapoints=viapoints, weights=weights)
+    envs = ScaledVectorActions(base)
+    if shaping:
+        envs = RunningMinimumShaping(envs, base.task.weights, base.task.n, settings["gamma"],
+                                     include_goal=shaping == "all")
+    envs = SuccessLog(envs)
     envs.reset(seed=seed)
     result = ppo(envs, total_steps=total_steps, seed=seed, progress=progress, **settings)
     return result, envs
