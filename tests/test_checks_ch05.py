@@ -149,12 +149,15 @@ def test_sac_soft_target_names_each_planted_bug(bug, diagnosis):
 
 
 
-# -- Exercise 5.6: assemble SAC ----------------------------------------------------------------
+# -- Exercise 5.6: assemble TD3 ----------------------------------------------------------------
+EX56 = r"^Exercise 5\.6 \(assemble TD3\): "
+
+
 def _untrained_actor(env, total_steps, seed):
-    """Spends the budget on random actions and returns an actor that never learned."""
+    """Spends the budget on random actions and returns a deterministic actor that never learned."""
     import torch
 
-    from irl_course.deep.actor_critic_nets import SquashedGaussianActor
+    from irl_course.deep.actor_critic_nets import DeterministicActor
 
     torch.manual_seed(seed)
     env.reset(seed=seed)
@@ -162,10 +165,18 @@ def _untrained_actor(env, total_steps, seed):
         _, _, terminated, truncated, _ = env.step(env.action_space.sample())
         if terminated or truncated:
             env.reset()
+    return DeterministicActor(3, env.action_space.low, env.action_space.high, (64, 64))
+
+
+def _stochastic_actor(env, total_steps, seed):
+    """SAC's actor, untrained: it returns (action, log_prob), not TD3's mu(s)."""
+    from irl_course.deep.actor_critic_nets import SquashedGaussianActor
+
+    _untrained_actor(env, total_steps, seed)
     return SquashedGaussianActor(3, env.action_space.low, env.action_space.high, (64, 64))
 
 
-def _sac_over_budget(env, total_steps, seed):
+def _td3_over_budget(env, total_steps, seed):
     env.reset(seed=seed)
     for _ in range(total_steps + 1):
         _, _, terminated, truncated, _ = env.step(env.action_space.sample())
@@ -174,41 +185,67 @@ def _sac_over_budget(env, total_steps, seed):
     return _untrained_actor(env, 0, seed)
 
 
+def _library_trainer(name):
+    """A 'loop' that hands the work to one of the library's off-policy trainers."""
+    def loop(env, total_steps, seed):
+        import importlib
+
+        trainer = getattr(importlib.import_module(f"irl_course.deep.{name}"), name)
+        return trainer(env, total_steps=total_steps, seed=seed).actor
+    return loop
+
+
+def _library_update(env, total_steps, seed):
+    from irl_course.deep.td3 import td3_update
+
+    actor = _untrained_actor(env, total_steps, seed)
+    td3_update(actor, None, None, None, None, None, None, gamma=0.99, tau=0.005, target_noise=0.2,
+               target_noise_clip=0.5, half=None, low=None, high=None, update_actor=True)
+    return actor
+
+
 @pytest.mark.parametrize("bug, message", [
     (stub, "not implemented yet"),
     (lambda env, total_steps, seed: None, "never stepped"),
-    (_sac_over_budget, "the budget is total_steps"),
+    (_td3_over_budget, "the budget is total_steps"),
     (lambda env, total_steps, seed: (env.reset(), env.step(env.action_space.sample()), "actor")[-1],
      "return the trained actor"),
+    (_library_trainer("td3"), r"called the library's td3\(\)"),
+    (_library_trainer("ddpg"), r"called the library's ddpg\(\)"),
+    (_library_trainer("sac"), r"called the library's sac\(\)"),
+    (_library_update, r"called the library's td3_update\(\)"),
+    (_stochastic_actor, "not a tensor of actions"),
     (_untrained_actor, "did not learn"),
-])
-def test_train_sac_rejects_the_stub_and_broken_loops(bug, message):
-    with pytest.raises(ExerciseCheckFailed, match=r"^Exercise 5\.6 \(assemble SAC\): .*" + message):
-        ch05.train_sac(bug, seeds=(0, 1))
+], ids=["stub", "never stepped", "over budget", "returns a string", "calls td3()", "calls ddpg()", "calls sac()",
+        "calls td3_update()", "returns SAC's actor", "does not learn"])
+def test_train_td3_rejects_the_stub_and_broken_loops(bug, message):
+    with pytest.raises(ExerciseCheckFailed, match=EX56 + ".*" + message):
+        ch05.train_td3(bug, seeds=(0, 1))
 
 
 @pytest.mark.learning
 @pytest.mark.parametrize("old, new", [
-    ("        actor_opt.step()\n", ""),                                   # the actor never learns
+    ("actor_loss = -critic(o, actor(o))[0].mean()", "actor_loss = critic(o, actor(o))[0].mean()"),  # minimises Q
     ("        critic_opt.step()\n", ""),                                  # the critics stay random: Q tells nothing
-], ids=["actor never stepped", "critic never stepped"])
-# (a temperature that is never learned, alpha = 1, is no such bug: measured, seeds 0 and 1 still reached -464 and -178)
-def test_train_sac_rejects_a_planted_bug(old, new):
+], ids=["actor loss sign", "critic never stepped"])
+# Measured on seeds 0-2 (OMP_NUM_THREADS=1, 5,000 steps): sign -1666, -1684, -1657; critic never stepped -1388,
+# -1546, -1228; the solution -158, -756, -213, -163 on seeds 0-3.
+def test_train_td3_rejects_a_planted_bug(old, new):
     """One planted bug in the solution loop, one training run (seeds (0, 1): the first failure decides)."""
     from assembled_agents import solution_function
     from portable import seeds
 
-    buggy = solution_function("05_actor_critic.ipynb", "train_sac", replace=(old, new))
-    with pytest.raises(ExerciseCheckFailed, match=r"^Exercise 5\.6 \(assemble SAC\): the trained actor did not learn"):
-        ch05.train_sac(buggy, seeds=seeds(0, 1))
+    buggy = solution_function("05_actor_critic.ipynb", "train_td3", replace=(old, new))
+    with pytest.raises(ExerciseCheckFailed, match=EX56 + "the trained actor did not learn"):
+        ch05.train_td3(buggy, seeds=seeds(0, 1))
 
 
 @pytest.mark.learning
-def test_train_sac_passes_the_notebook_solution(capsys):
+def test_train_td3_passes_the_notebook_solution(capsys):
     """The solution loop of exercises/solutions/05 passes the check (2 of 4 seeds reach the bar) on shifted seeds."""
     from assembled_agents import solution_function
     from portable import rerun_only, seeds
 
-    rerun_only("exercise 5.6 (assemble SAC), the solution")
-    ch05.train_sac(solution_function("05_actor_critic.ipynb", "train_sac"), seeds=seeds(0, 1, 2, 3))
+    rerun_only("exercise 5.6 (assemble TD3), the solution")
+    ch05.train_td3(solution_function("05_actor_critic.ipynb", "train_td3"), seeds=seeds(0, 1, 2, 3))
     assert "\u2714 Exercise 5.6" in capsys.readouterr().out

@@ -260,15 +260,20 @@ def sac_soft_target(fn) -> None:
 
 
 # -- Exercise 5.6 -------------------------------------------------------------------------------
-# Measured with the notebook's solution (OMP_NUM_THREADS=1, 64 x 64, lr 3e-3, batch 64, one update per step): held-out
-# deterministic means -400 and -154 for seeds 0 and 1 after 3,000 steps (-1073, -872, -1025 for seeds 0-2 after
-# 2,000, -297 and -689 after 2,500); untrained actors score -1200 to -1700 and random play about -1200. Pendulum's
-# per-episode returns are bimodal early on (-130 for a start the actor already swings up from, -1100 for one it does
-# not), so the bar of -800 asks for a policy that swings up from some starts, far from random play and from
-# "solved" (-200). One update costs about 4 ms of CPU on an idle core and 12 ms on a heavily loaded machine, so
-# a run takes 12-40 s of CPU; GAIL-style budgets were out of reach (see ch07). Two of four seeds must clear the bar.
-SAC_STEPS = 3000          # environment steps per training run
-SAC_THRESHOLD = -800.0    # held-out deterministic mean return over 5 episodes (random play: about -1200; solved: -200)
+# TD3 (the notebook's solution: 64 x 64, lr 3e-3, batch 64, one critic update per env step, the actor and the targets
+# every second one; OMP_NUM_THREADS=1), held-out deterministic means: -158, -756, -213, -163 for seeds 0-3 after
+# 5,000 steps (-686, -961, -416, -485 after 4,000; -1185, -1135, -1188, -975 after 3,000: the delayed actor starts
+# slower than SAC). Untrained actors score -1200 to -1700 and random play about -1200; the planted bugs of
+# tests/test_checks_ch05.py stay there (actor loss with the wrong sign: -1666, -1684, -1657). Pendulum's per-episode
+# returns are bimodal early on (-130 for a start the actor already swings up from, -1100 for one it does not), so the
+# bar of -800 asks for a policy that swings up from some starts, far from random play and from "solved" (-200). A run
+# takes 15-35 s of CPU. Two of four seeds must clear the bar.
+TD3_STEPS = 5000          # environment steps per training run
+TD3_THRESHOLD = -800.0    # held-out deterministic mean return over 5 episodes (random play: about -1200; solved: -200)
+EX56 = "Exercise 5.6 (assemble TD3)"
+REFUSED_56 = [("irl_course.deep.td3", "td3"), ("irl_course.deep.td3", "td3_update"), ("irl_course.deep.ddpg", "ddpg"),
+              ("irl_course.deep.ddpg", "ddpg_update"), ("irl_course.deep.sac", "sac"),
+              ("irl_course.deep.sac", "sac_critic_loss"), ("irl_course.deep.sac", "sac_actor_loss")]
 
 
 def _deterministic_action(agent, obs: np.ndarray) -> np.ndarray:
@@ -294,21 +299,22 @@ def _heldout_return(agent, env_id: str, episodes: int) -> float:
     return float(evaluate_heldout(env_id, lambda obs: _deterministic_action(agent, obs), episodes=episodes).mean())
 
 
-@exercise("Exercise 5.6 (assemble SAC)")
-def train_sac(fn, *, seeds=(0, 1, 2, 3)) -> None:
-    """Exercise 5.6: ``fn(env, total_steps, seed)`` trains SAC on ``env`` (Pendulum-v1) for ``total_steps`` env
-    steps and returns the actor; acting deterministically (its mean action), it must average >= SAC_THRESHOLD over
-    5 held-out episodes in 2 of the 4 seeds (training stops once two have passed). Torch runs on one thread during
-    training (the networks are tiny: one thread is fastest), and the learner's thread setting is restored."""
+@exercise(EX56)
+def train_td3(fn, *, seeds=(0, 1, 2, 3)) -> None:
+    """Exercise 5.6: ``fn(env, total_steps, seed)`` trains TD3 on ``env`` (Pendulum-v1) for ``total_steps`` env steps
+    and returns the deterministic actor; its mean return over 5 held-out episodes must reach TD3_THRESHOLD in 2 of
+    the 4 seeds (training stops once two have passed). The library's trainers (``td3``, ``ddpg``, ``sac``), their
+    update functions and SAC's losses are refused. Torch runs on one thread during training (the networks are tiny:
+    one thread is fastest), and the learner's thread setting is restored."""
     import time
 
     import gymnasium as gym
     import torch
 
     from irl_course.checks import _StepCounter
+    from irl_course.checks.ch03 import watching
 
-    ex, k = "Exercise 5.6 (assemble SAC)", 2
-    name = getattr(fn, "__name__", "your function")
+    k, name = 2, getattr(fn, "__name__", "your function")
 
     def run(s: int) -> float:
         env = _StepCounter(gym.make("Pendulum-v1"))
@@ -316,35 +322,38 @@ def train_sac(fn, *, seeds=(0, 1, 2, 3)) -> None:
         torch.set_num_threads(1)
         try:
             start = time.perf_counter()
-            agent = call(ex, fn, env, SAC_STEPS, s)
+            with watching(EX56, fn, refuse=REFUSED_56):
+                agent = call(EX56, fn, env, TD3_STEPS, s)
             seconds = time.perf_counter() - start
         finally:
             torch.set_num_threads(threads)
         if env.steps == 0:
-            fail(ex, f"{name} never stepped the environment it was given; train on `env` (env.reset(seed=seed), "
-                     "then env.step(action))")
-        if env.steps > SAC_STEPS:
-            fail(ex, f"the loop took {env.steps} environment steps with seed {s}; the budget is total_steps = "
-                     f"{SAC_STEPS}. Count the env.step calls and stop there")
+            fail(EX56, f"{name} never stepped the environment it was given; train on `env` (env.reset(seed=seed), "
+                       "then env.step(action))")
+        if env.steps > TD3_STEPS:
+            fail(EX56, f"the loop took {env.steps} environment steps with seed {s}; the budget is total_steps = "
+                       f"{TD3_STEPS}. Count the env.step calls and stop there")
         if agent is None or not callable(agent):
-            fail(ex, f"return the trained actor (the SquashedGaussianActor), got {type(agent).__name__}")
+            fail(EX56, f"return the trained actor (the DeterministicActor), got {type(agent).__name__}")
         try:
-            mean = _heldout_return(agent, "Pendulum-v1", 5)
+            with torch.no_grad():
+                out = agent(torch.zeros(1, 3))
         except Exception as exc:
-            fail(ex, f"could not act with what your function returned ({type(exc).__name__}: {exc}); return the "
-                     "actor, which maps a (1, 3) float tensor to (action, log_prob)")
+            fail(EX56, f"could not act with what your function returned ({type(exc).__name__}: {exc}); return the "
+                       "actor, which maps a (1, 3) float tensor to a (1, 1) action")
+        if not isinstance(out, torch.Tensor):
+            fail(EX56, f"the actor returned {type(out).__name__}, not a tensor of actions: TD3's policy is the "
+                       "deterministic mu(s) of a DeterministicActor (a stochastic SAC actor returns (action, log_prob))")
+        mean = _heldout_return(agent, "Pendulum-v1", 5)
         print(f"  seed {s}: held-out deterministic mean return {mean:.0f} after {env.steps} steps ({seconds:.0f} s)")
         return mean
 
-    ok, means = k_of_n(run, tuple(seeds), k=k, threshold=SAC_THRESHOLD)
+    ok, means = k_of_n(run, tuple(seeds), k=k, threshold=TD3_THRESHOLD)
     if ok:
-        passed(ex, len(means))
+        passed(EX56, len(means))
         return
-    fail(ex, f"the trained actor did not learn: held-out mean returns {[round(m) for m in means]} over seeds "
-             f"{list(seeds)[:len(means)]}; {k} of them should reach {SAC_THRESHOLD:g} (random play scores about "
-             "-1200, an untrained actor -1200 to -1700). The usual causes: the actor's optimizer never steps (or "
-             "steps on a loss whose gradient was zeroed), so the policy stays as it was initialised; the critics' "
-             "optimizer never steps, so Q stays random and the actor climbs noise; the target critic is never moved towards the critic "
-             "(call polyak_update after each update) or is the critic itself; updates start before the buffer "
-             "holds a batch; the buffer stores `truncated` as terminal (Pendulum never terminates: its episodes "
-             "only hit the 200-step time limit).")
+    fail(EX56, f"the trained actor did not learn: held-out mean returns {[round(m) for m in means]} over seeds "
+               f"{list(seeds)[:len(means)]}; {k} of them should reach {TD3_THRESHOLD:g} (random play scores about "
+               "-1200, an untrained actor -1200 to -1700). The usual causes: the actor's loss has the wrong sign "
+               "(the actor *maximises* Q, so its loss is -Q(s, mu(s))); the critics' optimizer never steps, so Q "
+               "stays random and the actor climbs noise.")
