@@ -10,6 +10,7 @@ id                                     environment
 ``irl_course/PymunkRack-v0``           the swinging hook rack in the plane (pymunk), Box(2) moves
 ``irl_course/MeatHook-v0``             chapter 11: the meat-hook task (thesis §8.2) in the TCP simulation
 ``irl_course/UR5MeatHook-v0``          the meat-hook task on the PyBullet UR5 carrying the meat
+``irl_course/UR5MeatHookJoint-v0``     the meat-hook task with relative joint-angle actions (thesis §9)
 =====================================  =================================================================
 
 ``ENV_IDS`` are chapter 10's, ``MEAT_HOOK_ENV_IDS`` chapter 11's (keyword arguments such as
@@ -34,6 +35,9 @@ _MEAT_HOOK_ENVS = {
     "irl_course/UR5MeatHook-v0": ("irl_course.robot.envs.meat_hook_ur5:UR5MeatHookEnv", {}),
 }
 MEAT_HOOK_ENV_IDS = tuple(_MEAT_HOOK_ENVS)
+# the meat-hook task in joint space (thesis §9's future work): 6 joint moves, not 3 TCP moves
+_JOINT_ENVS = {"irl_course/UR5MeatHookJoint-v0": ("irl_course.robot.envs.ur5_joint_env:UR5MeatHookJointEnv", {})}
+JOINT_ENV_IDS = tuple(_JOINT_ENVS)
 # gym.make_vec(id, num_envs=E, vectorization_mode="vector_entry_point"): E TCP simulations in one numpy step
 _VECTOR_ENTRY_POINTS = {"irl_course/MeatHook-v0": "irl_course.robot.envs.meat_hook_env:MeatHookVectorEnv"}
 
@@ -41,7 +45,7 @@ _VECTOR_ENTRY_POINTS = {"irl_course/MeatHook-v0": "irl_course.robot.envs.meat_ho
 def register_envs() -> tuple[str, ...]:
     """Register every course env with Gymnasium (calling it again changes nothing); returns chapter 10's
     ids (``MEAT_HOOK_ENV_IDS`` holds chapter 11's)."""
-    for env_id, (entry_point, kwargs) in {**_ENVS, **_MEAT_HOOK_ENVS}.items():
+    for env_id, (entry_point, kwargs) in {**_ENVS, **_MEAT_HOOK_ENVS, **_JOINT_ENVS}.items():
         if env_id not in gym.registry:
             gym.register(id=env_id, entry_point=entry_point, kwargs=dict(kwargs),
                          vector_entry_point=_VECTOR_ENTRY_POINTS.get(env_id))
