@@ -73,7 +73,10 @@ def test_bc_loss_bugs_are_caught():
         ch07.bc_loss(naive)
 
 
-# -- Exercise 7.4: assemble DAgger -------------------------------------------------------------
+# -- Exercise 7.4: assemble DAgger with a mixed policy -------------------------------------------------
+EX74 = r"^Exercise 7\.4 \(assemble DAgger with a mixed policy\): "
+
+
 def _plain_bc(env_id, expert, demos, rounds, seed):
     """Behaviour cloning on the demonstrations only: the expert is never asked."""
     from irl_course.irl.bc import behaviour_cloning
@@ -81,9 +84,26 @@ def _plain_bc(env_id, expert, demos, rounds, seed):
     return behaviour_cloning(demos, env_id, epochs=40, seed=seed, progress=False).policy
 
 
+def _bc_on_expert_rollouts(env_id, expert, demos, rounds, seed):
+    """The library's shortcut: the expert plays all the episodes, and BC clones them (within the question budget)."""
+    from irl_course.irl.bc import behaviour_cloning
+    from irl_course.irl.demonstrations import Trajectories, collect
+
+    played = collect(env_id, expert, episodes=rounds, seed=20_000 + seed)
+    data = Trajectories(np.concatenate([demos.observations, played.observations]),
+                        np.concatenate([demos.actions, np.asarray(played.actions, np.float32).reshape(-1, 1)]),
+                        np.concatenate([demos.lengths, played.lengths]))
+    return behaviour_cloning(data, env_id, epochs=40, seed=seed, progress=False).policy
+
+
 def _asks_too_much(env_id, expert, demos, rounds, seed):
     expert(np.zeros((rounds * 200 + 1, 3), np.float32))
     return _plain_bc(env_id, expert, demos, rounds, seed)
+
+
+def _no_clone(env_id, expert, demos, rounds, seed):
+    expert(demos.observations[:5].copy())
+    return lambda obs: np.zeros(1, np.float32)
 
 
 @pytest.mark.parametrize("bug, message", [
@@ -92,30 +112,44 @@ def _asks_too_much(env_id, expert, demos, rounds, seed):
     (_asks_too_much, "the budget is rounds"),
     (lambda env_id, expert, demos, rounds, seed: (expert(np.zeros((1, 3), np.float32)), "policy")[-1],
      "return the final policy"),
-])
+    (_no_clone, "behaviour_cloning never ran"),
+    (_bc_on_expert_rollouts, "100% of the actions are the ones that were executed"),
+], ids=["stub", "plain BC", "too many questions", "returns a string", "no behaviour_cloning",
+        "BC on expert rollouts"])
 def test_train_dagger_rejects_the_stub_and_broken_loops(bug, message):
-    with pytest.raises(ExerciseCheckFailed, match=r"^Exercise 7\.4 \(assemble DAgger\): .*" + message):
+    with pytest.raises(ExerciseCheckFailed, match=EX74 + ".*" + message):
         ch07.train_dagger(bug, seeds=(0, 1))
+
+
+def test_executed_fraction_tells_rollouts_from_relabelled_states():
+    """Recorded Pendulum rollouts are 100 % executed actions; the same states with other labels are not."""
+    from irl_course.irl.demonstrations import Trajectories
+
+    demos = ch07.pendulum_demos(2)
+    assert ch07.executed_fraction(demos) == 1.0
+    relabelled = Trajectories(demos.observations, np.clip(demos.actions + 0.5, -2, 2), demos.lengths)
+    assert ch07.executed_fraction(relabelled) < 0.5
 
 
 @pytest.mark.learning
 @pytest.mark.parametrize("old, new", [
-    # the learner's own actions kept as labels; the expert is still asked (and ignored), so only learning can tell
-    ("        labels = np.asarray(expert(visited.observations[keep]), np.float32).reshape(-1, 1)\n",
-     "        expert(visited.observations[keep])\n"
-     "        labels = np.asarray(visited.actions, np.float32).reshape(-1, 1)\n"),
     # each round trains on the demonstrations and the latest episode only: the data are not aggregated
     ("        data = Trajectories(np.concatenate([data.observations,",
-     "        data = demos if k == rounds - 1 else data\n"
+     "        data = demos if k == rounds else data\n"
      "        data = Trajectories(np.concatenate([data.observations,"),
-], ids=["learner's own actions as labels", "the last round forgets the aggregated data"])
+    # every round's episode is played with the first clone, BC on the demonstrations, not the newest one
+    ("        clone = behaviour_cloning(data, env_id, epochs=epochs, seed=seed, progress=False)\n",
+     "        clone = behaviour_cloning(demos, env_id, epochs=epochs, seed=seed, progress=False)\n"),
+], ids=["the data are not aggregated", "the first clone plays every round"])
+# Measured on seeds 0-2 (OMP_NUM_THREADS=1): not aggregated -1590, -1558, -1363; the first clone plays -1380, -1404,
+# -1062; the solution -170, -193, -194, -194 on seeds 0-3.
 def test_train_dagger_rejects_a_planted_bug(old, new):
     """One planted bug in the solution loop, one training run (seeds (0, 1): the first failure decides)."""
     from assembled_agents import solution_function
     from portable import seeds
 
     buggy = solution_function("07_imitation_and_gail.ipynb", "train_dagger", replace=(old, new))
-    with pytest.raises(ExerciseCheckFailed, match=r"^Exercise 7\.4 \(assemble DAgger\): the final policy did not learn"):
+    with pytest.raises(ExerciseCheckFailed, match=EX74 + "the final policy did not learn"):
         ch07.train_dagger(buggy, seeds=seeds(0, 1))
 
 
@@ -125,6 +159,6 @@ def test_train_dagger_passes_the_notebook_solution(capsys):
     from assembled_agents import solution_function
     from portable import rerun_only, seeds
 
-    rerun_only("exercise 7.4 (assemble DAgger), the solution")
+    rerun_only("exercise 7.4 (assemble DAgger with a mixed policy), the solution")
     ch07.train_dagger(solution_function("07_imitation_and_gail.ipynb", "train_dagger"), seeds=seeds(0, 1, 2))
     assert "\u2714 Exercise 7.4" in capsys.readouterr().out

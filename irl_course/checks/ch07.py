@@ -60,9 +60,10 @@ def bc_loss(fn) -> None:
 
 
 # -- Exercise 7.4 -------------------------------------------------------------------------------
-# Measured with the notebook's solution (OMP_NUM_THREADS=1, a heavily loaded machine): held-out deterministic means
-# -168, -192, -170 for seeds 0-2 after 8 rounds (BC on the one expert episode, DAgger's round 0: -1308, -1369, -1379;
-# a random policy about -1200), about 10 s of CPU per run. The bar of -600 sits far from both.
+# Measured with the notebook's solution (DAgger with the mixed policy, beta = 0.5 ** round; OMP_NUM_THREADS=1):
+# held-out deterministic means -170, -193, -194, -194 for seeds 0-3 after 8 rounds, about 4 s of CPU per run (BC on
+# the one expert episode, DAgger's first clone: -1308, -1369, -1379; a random policy about -1200). The planted bugs
+# of tests/test_checks_ch07.py end far below the bar of -600.
 DAGGER_ROUNDS = 8          # learner episodes labelled by the expert (200 states each)
 DAGGER_THRESHOLD = -600.0  # held-out deterministic mean return over 5 episodes (BC on 1 episode: about -1300)
 
@@ -89,21 +90,43 @@ def pendulum_demos(n: int = 1):
     return Trajectories(t.observations, np.asarray(t.actions, np.float32).reshape(-1, 1), t.lengths)
 
 
-@exercise("Exercise 7.4 (assemble DAgger)")
+EX74 = "Exercise 7.4 (assemble DAgger with a mixed policy)"
+
+
+def executed_fraction(data) -> float:
+    """The fraction of a Pendulum-v1 data set's (state, action, next state) triples whose stored action is the one
+    that was executed: applied to the state by Pendulum's dynamics (Gymnasium's pendulum.py: g = 10, m = l = 1,
+    dt = 0.05, torque clipped to 2, speed to 8), it gives the stored next state. Recorded rollouts score 1; DAgger's
+    relabelled states, whose actions are the expert's answers rather than the actions taken, score less wherever the
+    two differ."""
+    starts = data.obs_starts()
+    rows = np.concatenate([start + np.arange(length) for start, length in zip(starts, data.lengths)])
+    obs, next_obs = np.asarray(data.observations[rows], float), np.asarray(data.observations[rows + 1], float)
+    torque = np.clip(np.asarray(data.actions, float).reshape(len(rows), -1)[:, 0], -2.0, 2.0)
+    theta, theta_dot = np.arctan2(obs[:, 1], obs[:, 0]), obs[:, 2]
+    new_theta_dot = np.clip(theta_dot + (3 * 10.0 / 2 * np.sin(theta) + 3.0 * torque) * 0.05, -8.0, 8.0)
+    new_theta = theta + new_theta_dot * 0.05
+    predicted = np.stack([np.cos(new_theta), np.sin(new_theta), new_theta_dot], axis=1)
+    return float(np.mean(np.all(np.abs(predicted - next_obs) < 1e-3, axis=1)))
+
+
+@exercise(EX74)
 def train_dagger(fn, *, seeds=(0, 1, 2)) -> None:
-    """Exercise 7.4: ``fn(env_id, expert, demos, rounds, seed)`` runs DAgger on Pendulum-v1 from one expert episode
-    for ``rounds`` rounds and returns the final policy (obs -> action); acting with it, it must average >= -600 over
-    5 held-out episodes in 2 of the 3 seeds (training stops once two have passed)."""
+    """Exercise 7.4: ``fn(env_id, expert, demos, rounds, seed)`` runs DAgger with a mixed policy on Pendulum-v1 from
+    one expert episode for ``rounds`` rounds and returns the final policy (obs -> action). The final policy must come
+    from ``behaviour_cloning`` on data of which at most 90 % are actions that were executed (behaviour cloning of
+    the expert's own rollouts scores 100 %: it never labels a state the expert did not choose); acting with it, it must
+    average >= -600 over 5 held-out episodes in 2 of the 3 seeds (training stops once two have passed)."""
     import time
 
     import torch
 
+    from irl_course.checks.ch03 import watching
     from irl_course.deep.actor_critic_nets import ActorPolicy
     from irl_course.deep.sac import pretrained_pendulum_actor
     from irl_course.utils.envs import evaluate_heldout
 
-    ex, k = "Exercise 7.4 (assemble DAgger)", 2
-    name = getattr(fn, "__name__", "your function")
+    k, name = 2, getattr(fn, "__name__", "your function")
     demos, budget = pendulum_demos(1), DAGGER_ROUNDS * 200
 
     def run(s: int) -> float:
@@ -112,36 +135,48 @@ def train_dagger(fn, *, seeds=(0, 1, 2)) -> None:
         torch.set_num_threads(1)      # small networks and batches: one thread is fastest
         try:
             start = time.perf_counter()
-            policy = call(ex, fn, "Pendulum-v1", expert, demos, DAGGER_ROUNDS, s)
+            with watching(EX74, fn, count=[("irl_course.irl.bc", "behaviour_cloning")]) as calls:
+                policy = call(EX74, fn, "Pendulum-v1", expert, demos, DAGGER_ROUNDS, s)
             seconds = time.perf_counter() - start
         finally:
             torch.set_num_threads(threads)
         if expert.labelled == 0:
-            fail(ex, f"{name} never asked the expert: DAgger labels the states the *learner* visited with the "
-                     "expert's actions, expert(visited_observations); keeping the learner's own actions, or only the "
-                     "demonstrations, is behaviour cloning")
+            fail(EX74, f"{name} never asked the expert: DAgger labels the states the *learner* visited with the "
+                       "expert's actions, expert(observations); keeping the learner's own actions, or only the "
+                       "demonstrations, is behaviour cloning")
         if expert.labelled > budget:
-            fail(ex, f"the expert labelled {expert.labelled} states with seed {s}; the budget is rounds = "
-                     f"{DAGGER_ROUNDS} episodes of 200 states (one learner episode per round)")
+            fail(EX74, f"the expert labelled {expert.labelled} states with seed {s}; the budget is rounds = "
+                       f"{DAGGER_ROUNDS} episodes of 200 states (one question per visited state: its answer is both "
+                       "the label and, with probability beta, the action taken)")
         if policy is None or not callable(policy):
-            fail(ex, f"return the final policy (a function obs -> action, e.g. behaviour_cloning(...).policy), got "
-                     f"{type(policy).__name__}")
+            fail(EX74, f"return the final policy (a function obs -> action, e.g. behaviour_cloning(...).policy), got "
+                       f"{type(policy).__name__}")
+        cloned = calls["behaviour_cloning"]
+        if not cloned:
+            fail(EX74, "behaviour_cloning never ran: each round's clone, and the final policy, are behaviour_cloning("
+                       "data, env_id, ...) on all the data gathered so far")
+        args, kwargs = cloned[-1]
+        data = args[0] if args else kwargs["expert"]
+        executed = executed_fraction(data)
+        if executed > 0.9:
+            fail(EX74, f"in the data the final policy was cloned from, {executed:.0%} of the actions are the ones that "
+                       "were executed: those are rollouts, not DAgger's labels. Play the mixture of clone and expert, "
+                       "and store the *expert's* answer for every visited state, also where the clone acted")
         try:
             mean = float(evaluate_heldout("Pendulum-v1", policy, episodes=5).mean())
         except Exception as exc:
-            fail(ex, f"could not act with what your function returned ({type(exc).__name__}: {exc}); return a "
-                     "function from an observation (3,) to an action (1,)")
-        print(f"  seed {s}: held-out mean return {mean:.0f}, {expert.labelled} states labelled by the expert "
-              f"({seconds:.0f} s)")
+            fail(EX74, f"could not act with what your function returned ({type(exc).__name__}: {exc}); return a "
+                       "function from an observation (3,) to an action (1,)")
+        print(f"  seed {s}: held-out mean return {mean:.0f}, {expert.labelled} states labelled by the expert, "
+              f"{executed:.0%} of the final data executed as labelled ({seconds:.0f} s)")
         return mean
 
     ok, means = k_of_n(run, tuple(seeds), k=k, threshold=DAGGER_THRESHOLD)
     if ok:
-        passed(ex, len(means))
+        passed(EX74, len(means))
         return
-    fail(ex, f"the final policy did not learn: held-out mean returns {[round(m) for m in means]} over seeds "
-             f"{list(seeds)[:len(means)]}; {k} of them should reach {DAGGER_THRESHOLD:g} (BC on the one expert "
-             "episode scores about -1300, a random policy about -1200). The usual causes: the new states are "
-             "labelled with the learner's actions instead of expert(observations); each round trains on the latest "
-             "episode only instead of on *all* the data gathered so far (demonstrations included); the episodes "
-             "are collected with the first clone (or the expert) instead of the newest clone.")
+    fail(EX74, f"the final policy did not learn: held-out mean returns {[round(m) for m in means]} over seeds "
+               f"{list(seeds)[:len(means)]}; {k} of them should reach {DAGGER_THRESHOLD:g} (BC on the one expert "
+               "episode scores about -1300, a random policy about -1200). The usual causes: each round trains on the "
+               "latest episode only instead of on *all* the data gathered so far (demonstrations included); the "
+               "episodes are played by the first clone (or always by the expert) instead of the newest mixture.")
