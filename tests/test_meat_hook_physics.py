@@ -141,3 +141,22 @@ def test_run_physical_promp_keeps_the_protocol_measures():
                 "physical_seconds"):
         assert key in out
     assert out["physical_success_rate"] == 1.0 and out["success_rate"] == 1.0
+
+
+def test_check_env_and_recorded_frames(env, paths):
+    import warnings
+
+    from gymnasium.utils.env_checker import check_env
+
+    fresh = mhp.PhysicalMeatHookEnv(viapoints=4)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            check_env(fresh, skip_render_check=True)
+    finally:
+        fresh.close()
+    out = mhp.physical_episode(paths[3], env=env, record_every=10)
+    # the first frame, one every 10 steps, one every second of the 2 s settling
+    assert len(out["frames"]) == 1 + out["steps"] // 10 + round(mhp.SETTLE_SECONDS)
+    assert out["frames"][0].shape == (240, 320, 3) and out["frames"][0].dtype == np.uint8
+    assert out["physical_success"], out["reason"]

@@ -209,8 +209,10 @@ class PhysicalMeatHookUR5(PyBulletUR5):
             self.__init__(self._args[0], **self._args[1])
         cid = self.cid
         self.release()
-        # the meat out of the way first, then the arm: never a joint set into a penetrating pose
+        # the meat and its block out of the way first, then the arm: never a joint set into a penetrating pose
         pb.resetBasePositionAndOrientation(self.meat, PARKED, [0, 0, 0, 1], physicsClientId=cid)
+        pb.resetBasePositionAndOrientation(self.scene["block"], [-PARKED[0], PARKED[1], PARKED[2]], [0, 0, 0, 1],
+                                           physicsClientId=cid)
         self._set_joints(q)
         hits = self.contacts()
         if hits:
@@ -420,7 +422,8 @@ class PhysicalMeatHookEnv(MeatHookEnv):
 
 # -- one episode -----------------------------------------------------------------------------------------
 def physical_episode(path_or_policy, start=None, *, viapoints=2, env: PhysicalMeatHookEnv | None = None,
-                     settle_seconds: float = SETTLE_SECONDS, disturb=None, keep_path: bool = False) -> dict:
+                     settle_seconds: float = SETTLE_SECONDS, disturb=None, keep_path: bool = False,
+                     record_every: int = 0) -> dict:
     """One physical episode: the UR5 picks the meat at ``start``, tracks a TCP path (T, 3) - each next point
     one env step, :class:`~irl_course.robot.envs.meat_hook_env.ExpertReplay` - or runs an ``obs -> action``
     policy, releases the meat at the path's end or the episode's (success or 75 steps), and
@@ -433,7 +436,9 @@ def physical_episode(path_or_policy, start=None, *, viapoints=2, env: PhysicalMe
     task's own test on the measured TCP), ``tracking_error_mm`` (mean over steps of |commanded - measured
     TCP| at the end of each step), ``max_tracking_error_mm``, ``contacts`` (steps with a contact), ``grasped``,
     ``steps``, ``final_distance`` (m, TCP to the tip at the release), ``sim_seconds``, ``seconds`` (wall
-    clock), ``meat_position``; with ``keep_path``, the measured TCP path under ``tcp_path``.
+    clock), ``meat_position``; with ``keep_path``, the measured TCP path under ``tcp_path``; with
+    ``record_every`` = k > 0, ``frames``: an RGB image (``env.render``) every k env steps and every k / 10 s
+    of the settling (the material of an animation).
     A physics that explodes is a failure with its reason, not an exception."""
     import time
 
@@ -457,10 +462,13 @@ def physical_episode(path_or_policy, start=None, *, viapoints=2, env: PhysicalMe
         if hasattr(policy, "reset"):
             policy.reset()
         tcp, errors, done, trunc = [env.tcp.copy()], [], False, False
+        frames = [env.robot.render(env.tcp, env.task.goal)] if record_every else []
         while not (done or trunc) and env.steps < n_steps:
             obs, _, done, trunc, info = env.step(policy(obs))
             tcp.append(env.tcp.copy())
             errors.append(info["tracking_error"])
+            if record_every and env.steps % record_every == 0:
+                frames.append(env.robot.render(env.tcp, env.task.goal))
             if disturb is not None:
                 disturb(env.robot, env.steps)
                 env.robot._check()
@@ -468,7 +476,14 @@ def physical_episode(path_or_policy, start=None, *, viapoints=2, env: PhysicalMe
                 break
         grasped = env.robot.grasp is not None
         final_distance = float(np.linalg.norm(env.tcp - env.task.goal))
-        out = env.finish(settle_seconds)
+        if record_every:                       # the settling in slices, a frame after each
+            env.robot.release()
+            for _ in range(int(round(settle_seconds * 10 / record_every))):
+                env.robot.settle(record_every / 10)
+                frames.append(env.robot.render(env.tcp, env.task.goal))
+            out = env.robot.outcome()
+        else:
+            out = env.finish(settle_seconds)
         if not grasped and not out["physical_success"] and env.robot.failure is None:
             out["reason"] = "the tool never picked the meat (never within 1 cm of its hanging point)"
         out.update(kinematic_success=bool(done), tracking_error_mm=1e3 * float(np.mean(errors)) if errors else 0.0,
@@ -479,6 +494,8 @@ def physical_episode(path_or_policy, start=None, *, viapoints=2, env: PhysicalMe
                    seconds=time.perf_counter() - t0)
         if keep_path:
             out["tcp_path"] = np.stack(tcp)
+        if record_every:
+            out["frames"] = frames
         return out
     finally:
         if own:
