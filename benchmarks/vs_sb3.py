@@ -1,17 +1,23 @@
 """The course's deep-RL trainers side by side with Stable-Baselines3 / sb3-contrib, in one run (issue 20).
 
     pip install -e ".[bench]"                       # stable-baselines3 + sb3-contrib, into a separate venv
-    nice -n 10 python -m benchmarks.vs_sb3 --spec benchmarks/vs_sb3_5seeds.json --out vs_sb3.jsonl --workers 2
+    OMP_NUM_THREADS=1 nice -n 10 python -m benchmarks.vs_sb3 --spec benchmarks/vs_sb3_5seeds.json \
+        --out benchmarks/records/vs_sb3_equal_work.jsonl --workers 1     # the table, CPU seconds its speed figure
+    python -m benchmarks.vs_sb3 --profile sac                       # where each library's training spends its CPU
     python -m benchmarks.vs_sb3 --out vs_sb3.jsonl --table-only     # the table again, from the records
     python -m benchmarks.vs_sb3 --out a.jsonl b.jsonl --table-only   # several runs' records in one table
     python -m irl_course sweep benchmarks/vs_sb3_smoke.json --out /tmp/smoke.jsonl   # the sweep runner alone
 
 DQN, PPO and TRPO on CartPole-v1, DDPG, SAC and TD3 on Pendulum-v1: the same env ids, training seeds and
-budgets (the chapters' benchmark budgets, ``ALGORITHMS`` below) in both libraries. The course's trainers
-run with their defaults (DQN with ``HYPERPARAMETERS["CartPole-v1"]``, as chapter 03 does); SB3 with the
-RL Baselines3 Zoo settings (``ZOO`` below, copied from rl-zoo3 2.9.2's ``hyperparams/*.yml``, budgets
-excepted). Each trial is one target call of :mod:`irl_course.sweep` (``trial(library, algorithm, seed)``),
-so the run is a JSON-lines file, resumable, serial or in a process pool / on Ray.
+budgets (the chapters' benchmark budgets, ``ALGORITHMS`` below) in both libraries, and **equal work**: both run
+the course's chapter settings (``COURSE`` below; DQN's and PPO's are RL-Zoo's CartPole-v1 values), SB3 configured
+to match them (``SB3`` below: the same learning_starts, gradient steps per env step, networks, batch sizes,
+rollouts and optimiser passes; each line says where that departs from RL-Zoo 2.9.2's ``hyperparams/*.yml``), so
+that CPU seconds compare the same computation. The table's "work (both)" column states it per row and its
+"gradient steps" column counts the off-policy trainers' critic steps in each library. Each trial is one target
+call of :mod:`irl_course.sweep` (``trial(library, algorithm, seed)``), so the run is a JSON-lines file,
+resumable, serial or in a process pool / on Ray. ``--profile ALGO`` prints instead where each library's
+training spends its CPU (cProfile, a short budget).
 
 Per trial:
 
@@ -24,10 +30,10 @@ Per trial:
 - ``best_policy_return`` / ``best_policy_solved`` (the course only): ``result.best_policy``, the snapshot at
   the best periodic evaluation, on the same 20 fresh episodes;
 - ``steps_per_s``: env steps / training wall-clock, the periodic evaluations' time excluded (in both
-  libraries); ``train_cpu_s``: process CPU seconds of training, evaluations excluded (exact for SB3 and the
-  course's actor-critic trainers, which report it; for the course's DQN / PPO / TRPO the evaluations'
-  CPU is estimated as their wall time x the run's CPU / wall ratio); ``cpu_s``: CPU of the whole
-  training call, evaluations included, the same definition for both.
+  libraries); ``train_cpu_s``: process CPU seconds of training, evaluations excluded (every trainer of the
+  course reports it, SB3's is measured around ``learn`` less the evaluation callback's); ``eval_cpu_s``: CPU
+  seconds of the periodic evaluations; ``cpu_s``: CPU of the whole training call, evaluations included.
+  CPU seconds are the speed figure: on a shared machine the wall clock also counts other processes' turns.
 
 SB3 is a benchmark dependency only: it is imported here, never in ``irl_course/``. GAIL is not compared:
 ``imitation`` 1.0.1 (the registry's newest) requires ``gymnasium~=0.29`` and ``stable-baselines3~=2.2.1``,
@@ -62,28 +68,83 @@ ALGORITHMS = {
 LIBRARIES = ("course", "sb3")
 EVAL_EPISODES, FINAL_EPISODES = 10, 20
 
-# RL Baselines3 Zoo hyper-parameters (rl-zoo3 2.9.2, rl_zoo3/hyperparams/<algo>.yml, the entry for the env id;
-# n_timesteps is replaced by the budget above). "lin_x" in the yml is a linear schedule from x to 0.
-ZOO = {
-    # hyperparams/dqn.yml, CartPole-v1
+# Equal work (issue 34): both libraries run the same settings, the course's chapter defaults, so that the CPU
+# seconds compare the same computation: the same learning_starts, gradient steps per env step, networks, batch
+# sizes, rollout sizes and optimiser passes. ``COURSE[a]`` goes to the course's trainer (its defaults, written
+# out), ``SB3[a]`` to Stable-Baselines3 / sb3-contrib (where RL-Zoo 2.9.2's ``hyperparams/*.yml`` differs from
+# them, the line says so), ``WORK[a]`` states the shared work in the table's "work (both)" column.
+# "lin_x" is a linear schedule from x to 0.
+COURSE = {
+    "dqn": dict(learning_rate=2.3e-3, batch_size=64, buffer_size=100_000, learning_starts=1000, gamma=0.99,
+                target_update_interval=10, train_freq=256, gradient_steps=128, exploration_fraction=0.16,
+                exploration_final_eps=0.04, hidden=(256, 256)),
+    "ppo": dict(n_envs=8, n_steps=32, batch_size=256, n_epochs=20, gamma=0.98, gae_lambda=0.8, clip=0.2,
+                clip_anneal=True, lr=1e-3, lr_anneal=True, ent_coef=0.0, vf_coef=0.5, max_grad_norm=0.5,
+                hidden=(64, 64), activation="tanh"),
+    "trpo": dict(n_envs=2, n_steps=512, gamma=0.99, gae_lambda=0.98, max_kl=0.01, cg_iters=10, damping=0.1,
+                 backtrack_iters=10, vf_lr=1e-3, vf_epochs=20, vf_batch_size=128, hidden=(64, 64), activation="tanh"),
+    "ddpg": dict(actor_hidden=(256, 256), critic_hidden=(256, 256), actor_lr=1e-3, critic_lr=1e-3, gamma=0.98,
+                 tau=0.005, batch_size=256, buffer_size=100_000, learning_starts=1000, noise="gaussian",
+                 noise_sigma=0.1, train_every=1),
+    "sac": dict(hidden=(256, 256), lr=1e-3, gamma=0.99, tau=0.005, batch_size=256, buffer_size=100_000,
+                learning_starts=100, alpha="auto", n_critics=2, train_every=1),
+    "td3": dict(hidden=(256, 256), lr=1e-3, gamma=0.98, tau=0.005, batch_size=256, buffer_size=100_000,
+                learning_starts=1000, noise="gaussian", noise_sigma=0.1, target_noise=0.2, target_noise_clip=0.5,
+                policy_delay=2, train_every=1),
+}
+SB3 = {
+    # RL-Zoo's CartPole-v1 entry, which the course's HYPERPARAMETERS["CartPole-v1"] copies
     "dqn": dict(n_envs=1, learning_rate=2.3e-3, batch_size=64, buffer_size=100_000, learning_starts=1000, gamma=0.99,
                 target_update_interval=10, train_freq=256, gradient_steps=128, exploration_fraction=0.16,
                 exploration_final_eps=0.04, policy_kwargs=dict(net_arch=[256, 256])),
-    # hyperparams/ppo.yml, CartPole-v1 (learning_rate: lin_0.001, clip_range: lin_0.2)
+    # RL-Zoo's CartPole-v1 entry (learning_rate: lin_0.001, clip_range: lin_0.2); SB3's default nets, 64x64 tanh
     "ppo": dict(n_envs=8, n_steps=32, batch_size=256, gae_lambda=0.8, gamma=0.98, n_epochs=20, ent_coef=0.0,
                 learning_rate=("lin", 1e-3), clip_range=("lin", 0.2)),
-    # hyperparams/trpo.yml, CartPole-v1 (sb3-contrib TRPO)
-    "trpo": dict(n_envs=2, n_steps=512, batch_size=512, cg_damping=1e-3, gae_lambda=0.98, gamma=0.99,
-                 learning_rate=1e-3, n_critic_updates=20),
-    # hyperparams/ddpg.yml, Pendulum-v1 (noise_type: normal, noise_std: 0.1)
-    "ddpg": dict(n_envs=1, gamma=0.98, buffer_size=200_000, learning_starts=10_000, noise_std=0.1, gradient_steps=1,
-                 train_freq=1, learning_rate=1e-3, policy_kwargs=dict(net_arch=[400, 300])),
-    # hyperparams/sac.yml, Pendulum-v1 (everything else SB3's SAC defaults)
-    "sac": dict(n_envs=1, learning_rate=1e-3),
-    # hyperparams/td3.yml, Pendulum-v1 (noise_type: normal, noise_std: 0.1)
-    "td3": dict(n_envs=1, gamma=0.98, buffer_size=200_000, learning_starts=10_000, noise_std=0.1, gradient_steps=1,
-                train_freq=1, learning_rate=1e-3, policy_kwargs=dict(net_arch=[400, 300])),
+    # RL-Zoo's CartPole-v1 entry except cg_damping (Zoo 1e-3), the critic's minibatch (Zoo 512), cg_max_steps
+    # (SB3 15) and the line search's shrinking factor (SB3 0.8), set to the course's
+    "trpo": dict(n_envs=2, n_steps=512, batch_size=128, cg_damping=0.1, cg_max_steps=10, gae_lambda=0.98,
+                 gamma=0.99, learning_rate=1e-3, n_critic_updates=20, target_kl=0.01, line_search_max_iter=10,
+                 line_search_shrinking_factor=0.5),
+    # RL-Zoo's Pendulum-v1 entry (noise_type normal, noise_std 0.1) except learning_starts (Zoo 10,000) and
+    # the networks (Zoo 400x300), set to the course's
+    "ddpg": dict(n_envs=1, gamma=0.98, buffer_size=100_000, learning_starts=1000, noise_std=0.1, gradient_steps=1,
+                 train_freq=1, learning_rate=1e-3, batch_size=256, tau=0.005,
+                 policy_kwargs=dict(net_arch=[256, 256])),
+    # RL-Zoo's Pendulum-v1 entry (learning_rate 1e-3, everything else SB3's SAC defaults, which are the course's)
+    # learning_starts 255: SB3 starts updating after learning_starts steps, the course once the buffer also holds a
+    # batch (256 transitions): so both take their first gradient step after env step 256 (uniform random actions
+    # fill the buffer for 255 steps in SB3, 100 in the course)
+    "sac": dict(n_envs=1, learning_rate=1e-3, buffer_size=100_000, learning_starts=255, batch_size=256, tau=0.005,
+                gamma=0.99, policy_kwargs=dict(net_arch=[256, 256])),
+    # as DDPG, with TD3's policy_delay 2, target noise 0.2 clipped at 0.5 (SB3's defaults, the course's)
+    "td3": dict(n_envs=1, gamma=0.98, buffer_size=100_000, learning_starts=1000, noise_std=0.1, gradient_steps=1,
+                train_freq=1, learning_rate=1e-3, batch_size=256, tau=0.005, policy_delay=2, target_policy_noise=0.2,
+                target_noise_clip=0.5, policy_kwargs=dict(net_arch=[256, 256])),
 }
+WORK = {
+    "dqn": "learning_starts 1,000; 128 gradient steps every 256 env steps; 256x256; batch 64",
+    "ppo": "8 envs x 32 steps; 20 epochs of 1 minibatch of 256; 64x64 actor and critic",
+    "trpo": "2 envs x 512 steps; CG 10 steps, line search 10 x 0.5; critic 20 epochs, minibatch 128; 64x64",
+    "ddpg": "learning_starts 1,000; 1 gradient step per env step; actor and critic 256x256; batch 256",
+    "sac": "first gradient step after env step 256, then 1 per env step; actor and twin critics 256x256; batch 256",
+    "td3": "learning_starts 1,000; 1 critic step per env step, actor every 2nd; 256x256; batch 256",
+}
+# The RL-Zoo settings the records before the equal-work rows used (rl-zoo3 2.9.2), kept for reading them.
+ZOO_DIFFERENCES = {"trpo": dict(cg_damping=1e-3, batch_size=512, cg_max_steps=15, line_search_shrinking_factor=0.8),
+                   "ddpg": dict(learning_starts=10_000, buffer_size=200_000, net_arch=[400, 300]),
+                   "td3": dict(learning_starts=10_000, buffer_size=200_000, net_arch=[400, 300])}
+
+
+def gradient_steps(algorithm: str, total_steps: int) -> int | None:
+    """The gradient steps of the course's DDPG / SAC / TD3 critic in ``total_steps`` env steps
+    (:func:`irl_course.deep.off_policy.update_due`); None for the other algorithms."""
+    if algorithm not in ("ddpg", "sac", "td3"):
+        return None
+    from irl_course.deep.off_policy import update_due
+
+    c = COURSE[algorithm]
+    return sum(update_due(t, min(t, c["buffer_size"]), learning_starts=c["learning_starts"],
+                          batch_size=c["batch_size"], train_every=c["train_every"]) for t in range(1, total_steps + 1))
 
 
 def _eval_seed(env_id: str, seed: int) -> int:
@@ -134,21 +195,22 @@ def _first_at(steps, means, threshold: float):
 def _course(algorithm: str, env_id: str, seed: int, total_steps: int, eval_every: int) -> dict:
     cpu0, wall0 = time.process_time(), time.perf_counter()
     if algorithm == "dqn":
-        from irl_course.deep.dqn import HYPERPARAMETERS, dqn
+        from irl_course.deep.dqn import dqn
 
         result = dqn(env_id, total_steps=total_steps, seed=seed, eval_every=eval_every, eval_episodes=EVAL_EPISODES,
-                     progress=False, **HYPERPARAMETERS[env_id])
+                     progress=False, **COURSE[algorithm])
         eval_steps, eval_means = result.history.eval_steps, result.history.eval_returns.mean(axis=1)
-        train_s, eval_s, steps, exact_cpu = result.train_seconds, result.eval_seconds, total_steps, None
+        train_s, eval_s, steps = result.train_seconds, result.eval_seconds, total_steps
+        updates = len(result.history["losses"])
     elif algorithm in ("ppo", "trpo"):
         from irl_course.deep.ppo import ppo
         from irl_course.deep.trpo import trpo
 
         result = {"ppo": ppo, "trpo": trpo}[algorithm](env_id, total_steps=total_steps, seed=seed,
                                                        eval_every=eval_every, eval_episodes=EVAL_EPISODES,
-                                                       progress=False)
+                                                       progress=False, **COURSE[algorithm])
         eval_steps, eval_means = result.history["eval_steps"], result.history["eval_mean"]
-        train_s, steps, exact_cpu = result.train_seconds, result.env_steps, None
+        train_s, steps, updates = result.train_seconds, result.env_steps, None
         eval_s = None  # the wall-clock left after training is the evaluations' (and the set-up's)
     else:
         from irl_course.deep.ddpg import ddpg
@@ -157,16 +219,18 @@ def _course(algorithm: str, env_id: str, seed: int, total_steps: int, eval_every
 
         result = {"ddpg": ddpg, "sac": sac, "td3": td3}[algorithm](env_id, total_steps=total_steps, seed=seed,
                                                                     eval_every=eval_every,
-                                                                    eval_episodes=EVAL_EPISODES, progress=False)
+                                                                    eval_episodes=EVAL_EPISODES, progress=False,
+                                                                    **COURSE[algorithm])
         eval_steps, eval_means = result.history.eval_steps, result.history.eval_mean
-        train_s, eval_s, steps, exact_cpu = result.train_seconds, None, result.total_steps, result.cpu_seconds
+        train_s, eval_s, steps = result.train_seconds, None, result.total_steps
+        updates = gradient_steps(algorithm, total_steps)
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
     if eval_s is None:
         eval_s = max(wall - train_s, 0.0)
-    train_cpu = exact_cpu if exact_cpu is not None else max(cpu - eval_s * cpu / max(wall, 1e-9), 0.0)
+    # every trainer reports the CPU seconds of its training loop and of its evaluations apart
     return dict(policy=result.policy, best_policy=result.best_policy, eval_steps=eval_steps, eval_means=eval_means,
-                train_s=train_s, eval_s=eval_s,
-                steps=steps, cpu_s=cpu, wall_s=wall, train_cpu_s=train_cpu, train_cpu_exact=exact_cpu is not None)
+                train_s=train_s, eval_s=eval_s, steps=steps, cpu_s=cpu, wall_s=wall, train_cpu_s=result.cpu_seconds,
+                eval_cpu_s=result.eval_cpu_seconds, train_cpu_exact=True, gradient_steps=updates)
 
 
 # -------------------------------------------------------------------------------------------------- SB3
@@ -178,7 +242,7 @@ def _sb3(algorithm: str, env_id: str, seed: int, total_steps: int, eval_every: i
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.noise import NormalActionNoise
 
-    kwargs = dict(ZOO[algorithm])
+    kwargs = dict(SB3[algorithm])
     n_envs = kwargs.pop("n_envs")
     for key in ("learning_rate", "clip_range"):
         if isinstance(kwargs.get(key), tuple):  # "lin_x": x * progress_remaining
@@ -233,7 +297,8 @@ def _sb3(algorithm: str, env_id: str, seed: int, total_steps: int, eval_every: i
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
     return dict(act=callback.act, eval_steps=callback.steps, eval_means=callback.means,
                 train_s=learn_wall - callback.wall, eval_s=callback.wall, steps=int(model.num_timesteps), cpu_s=cpu,
-                wall_s=wall, train_cpu_s=learn_cpu - callback.cpu, train_cpu_exact=True)
+                wall_s=wall, train_cpu_s=learn_cpu - callback.cpu, eval_cpu_s=callback.cpu, train_cpu_exact=True,
+                gradient_steps=int(model._n_updates) if algorithm in ("dqn", "ddpg", "sac", "td3") else None)
 
 
 # ------------------------------------------------------------------------------------------------ trial
@@ -278,6 +343,8 @@ def trial(library: str, algorithm: str, seed: int, total_steps: int | None = Non
             "best_policy_solved": None if best is None else bool(best.mean() >= threshold),
             "steps_per_s": run["steps"] / run["train_s"], "train_s": run["train_s"], "eval_s": run["eval_s"],
             "train_cpu_s": run["train_cpu_s"], "train_cpu_exact": run["train_cpu_exact"], "cpu_s": run["cpu_s"],
+            "eval_cpu_s": run["eval_cpu_s"], "gradient_steps": run["gradient_steps"], "work": WORK[algorithm],
+            "settings": {k: v for k, v in (COURSE if library == "course" else SB3)[algorithm].items()},
             "wall_s": run["wall_s"], "eval_curve": [[int(s), round(float(m), 1)] for s, m in
                                                     zip(run["eval_steps"], means)],
             "torch_threads": torch.get_num_threads(), "versions": _library_versions()}
@@ -297,6 +364,16 @@ def _library_versions() -> dict:
 
 # ------------------------------------------------------------------------------------------------ table
 
+def _optional(records, by, metric) -> dict:
+    """:func:`irl_course.sweep.aggregate` of a metric older records or some algorithms lack ({} if none has it)."""
+    from irl_course.sweep import aggregate
+
+    try:
+        return {(r["algorithm"], r["library"]): r for r in aggregate(records, by=by, metric=metric)}
+    except ValueError:
+        return {}
+
+
 def table(records) -> str:
     """One markdown row per (algorithm, library), from :func:`irl_course.sweep.aggregate` rows."""
     from irl_course.sweep import aggregate
@@ -314,8 +391,14 @@ def table(records) -> str:
             firsts.setdefault((res["algorithm"], res["library"]), []).append(res["first_solve_step"])
     order = {a: i for i, a in enumerate(ALGORITHMS)}
     final.sort(key=lambda r: (order.get(r["algorithm"], 99), LIBRARIES.index(r["library"])))
+    evals, grads = _optional(records, by, "eval_cpu_s"), _optional(records, by, "gradient_steps")
+    works: dict[tuple, str] = {}
+    for rec in records:
+        if rec.get("status") == "ok" and "work" in rec["result"]:
+            works[(rec["result"]["algorithm"], rec["result"]["library"])] = rec["result"]["work"]
     header = ["algorithm", "env", "library", "seeds", "final return mean [95% CI]", "IQM",
-              "final solved", "first-solve step (median; reached)", "env steps/s", "train CPU s"]
+              "final solved", "first-solve step (median; reached)", "env steps/s", "train CPU s", "eval CPU s",
+              "gradient steps", "work (both)"]
     body = []
     for row in final:
         key = (row["algorithm"], row["library"])
@@ -332,7 +415,10 @@ def table(records) -> str:
             f"{round(solved[key]['mean'] * n)}/{n}" if n else "–",
             first,
             f"{speed[key]['mean']:,.0f}" if n else "–",
-            f"{cpu[key]['mean']:.0f}" if n else "–"])
+            f"{cpu[key]['mean']:.1f}" if n else "–",
+            f"{evals[key]['mean']:.1f}" if n and key in evals and evals[key]["n"] else "–",
+            f"{grads[key]['mean']:,.0f}" if n and key in grads and grads[key]["n"] else "–",
+            works.get(key, "RL-Zoo settings (before equal work)")])
     return markdown_table(header, body)
 
 
@@ -373,6 +459,41 @@ def speed_ratios(records) -> str:
     return line
 
 
+PROFILE_STEPS = {"dqn": 4096, "ppo": 4096, "trpo": 4096, "ddpg": 1500, "sac": 800, "td3": 1500}
+
+
+def profile(algorithm: str, library: str, *, seed: int = 0, total_steps: int | None = None, top: int = 12) -> str:
+    """Where one short training run of ``library``'s ``algorithm`` spends its CPU: cProfile's ``top`` functions by
+    own time, with the run's training CPU seconds (evaluations off, equal work as in the table)."""
+    import cProfile
+    import io
+    import pstats
+
+    import torch
+
+    import irl_course.deep  # noqa: F401  (imports before the profiler starts: it measures training alone)
+    import stable_baselines3  # noqa: F401
+
+    torch.set_num_threads(1)
+    env_id = ALGORITHMS[algorithm][0]
+    steps = total_steps or PROFILE_STEPS[algorithm]
+    profiler = cProfile.Profile()
+    cpu0 = time.process_time()
+    profiler.enable()
+    # eval_every larger than the budget: one evaluation, at the end, booked apart from training in both
+    run = (_course if library == "course" else _sb3)(algorithm, env_id, seed, steps, 10 * steps)
+    profiler.disable()
+    cpu = time.process_time() - cpu0
+    out = io.StringIO()
+    stats = pstats.Stats(profiler, stream=out).sort_stats("tottime")
+    stats.print_stats(top)
+    body = out.getvalue()
+    body = body[body.index("   ncalls"):] if "   ncalls" in body else body
+    return (f"## {library} {algorithm.upper()} on {env_id}, {steps} env steps: training {run['train_cpu_s']:.2f} CPU s "
+            f"({cpu:.2f} s with set-up and the final evaluation), gradient steps {run['gradient_steps']}\n"
+            + body.rstrip())
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--spec", default=str(ROOT / "benchmarks" / "vs_sb3_5seeds.json"))
@@ -382,7 +503,15 @@ def main(argv=None) -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--backend", default="auto")
     parser.add_argument("--table-only", action="store_true", help="print the table of --out, run nothing")
+    parser.add_argument("--profile", nargs="+", choices=sorted(ALGORITHMS), metavar="ALGO",
+                        help="profile a short training run of each ALGO in both libraries (cProfile), run nothing else")
+    parser.add_argument("--profile-steps", type=int, default=None, help="env steps of a --profile run")
     args = parser.parse_args(argv)
+    if args.profile:
+        for algorithm in args.profile:
+            for library in LIBRARIES:
+                print(profile(algorithm, library, total_steps=args.profile_steps), end="\n\n", flush=True)
+        return 0
     from irl_course.sweep import format_table, load_records, sweep
 
     if args.table_only:

@@ -93,6 +93,8 @@ class DQNResult:
     eval_seconds: float = 0.0
     best_q_network: QNetwork | None = None   # a frozen copy of the online network at history.best_eval_step
     best_policy: "GreedyPolicy | None" = None  # its greedy policy (None without evaluations)
+    cpu_seconds: float = 0.0       # CPU time of this process over training, greedy evaluations excluded
+    eval_cpu_seconds: float = 0.0
 
     def save(self, path, *, best: bool = False):
         """Write ``policy`` (or ``best_policy``) to ``path``: :func:`irl_course.deep.saving.save_policy`."""
@@ -297,9 +299,9 @@ def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy,
     obs, _ = env.reset(seed=seed)
     env.action_space.seed(seed)
     obs = np.asarray(obs, dtype=np.float32)
-    ep_return, ep_length, eval_seconds = 0.0, 0, 0.0
+    ep_return, ep_length, eval_seconds, eval_cpu = 0.0, 0, 0.0, 0.0
     bar = progress_bar(total=total_steps, desc="DQN", disable=None if progress is None else not progress)
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     for step in range(1, total_steps + 1):
         # Act: epsilon-greedy on the online network. Noisy nets explore through their noise instead, drawn
         # afresh every step; before learning starts their network is untrained, so they act at random.
@@ -341,15 +343,17 @@ def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy,
         if step % target_update_interval == 0:
             polyak_update(target, q, tau)              # tau = 1: hard copy theta' <- theta
         if eval_every and (step % eval_every == 0 or step == total_steps):   # the final network too
-            t0 = time.perf_counter()
+            t0, cpu0 = time.perf_counter(), time.process_time()
             eval_steps.append(step)
             eval_returns.append(greedy_returns(q, eval_envs, seed=config["eval_seed"], device=device))
             best.offer(step, eval_returns[-1].mean(), q)
             eval_seconds += time.perf_counter() - t0
+            eval_cpu += time.process_time() - cpu0
         if step % 100 == 0:
             bar.update(100)
     bar.close()
     train_seconds = time.perf_counter() - start - eval_seconds
+    cpu_seconds = time.process_time() - cpu_start - eval_cpu
 
     q.eval()
     history = TrainingHistory(
@@ -358,7 +362,8 @@ def _dqn(env, *, total_steps, seed, double, dueling, n_step, prioritized, noisy,
         logs={"losses": np.array(losses, dtype=np.float32), "episode_lengths": np.array(ep_lengths, dtype=np.int64),
               "epsilons": np.array(ep_eps, dtype=float)})
     best_policy = None if best.module is None else GreedyPolicy(best.module, obs_dim, device)
-    return DQNResult(q, target, act, history, config, train_seconds, eval_seconds, best.module, best_policy)
+    return DQNResult(q, target, act, history, config, train_seconds, eval_seconds, best.module, best_policy,
+                     cpu_seconds, eval_cpu)
 
 
 def _eval_envs(env: gym.Env, eval_env, episodes: int) -> list[gym.Env]:

@@ -68,6 +68,7 @@ class ACResult:
     extra: dict = field(default_factory=dict)   # e.g. SAC v1's value network, target networks
     best_actor: nn.Module | None = None     # a frozen copy of the actor at ``history.best_eval_step``
     best_policy: ActorPolicy | None = None  # its deterministic policy (None without evaluations)
+    eval_cpu_seconds: float = 0.0           # CPU time of the training evaluations
 
     @property
     def steps_per_second(self) -> float:
@@ -234,7 +235,8 @@ def off_policy_result(name: str, *, actor: nn.Module, critic: nn.Module, episode
     return ACResult(name, actor, critic, ActorPolicy(actor, deterministic=True, device=device),
                     ActorPolicy(actor, deterministic=False, device=device), history, train_seconds, cpu_seconds,
                     total_steps, {**config, "eval_seed": evaluations.seed}, extra, best,
-                    None if best is None else ActorPolicy(best, deterministic=True, device=device))
+                    None if best is None else ActorPolicy(best, deterministic=True, device=device),
+                    evaluations.cpu)
 
 
 def first_step_reaching(history: TrainingHistory, threshold: float) -> int | None:

@@ -120,6 +120,8 @@ class PolicyGradientResult:
     info: dict = field(default_factory=dict)
     best_policy: Callable[..., Any] | None = None
     algorithm: str = ""                     # "VPG", "TRPO" or "PPO"
+    cpu_seconds: float = 0.0                # CPU time of this process over training, evaluations excluded
+    eval_cpu_seconds: float = 0.0           # CPU time of the evaluations (the final one included)
 
     def save(self, path, *, best: bool = False):
         """Write ``policy`` (or ``best_policy``) to ``path``: :func:`irl_course.deep.saving.save_policy`."""
@@ -240,7 +242,7 @@ class Evaluator:
         else:
             self.envs = [single_env(eval_env, train_env) for _ in range(self.episodes)]
         self.env = self.envs[0] if self.envs else None
-        self.next_at, self.steps, self.returns, self.seconds = int(every), [], [], 0.0
+        self.next_at, self.steps, self.returns, self.seconds, self.cpu_seconds = int(every), [], [], 0.0, 0.0
         self.best_step, self.best_return, self.best_policy = None, float("nan"), None
 
     def maybe(self, step: int, policy: Callable, *, force: bool = False) -> None:
@@ -248,7 +250,7 @@ class Evaluator:
         unless this very step was already evaluated)."""
         if self.env is None or (step < self.next_at and not force) or (self.steps and self.steps[-1] == step):
             return
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.process_time()
         if len(self.envs) == self.episodes:     # the same episodes (env i reset with eval_seed + i), batched
             returns, _ = play_lockstep(policy, self.envs, seed=self.eval_seed)
         else:
@@ -261,6 +263,7 @@ class Evaluator:
             self.best_step, self.best_return = step, mean
             self.best_policy = None if self.snapshot is None else self.snapshot()
         self.seconds += time.perf_counter() - start
+        self.cpu_seconds += time.process_time() - cpu_start
         while self.next_at <= step:
             self.next_at += self.every
 

@@ -145,7 +145,7 @@ def ppo(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
     n_iters = max(1, int(np.ceil(total_steps / (n_envs * n_steps))))
     logs = {k: [] for k in ("steps", "policy_loss", "value_loss", "entropy", "approx_kl", "clip_fraction",
                             "epochs", "lr", "clip")}
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     for it in progress_bar(range(n_iters), desc="PPO", disable=None if progress is None else not progress):
         frac = 1.0 - it / n_iters  # 1 -> 1/n_iters: linear annealing
         lr_now, clip_now = lr * (frac if lr_anneal else 1.0), clip * (frac if clip_anneal else 1.0)
@@ -165,10 +165,12 @@ def ppo(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int =
         logs["clip"].append(clip_now)
         evaluator.maybe(collector.total_steps, policy)
     train_seconds = time.perf_counter() - start - evaluator.seconds  # evaluation time is not training time
+    cpu_seconds = time.process_time() - cpu_start - evaluator.cpu_seconds
     evaluator.maybe(collector.total_steps, policy, force=True)  # always judge the final policy too
     envs.close()
     return PolicyGradientResult(policy=policy, actor=actor, critic=critic, obs_normalizer=collector.obs_normalizer,
                                 history=finish_history(logs, collector, evaluator), train_seconds=train_seconds,
+                                cpu_seconds=cpu_seconds, eval_cpu_seconds=evaluator.cpu_seconds,
                                 env_steps=collector.total_steps, best_policy=evaluator.best_policy,
                                 algorithm="PPO")
 
