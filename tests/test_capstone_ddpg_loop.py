@@ -10,6 +10,7 @@ from irl_course.capstone.methods import irl_loop
 from irl_course.capstone import protocol
 from irl_course.robot.envs.meat_hook_task import MeatHookTask, baseline_weights
 from irl_course.capstone.planner import plan_paths
+from irl_course.robot.envs import meat_hook_env as mhe
 
 
 def test_policy_feature_expectations_match_the_planners_mu():
@@ -95,3 +96,20 @@ def test_fine_tuning_on_the_ur5_starts_from_the_tcp_networks_and_measures_both(m
 def test_fine_tuning_refuses_other_methods():
     with pytest.raises(ValueError, match="fine-tunes DDPG"):
         grid.run_cell("bc", 2, 0, stage="ur5_finetune")
+
+
+def test_the_ablation_settings_are_their_own_rows_and_play_metres():
+    """The changes from the thesis's DDPG, one at a time: each named in the row, the policy always acting in metres."""
+    rec = grid.run_cell("rl_ddpg", 2, 0, total_steps=400, n_eval=2, noise="gaussian", noise_sigma=0.1,
+                        unit_actions=True, normalize_obs=True)
+    assert rec["variant"] == "gaussian noise 0.1, unit actions, normalised observations, 400 steps"
+    thesis = grid.run_cell("rl_ddpg", 2, 0, total_steps=30_000 // 75, n_eval=1)
+    assert thesis["variant"] == "400 steps"
+    policy, _ = ddpg_m.train_ddpg_policy(2, 0, total_steps=300, unit_actions=True, normalize_obs=True)
+    obs, _ = mhe.TCPMeatHookEnv().reset(seed=0)
+    a = policy(obs)
+    assert a.shape == (3,) and np.all(np.abs(a) <= 0.02 + 1e-7)
+    env = ddpg_m.learner_env(2, unit_actions=True, normalize_obs=True)
+    assert env.action_space.high.tolist() == [1.0] * 3
+    o, _ = env.reset(seed=0)
+    assert np.all(np.abs(o) < 50)            # scaled by the expert's statistics, not metres

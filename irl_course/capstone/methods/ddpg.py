@@ -11,11 +11,13 @@ from __future__ import annotations
 import time
 from typing import Callable
 
+import gymnasium as gym
 import numpy as np
 
 from irl_course.capstone.protocol import (GAMMA, N_EVAL, evaluation_starts, measure_policy, rollout_policy,
                                           training_starts)
-from irl_course.robot.envs.meat_hook_env import TCPMeatHookEnv
+from irl_course.robot.envs.meat_hook_env import ScaledActions, TCPMeatHookEnv
+from irl_course.robot.envs.meat_hook_task import STEP_SIZE
 
 
 DDPG_NETWORKS = {"thesis": ((16, 16, 16), (32, 32, 32)), "large": ((256, 256), (256, 256))}
@@ -39,42 +41,108 @@ def train_ddpg(viapoints=2, seed: int = 0, *, total_steps: int = 40_000, network
     return ddpg(env, total_steps=total_steps, seed=seed, init_from=init_from, progress=progress, **settings)
 
 
-def greedy_actor(result) -> Callable:
-    """The deterministic actor of a DDPG result as an ``obs -> action`` function (float32, on the CPU)."""
+class FixedObservationScaling(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
+    """Observations ``(obs - mean) / std`` with a fixed mean and std (the expert's observations'): what an
+    off-policy learner gets instead of running statistics, whose drift would change the meaning of the
+    observations already in its replay buffer."""
+
+    def __init__(self, env: gym.Env, mean, std):
+        gym.utils.RecordConstructorArgs.__init__(self, mean=mean, std=std)
+        gym.ObservationWrapper.__init__(self, env)
+        self.mean = np.asarray(mean, dtype=np.float32)
+        self.std = np.maximum(np.asarray(std, dtype=np.float32), 1e-3)
+        low, high = self.observation(env.observation_space.low), self.observation(env.observation_space.high)
+        self.observation_space = gym.spaces.Box(np.minimum(low, high), np.maximum(low, high), dtype=np.float32)
+
+    def observation(self, observation):
+        return ((np.asarray(observation, dtype=np.float32) - self.mean) / self.std).astype(np.float32)
+
+
+def expert_observation_stats(viapoints=2) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and std of the meat-hook observations along the 10 demonstrations (the fixed normalisation)."""
+    from irl_course.capstone.demonstrations import expert_paths
+    from irl_course.robot.envs.meat_hook_env import demonstrations_to_trajectories
+
+    obs = demonstrations_to_trajectories(expert_paths(), viapoints).observations.astype(float)
+    return obs.mean(axis=0), obs.std(axis=0)
+
+
+def learner_env(viapoints=2, weights=None, *, unit_actions: bool = False, normalize_obs: bool = False, env=None):
+    """``TCPMeatHookEnv`` (or ``env``) with the learner's view: actions in [-1, 1] (:class:`ScaledActions`) and
+    observations scaled by the expert's statistics (:class:`FixedObservationScaling`), each if asked."""
+    env = TCPMeatHookEnv(viapoints=viapoints, weights=weights) if env is None else env
+    if normalize_obs:
+        env = FixedObservationScaling(env, *expert_observation_stats(viapoints))
+    if unit_actions:
+        env = ScaledActions(env)
+    return env
+
+
+def greedy_actor(result, *, unit_actions: bool = False, normalize_obs: bool = False, viapoints=2) -> Callable:
+    """The deterministic actor of a DDPG result as an ``obs -> action`` function (float32 metres, on the CPU),
+    applying the learner's observation scaling and action scale if it was trained with them."""
     import copy
 
     import torch
 
     actor = copy.deepcopy(result.actor).cpu().eval()     # a copy: the result's own actor may be trained further
+    mean, std = expert_observation_stats(viapoints) if normalize_obs else (0.0, 1.0)
+    std = np.maximum(std, 1e-3) if normalize_obs else std
+    scale = STEP_SIZE if unit_actions else 1.0
 
     def policy(obs):
+        x = (np.asarray(obs, dtype=np.float32) - np.float32(mean) if normalize_obs else np.asarray(obs, np.float32))
+        x = (x / np.float32(std)) if normalize_obs else x
         with torch.no_grad():
-            return actor(torch.as_tensor(obs, dtype=torch.float32)[None]).numpy()[0]
+            a = actor(torch.as_tensor(x, dtype=torch.float32)[None]).numpy()[0]
+        return (np.float32(scale) * np.clip(a, -1, 1)).astype(np.float32) if unit_actions else a
     return policy
 
 
 def train_ddpg_policy(viapoints=2, seed: int = 0, *, total_steps: int = 40_000, network: str = "thesis",
-                      weights=None, progress: bool | None = False, **ddpg_kwargs) -> tuple[Callable, float]:
-    """:func:`train_ddpg` in ``TCPMeatHookEnv``: the greedy actor as an ``obs -> action`` function, and the
-    training seconds (wall-clock, evaluations included)."""
+                      weights=None, progress: bool | None = False, unit_actions: bool = False,
+                      normalize_obs: bool = False, **ddpg_kwargs) -> tuple[Callable, float]:
+    """:func:`train_ddpg` in ``TCPMeatHookEnv`` (with the learner's view of :func:`learner_env`): the greedy
+    actor as an ``obs -> action`` function, and the training seconds (wall-clock, evaluations included)."""
     t0 = time.perf_counter()
+    env = learner_env(viapoints, weights, unit_actions=unit_actions, normalize_obs=normalize_obs)
     res = train_ddpg(viapoints, seed, total_steps=total_steps, network=network, weights=weights, progress=progress,
-                     **ddpg_kwargs)
-    return greedy_actor(res), time.perf_counter() - t0
+                     env=env, **ddpg_kwargs)
+    return (greedy_actor(res, unit_actions=unit_actions, normalize_obs=normalize_obs, viapoints=viapoints),
+            time.perf_counter() - t0)
+
+
+THESIS_NOISE = ("ou", 0.5)      # Ornstein-Uhlenbeck, sigma 0.5 of the half-width: stationary spread ~0.95 of it
 
 
 def run_rl_ddpg(viapoints=2, seed: int = 0, *, total_steps: int = 40_000, network: str = "thesis",
-                n_eval: int = N_EVAL, weights=None, train_every: int = 1, progress: bool | None = False) -> dict:
+                n_eval: int = N_EVAL, weights=None, train_every: int = 1, noise: str = "ou", noise_sigma: float = 0.5,
+                unit_actions: bool = False, normalize_obs: bool = False, progress: bool | None = False) -> dict:
     """DDPG (thesis §8.2, Algorithm 3) on the hand-made reward. ``network="thesis"``: actor 3 x 16 ReLU with a
     tanh output scaled to 0.02 m, critic 3 x 32 ReLU with a linear output; ``"large"``: 256 x 256 both.
-    ``train_every=k``: one gradient step per k env steps (the thesis's, and the default, is k = 1); a run with
-    k > 1 is its own row of the table (``variant``)."""
+    ``train_every=k``: one gradient step per k env steps (the thesis's, and the default, is k = 1).
+    The ablation's changes, one at a time from the thesis's settings: ``noise`` / ``noise_sigma`` (Gaussian
+    0.1 instead of OU 0.5), ``unit_actions`` (the actor acts in [-1, 1], played as 0.02 a m),
+    ``normalize_obs`` (observations scaled by the expert's statistics), and the budget ``total_steps``
+    (the thesis ran 1,000 episodes, 75,000 steps). A run off the thesis's settings is its own row (``variant``)."""
+    kw = dict(train_every=train_every, noise=noise, noise_sigma=noise_sigma)
     policy, seconds = train_ddpg_policy(viapoints, seed, total_steps=total_steps, network=network, weights=weights,
-                                        progress=progress, train_every=train_every)
+                                        progress=progress, unit_actions=unit_actions, normalize_obs=normalize_obs, **kw)
     out = measure_policy(policy, evaluation_starts(seed, n_eval, viapoints), viapoints)
     out.update(method="rl_ddpg", network=network, train_seconds=seconds, train_env_steps=int(total_steps))
+    parts = []
+    if (noise, noise_sigma) != THESIS_NOISE:
+        parts.append(f"{noise} noise {noise_sigma:g}")
+    if unit_actions:
+        parts.append("unit actions")
+    if normalize_obs:
+        parts.append("normalised observations")
     if train_every != 1:
-        out["variant"] = f"1 update per {train_every} steps"
+        parts.append(f"1 update per {train_every} steps")
+    if int(total_steps) != 30_000:              # the grid's DDPG budget; another one is another row
+        parts.append(f"{int(total_steps) // 1000}k steps" if total_steps % 1000 == 0 else f"{int(total_steps)} steps")
+    if parts:
+        out["variant"] = ", ".join(parts)
     return out
 
 

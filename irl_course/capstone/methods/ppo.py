@@ -122,7 +122,8 @@ def train_ppo(viapoints=2, seed: int = 0, *, total_steps: int | None = None, wei
               progress: bool | None = False, **ppo_kwargs):
     """PPO on the reward ``weights . phi`` (default: the hand-made one) in the batched TCP simulation, with
     :data:`PPO_SETTINGS` (``ppo_kwargs`` override them); ``shaping=True`` learns it through
-    :class:`RunningMinimumShaping`. Returns the PPO result and its :class:`SuccessLog`."""
+    :class:`RunningMinimumShaping` (the viapoint terms as improvements), ``shaping="all"`` shapes the goal
+    term the same way (the potential is the whole reward, w . phi / (1 - gamma)). Returns the PPO result and its :class:`SuccessLog`."""
     from irl_course.deep.ppo import ppo
 
     settings = {**PPO_SETTINGS, **ppo_kwargs}
