@@ -80,9 +80,10 @@ class LoopedMeat:
     * the hole (6 cm) is wider than the success test's approach cylinder (2 cm radius about the tip) plus
       the pin (1 cm), so a path the task counts as coming down onto the tip threads the loop over it;
     * the slice is 1.5 cm thick and 10 x 8 cm: the planner's paths rise onto the tip from under its
-      height, and at 2.5-6.4 cm from the tip (where the slice, not its hole, is over the pin) they pass at
-      least about 1.1 cm above the tip (measured on 60 of them; the demonstrations: 4.7 cm), so a thicker
-      or larger piece would strike the tip on the way in;
+      height, and at 2.5-6.4 cm from the tip (where the slice, not its hole, can be over the pin) they
+      pass a median 2 cm above it (on 60 of them, 3 seeds x 20 starts: 5 % lower than 1.1 cm, the lowest
+      0.3 cm; the demonstrations and the ProMP at least 4.7 cm). A thicker or larger piece strikes the tip
+      on the way in: a 14 x 10 x 3 cm one hung the meat on 35 % of the planner's paths of seed 0;
     * 70 g: the slice's volume at meat's density, about 1.05 g/cm^3."""
 
     size: tuple = (0.10, 0.08, 0.015)
@@ -94,8 +95,8 @@ class LoopedMeat:
         return 0.5 * math.sqrt(sum(s * s for s in self.size))
 
     def bars(self) -> list[tuple[list, list]]:
-        """The slab as four boxes around the hole: (half extents, centre) in the meat's frame (origin at the
-        slab's centre, z up)."""
+        """The slice as four boxes around the hole: (half extents, centre) in the meat's frame (origin at the
+        slice's centre, z up)."""
         sx, sy, sz = (s / 2 for s in self.size)
         h = self.hole / 2
         if not (0 < h < min(sx, sy)):
@@ -346,7 +347,7 @@ class PhysicalMeatHookUR5(PyBulletUR5):
 
     def loop_on_hook(self) -> bool:
         """Rule 1 of the module docstring: a segment of :meth:`hook_line` crosses the loop's mid-plane inside
-        the hole, in the meat's frame (origin at the slab's centre, z normal to it)."""
+        the hole, in the meat's frame (origin at the slice's centre, z normal to it)."""
         pos, orn = pb.getBasePositionAndOrientation(self.meat, physicsClientId=self.cid)
         R = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
         line = (self.hook_line() - pos) @ R                          # p_meat = R^T (p - pos), row by row
