@@ -124,7 +124,7 @@ def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,
             if t <= learning_starts:                  # uniform random actions fill the buffer first
                 a = env.action_space.sample()
             else:                                     # line 5: a = mu(s | theta^mu) + N, inside the box
-                with torch.no_grad():
+                with torch.inference_mode():
                     a = actor(torch.from_numpy(obs).to(device)).cpu().numpy()
                 a = np.clip(a + half * explore(), low, high).astype(np.float32)
             next_obs, r, terminated, truncated, _ = env.step(a)                        # line 6

@@ -66,10 +66,11 @@ def polyak_update(target: nn.Module, source: nn.Module, tau: float) -> None:
     """target <- (1 - tau) * target + tau * source, parameter by parameter (tau = 1: a hard copy)."""
     if not 0.0 < tau <= 1.0:
         raise ValueError(f"tau must be in (0, 1], got {tau}")
-    for t, s in zip(target.parameters(), source.parameters()):
-        t.lerp_(s, tau)
-    for t, s in zip(target.buffers(), source.buffers()):
-        t.copy_(s)
+    # one foreach call for all parameters: each t.lerp_(s, tau) as in a loop, without a kernel call per tensor
+    torch._foreach_lerp_(list(target.parameters()), list(source.parameters()), tau)
+    target_buffers, source_buffers = list(target.buffers()), list(source.buffers())
+    if target_buffers:
+        torch._foreach_copy_(target_buffers, source_buffers)
 
 
 def make_adam(params, lr: float, *, eps: float = 1e-8) -> torch.optim.Adam:

@@ -158,7 +158,7 @@ def sac(env, *, total_steps: int = 10_000, seed: int = 0, variant: str = "v2",
             if t <= learning_starts:                      # fill the buffer with uniform random actions first
                 a = env.action_space.sample()
             else:                                         # then sample a ~ pi(.|s)
-                with torch.no_grad():
+                with torch.inference_mode():
                     a = actor(torch.from_numpy(obs).to(device), with_log_prob=False)[0].cpu().numpy()
             next_obs, r, terminated, truncated, _ = env.step(a)
             next_obs = np.asarray(next_obs, dtype=np.float32)

@@ -89,7 +89,7 @@ def td3(env, *, total_steps: int = 15_000, seed: int = 0, hidden: Sequence[int] 
             if t <= learning_starts:                      # fill the buffer with uniform random actions first
                 a = env.action_space.sample()
             else:                                         # then mu(s) plus exploration noise, inside the box
-                with torch.no_grad():
+                with torch.inference_mode():
                     a = actor(torch.from_numpy(obs).to(device)).cpu().numpy()
                 a = np.clip(a + half * explore(), low, high).astype(np.float32)
             next_obs, r, terminated, truncated, _ = env.step(a)
