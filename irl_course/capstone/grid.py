@@ -272,7 +272,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def demo_step(seed: int = 0) -> None:
     """The tour's chapter 11: the hand-made reward solved by the planner from 5 unseen starts, the ProMP
-    on the same starts, the shipped grid's LP IRL row, and a 3-D figure of the paths against the demos."""
+    on the same starts, the shipped grid's learner (PPO) and LP IRL rows, and a 3-D figure of the paths against the demos."""
     import matplotlib.pyplot as plt
 
     import time
@@ -298,14 +298,18 @@ def demo_step(seed: int = 0) -> None:
     m = evaluate_paths(promp_paths, ok)
     print(f"  ProMP on the same starts: success {m['success_rate']:.0%}, Fréchet {100 * m['frechet']:.1f} cm")
     try:
-        rows = [r for r in load_results()["summary"] if r["method"] == "lp_irl" and r["mu_source"] == "demos"]
+        summary = load_results()["summary"]
+        for r in summary:      # a learner's result: PPO configured as an RL engineer would, on the same reward
+            if r["method"] == "rl_ppo" and r["stage"] == "tcp":
+                print(f"  shipped grid, PPO learning the hand-made reward, N = {r['viapoints']} ({r['seeds']} seeds): "
+                      f"success {100 * r['success_rate'][0]:.0f} %, Fréchet {100 * r['frechet'][0]:.1f} cm")
+        rows = [r for r in summary if r["method"] == "lp_irl" and r["mu_source"] == "demos"]
         for r in rows:
             # the setting names the solver when it is not the planner: "DDPG thesis in the loop" (lp_irl_run)
             # means DDPG with the thesis's networks; "nearest iterate" is a planner run with another pick
             setting = r["setting"]
-            if setting.startswith("DDPG ") and setting.endswith(" in the loop"):
-                network = setting[len("DDPG "):-len(" in the loop")]
-                how = f"LP IRL with DDPG in the loop ({network} networks)"
+            if setting.endswith(" in the loop"):
+                how = f"LP IRL with {setting[:-len(' in the loop')]} in the loop"
             else:
                 how = "LP IRL with the planner in the loop" + (f", {setting}" if setting else "")
             seeds = f"{r['seeds']} seed" + ("s" if r["seeds"] != 1 else "")
