@@ -43,6 +43,7 @@ and this course needs gymnasium >= 1.3 (SB3 2.9 too), so it cannot be installed 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -319,6 +320,9 @@ def trial(library: str, algorithm: str, seed: int, total_steps: int | None = Non
     if algorithm not in ALGORITHMS:
         raise ValueError(f"algorithm must be one of {sorted(ALGORITHMS)}, got {algorithm!r}")
     torch.set_num_threads(1)
+    from benchmarks.record import _commit, _cpu, _load
+
+    conditions = {"commit": _commit(), "cpu": _cpu(), "cpus": os.cpu_count(), "load_before": _load()}
     env_id, budget, period = ALGORITHMS[algorithm]
     total_steps, eval_every = total_steps or budget, eval_every or period
     run = (_course if library == "course" else _sb3)(algorithm, env_id, seed, total_steps, eval_every)
@@ -347,7 +351,8 @@ def trial(library: str, algorithm: str, seed: int, total_steps: int | None = Non
             "settings": {k: v for k, v in (COURSE if library == "course" else SB3)[algorithm].items()},
             "wall_s": run["wall_s"], "eval_curve": [[int(s), round(float(m), 1)] for s, m in
                                                     zip(run["eval_steps"], means)],
-            "torch_threads": torch.get_num_threads(), "versions": _library_versions()}
+            "torch_threads": torch.get_num_threads(), "versions": _library_versions(),
+            **conditions, "load_after": _load()}
 
 
 def _library_versions() -> dict:
@@ -408,7 +413,7 @@ def table(records) -> str:
             f"– (0/{len(firsts.get(key, []))})"
         body.append([
             row["algorithm"].upper(), ALGORITHMS[row["algorithm"]][0],
-            "course" if row["library"] == "course" else "SB3 (RL Zoo)", str(n) + (f" ({row['failed']} failed)"
+            "course" if row["library"] == "course" else "SB3" if key in works else "SB3 (RL Zoo)", str(n) + (f" ({row['failed']} failed)"
                                                                                if row["failed"] else ""),
             f"{row['mean']:.0f} [{row['ci_low']:.0f}, {row['ci_high']:.0f}]" if n else "–",
             f"{row['iqm']:.0f}" if n else "–",
@@ -420,6 +425,17 @@ def table(records) -> str:
             f"{grads[key]['mean']:,.0f}" if n and key in grads and grads[key]["n"] else "–",
             works.get(key, "RL-Zoo settings (before equal work)")])
     return markdown_table(header, body)
+
+
+def run_conditions(records) -> str:
+    """The commits, CPUs and load averages the trials ran under (trials recorded before they were kept: not shown)."""
+    res = [r["result"] for r in records if r.get("status") == "ok" and "commit" in (r.get("result") or {})]
+    if not res:
+        return ""
+    loads = [float(x) for r in res for x in (r["load_before"], r["load_after"]) if x != "?"]
+    return (f"Ran at commit {', '.join(sorted({r['commit'] for r in res}))} on {', '.join(sorted({r['cpu'] for r in res}))}"
+            f" ({max(r['cpus'] for r in res)} CPUs, shared; one torch thread a trial; load average "
+            f"{min(loads):.1f} to {max(loads):.1f} at the trials' starts and ends)." if loads else "")
 
 
 def best_policy_summary(records) -> str:
@@ -456,6 +472,14 @@ def speed_ratios(records) -> str:
     if parts:
         line += "\nSB3 / course training CPU s (the same env steps; above 1: the course uses less CPU): " + \
             ", ".join(parts)
+    evals = {(r["algorithm"], r["library"]): r["mean"] for r in _optional(records, ["algorithm", "library"],
+                                                                           "eval_cpu_s").values()}
+    parts = [f"{a.upper()} {evals[(a, 'course')] / cpu[(a, 'course')]:.2f}" for a in ALGORITHMS
+             if evals.get((a, "course")) is not None and cpu.get((a, "course"))]
+    if parts:
+        line += "\ncourse evaluation CPU / training CPU (10 episodes every eval_every steps): " + ", ".join(parts)
+    if conditions := run_conditions(records):
+        line += "\n" + conditions
     return line
 
 
