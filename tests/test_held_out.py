@@ -115,8 +115,12 @@ def test_the_obstacle_planner_goes_over_the_box_and_a_copied_path_does_not():
     guess = over_the_box_knots(task, starts, 4)
     _, success, _, _, blocked = rollout_knots_blocked(task, starts, guess, task.weights, 0.99)
     assert success.all() and not blocked.any()
-    _, success, blocked = plan_held_out(task, starts, task.weights, population=32, iterations=8)
-    assert success.sum() >= 3 and not blocked.any()
+    hits = 0
+    for seed in (0, 1):                          # quick settings: 11 of these 12 starts measured to succeed
+        _, success, blocked = plan_held_out(task, spec.starts(seed, 6), task.weights, population=32, iterations=8)
+        hits += int(success.sum())
+        assert not blocked.any()
+    assert hits >= 8
     promp = run_held_out("promp", 2, 0, "obstacle", n_eval=4)
     assert promp["success_rate"] == 0.0 and promp["blocked_steps"] > 10
 

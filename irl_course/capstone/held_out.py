@@ -379,7 +379,8 @@ def _rollout(policy, task: MeatHookTask, starts):
 
 def _ppo_policy(task: MeatHookTask, seed: int, total_steps, **ppo_kwargs):
     """PPO (chapter 11's settings, :mod:`~irl_course.capstone.methods.ppo`) on the task's reward in its
-    own TCP model: 8 env copies, batched when there is no obstacle."""
+    own TCP model: 8 env copies, batched in one numpy call when there is no obstacle (with one, 8
+    :class:`HeldOutEnv` side by side, about 15 times slower a step)."""
     import gymnasium as gym
 
     from irl_course.capstone.methods.ppo import PPO_SETTINGS, default_steps, greedy_policy
@@ -400,13 +401,14 @@ def _ppo_policy(task: MeatHookTask, seed: int, total_steps, **ppo_kwargs):
     return greedy_policy(result), int(result.env_steps)
 
 
-def run_held_out(method: str, viapoints=2, seed: int = 0, task: str = "obstacle", *, n_eval: int = N_EVAL,
+def run_held_out(method: str, viapoints: int, seed: int, task: str, *, n_eval: int = N_EVAL,
                  starts=None, weights=None, solver: str = "planner", epochs: int = 200, total_steps=None,
                  **kwargs) -> dict:
     """``method`` (:data:`HELD_OUT_METHODS`) for N = ``viapoints`` and ``seed``, measured on the held-out
     ``task`` (a name of :data:`HELD_OUT_TASKS`) from ``n_eval`` starts of :meth:`HeldOutTask.starts` (or
     ``starts``), with no new demonstrations: the protocol's measures (``success_rate``, Fréchet and DTW to the
-    nearest demonstration, ``final_distance`` to the new hook, ...) plus ``blocked_steps`` (mean per episode),
+    nearest demonstration - which went to the old hook -, ``final_distance`` to the new hook, ...) plus
+    ``blocked_steps`` (mean per episode),
     ``task``, ``method``, ``viapoints``, ``seed``, ``solver`` and, for a reward, its ``weights``.
 
     ``promp``: fitted to the demonstrations, conditioned on the start and the new goal; ``bc``: cloned from
