@@ -308,7 +308,9 @@ def demo_step(seed: int = 0) -> None:
             # the setting names the solver when it is not the planner: "DDPG thesis in the loop" (lp_irl_run)
             # means DDPG with the thesis's networks; "nearest iterate" is a planner run with another pick
             setting = r["setting"]
-            if setting.endswith(" in the loop"):
+            if setting.startswith("DDPG ") and setting.endswith(" in the loop"):
+                how = f"LP IRL with DDPG in the loop ({setting[len('DDPG '):-len(' in the loop')]} networks)"
+            elif setting.endswith(" in the loop"):
                 how = f"LP IRL with {setting[:-len(' in the loop')]} in the loop"
             else:
                 how = "LP IRL with the planner in the loop" + (f", {setting}" if setting else "")
