@@ -13,7 +13,8 @@ Targets (a shared CPU makes every time a noisy upper bound; each record carries 
 
 A learner in joint space (:func:`joint_ppo`): the course's PPO (:func:`irl_course.deep.ppo.ppo`) on
 ``UR5MeatHookJoint-v0`` with the hand-made reward, unit actions (``RescaleAction`` to [-1, 1]^6), normalised
-observations and rewards and the capstone's ``rl_ppo`` settings, measured on the protocol's 20 unseen starts:
+observations and rewards and the capstone's ``rl_ppo`` settings, measured on the protocol's 20 unseen starts,
+in the kinematic joint env and on the motor-driven arm (``PhysicalJointMeatHookEnv``):
 
     python -m benchmarks.bench_meat_hook_physics ppo STEPS SEED [joints] [shaping]
 """
@@ -153,9 +154,16 @@ def joint_ppo(total_steps: int = 200_000, seed: int = 0, *, joint_observation: b
             obs, _, done, trunc, info = env.step(result.policy(obs, deterministic=True))
         success.append(bool(done))
         final.append(float(info["distance"]))
+    from irl_course.robot.envs.ur5_joint_env import JOINT_STEP
+
+    physical = physical_measures(policy=lambda obs: JOINT_STEP * result.policy(obs, deterministic=True),
+                                 starts=evaluation_starts(seed), joint_space=True, joint_observation=joint_observation)
     return {"bench": "meat_hook_joint_ppo", "total_steps": int(total_steps), "seed": seed,
             "joint_observation": joint_observation, "shaping": shaping, "train_seconds": round(seconds, 1),
             "eval_success_rate": float(np.mean(success)), "eval_final_distance_m": round(float(np.mean(final)), 4),
+            "physical_success_rate": physical["physical_success_rate"],
+            "physical_tracking_error_mm": round(physical["tracking_error_mm"], 3),
+            "physical_failures": sorted({r for r in physical["physical_episodes"]["reason"] if r}),
             "training_curve": envs.curve(10), "load_avg": load()}
 
 

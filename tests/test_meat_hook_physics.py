@@ -160,3 +160,26 @@ def test_check_env_and_recorded_frames(env, paths):
     assert len(out["frames"]) == 1 + out["steps"] // 10 + round(mhp.SETTLE_SECONDS)
     assert out["frames"][0].shape == (240, 320, 3) and out["frames"][0].dtype == np.uint8
     assert out["physical_success"], out["reason"]
+
+
+def test_joint_space_moves_on_the_motor_driven_arm(paths):
+    """A demonstration played as joint moves (tool-down IK offline) through the physical joint-space env:
+    the motors track the joint targets, no IK in the loop, and the meat ends on the hook."""
+    from irl_course.robot.envs.meat_hook_ur5 import tool_down_ik
+    from irl_course.robot.envs.ur5_joint_env import HANG_OFFSET
+
+    env = mhp.PhysicalJointMeatHookEnv()
+    try:
+        path = paths[0]
+        env.reset(options={"start": env.task.workspace.project(path[0])})
+        qs = [env.q]
+        for p in path[1:]:
+            qs.append(tool_down_ik(p + [0, 0, HANG_OFFSET], qs[-1])[0])
+        moves = iter(np.diff(np.stack(qs), axis=0))
+        out = mhp.physical_episode(lambda obs: next(moves).astype(np.float32), env.tcp.copy(), env=env)
+        assert out["kinematic_success"] and out["physical_success"], out["reason"]
+        assert 0.0 < out["tracking_error_mm"] < 2.0
+        with pytest.raises(ValueError, match="TCP path"):
+            mhp.physical_episode(path, env=env)
+    finally:
+        env.close()

@@ -22,17 +22,21 @@ from typing import Callable, Sequence
 import numpy as np
 
 from irl_course.capstone.protocol import GAMMA, N_EVAL, evaluate_paths, evaluation_starts, rollout_policy
-from irl_course.robot.envs.meat_hook_physics import SETTLE_SECONDS, PhysicalMeatHookEnv, physical_episode
+from irl_course.robot.envs.meat_hook_physics import (SETTLE_SECONDS, PhysicalJointMeatHookEnv, PhysicalMeatHookEnv,
+                                                     physical_episode)
 
 PHYSICAL_METHODS = ("rl_planner", "promp", "bc")
 
 
 def physical_measures(paths: Sequence[np.ndarray] | None = None, policy: Callable | None = None, starts=None,
-                      viapoints=2, *, settle_seconds: float = SETTLE_SECONDS) -> dict:
+                      viapoints=2, *, joint_space: bool = False, joint_observation: bool = False,
+                      settle_seconds: float = SETTLE_SECONDS) -> dict:
     """Run TCP ``paths`` (each from its own first point) or an ``obs -> action`` ``policy`` (from each of
     ``starts``, default :func:`~irl_course.capstone.protocol.evaluation_starts` of seed 0) on the physical
     UR5, one :func:`~irl_course.robot.envs.meat_hook_physics.physical_episode` each, and summarise them
-    (module docstring)."""
+    (module docstring). ``joint_space``: the policy plays joint moves (rad), as in ``UR5MeatHookJoint-v0``
+    (with ``joint_observation``, its observation ends with the joints), on
+    :class:`~irl_course.robot.envs.meat_hook_physics.PhysicalJointMeatHookEnv`."""
     if (paths is None) == (policy is None):
         raise ValueError("give either paths (TCP paths to track) or policy (an obs -> action callable), not both")
     if policy is not None and not callable(policy):
@@ -46,7 +50,10 @@ def physical_measures(paths: Sequence[np.ndarray] | None = None, policy: Callabl
         items = [(policy, s) for s in starts]
     if not items:
         raise ValueError("no episodes to run: give at least one path or start")
-    env = PhysicalMeatHookEnv(viapoints=viapoints)
+    if joint_space and paths is not None:
+        raise ValueError("joint_space runs a joint-space policy; TCP paths are tracked by the TCP env")
+    env = (PhysicalJointMeatHookEnv(viapoints=viapoints, joint_observation=joint_observation) if joint_space
+           else PhysicalMeatHookEnv(viapoints=viapoints))
     try:
         episodes = [physical_episode(what, start, env=env, settle_seconds=settle_seconds) for what, start in items]
     finally:

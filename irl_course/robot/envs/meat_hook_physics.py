@@ -49,6 +49,7 @@ from irl_course.robot.envs.meat_hook_env import MeatHookEnv
 from irl_course.robot.envs.meat_hook_task import GOAL, MAX_STEPS, NOMINAL_START, MeatHookTask
 from irl_course.robot.envs.meat_hook_ur5 import _start_configuration, meat_hook_tree, tool_down_ik, tool_frames
 from irl_course.robot.envs.ur5_kinematics import JOINT_LIMITS
+from irl_course.robot.envs.ur5_joint_env import UR5MeatHookJointEnv, hanging_point
 from irl_course.robot.envs.ur5_pybullet import FLOOR_Z, ChristmasTree, PyBulletUR5
 
 SIM_HZ = 240                 # PyBullet's default time step, 1/240 s
@@ -279,17 +280,23 @@ class PhysicalMeatHookUR5(PyBulletUR5):
         return self.failure is None
 
     def move(self, target):
-        """Track the TCP ``target`` for one env step: IK from the last command, then the joint targets
-        ramped over the substeps (at most the velocity limit) and followed by the motors. Returns (the TCP
-        of the measured joints, info: ``contact``, ``tracking_error`` m, ``ik_error`` m, ``grasped``)."""
+        """Track the TCP ``target`` for one env step: IK from the last command, then :meth:`track`. Returns
+        (the TCP of the measured joints, info: ``contact``, ``tracking_error`` m - measured TCP to
+        ``target`` -, ``ik_error`` m, ``grasped``, ``failure``)."""
         target = np.asarray(target, dtype=float)
         if self.failure is not None:                    # the physics gave up: hold still, report it
             return self.hanging_point(self.q), self._info(target, [], 0.0)
         q_goal, ik_err = self.solve(target, self.q_cmd)
+        hits = self.track(q_goal)
+        return self.hanging_point(self.q), self._info(target, hits, ik_err)
+
+    def track(self, q_goal) -> list:
+        """One env step of the motors: the joint targets ramped from the last command to ``q_goal`` over the
+        substeps (the ramp's speed at most the velocity limit), followed by POSITION_CONTROL at 240 Hz; the
+        joints then read back (``self.q``). Returns the contacts at the end of the step."""
         n, dt = self.substeps, 1.0 / SIM_HZ
-        dq = np.clip(q_goal - self.q_cmd, -self.velocity * n * dt, self.velocity * n * dt)   # the speed limit
-        q_from = self.q_cmd
-        hits = []
+        dq = np.clip(np.asarray(q_goal, dtype=float) - self.q_cmd, -self.velocity * n * dt, self.velocity * n * dt)
+        q_from, hits = self.q_cmd, []
         for k in range(1, n + 1):
             self._hold(q_from + dq * (k / n), dq / (n * dt))
             pb.stepSimulation(physicsClientId=self.cid)
@@ -301,7 +308,7 @@ class PhysicalMeatHookUR5(PyBulletUR5):
             self.q = self.joint_positions()
         if hits:
             self.contact_steps += 1
-        return self.hanging_point(self.q), self._info(target, hits, ik_err)
+        return hits
 
     def _info(self, target, hits, ik_err) -> dict:
         tcp = self.hanging_point(self.q)
@@ -421,8 +428,48 @@ class PhysicalMeatHookEnv(MeatHookEnv):
         return self.robot.outcome()
 
 
+class PhysicalJointMeatHookEnv(UR5MeatHookJointEnv):
+    """``UR5MeatHookJoint-v0`` (its task, joint actions and observation) on :class:`PhysicalMeatHookUR5`: each
+    joint move is a target the motors track for one env step (:meth:`PhysicalMeatHookUR5.track`, no IK),
+    and the TCP is the forward kinematics of the measured joints. The actions add to the commanded joints
+    (which the joint observation holds); ``info["tracking_error"]`` is the commanded TCP to the measured one."""
+
+    def __init__(self, *, viapoints=2, weights=None, random_start: bool = True, demonstrations=None,
+                 max_steps: int = MAX_STEPS, joint_observation: bool = False, meat: LoopedMeat = LoopedMeat(),
+                 step_seconds: float = STEP_SECONDS, gui: bool = False):
+        super().__init__(viapoints=viapoints, weights=weights, random_start=random_start,
+                         demonstrations=demonstrations, max_steps=max_steps, joint_observation=joint_observation)
+        self.robot = PhysicalMeatHookUR5(self.task.workspace, goal=self.task.goal, meat=meat,
+                                         step_seconds=step_seconds, gui=gui)
+
+    def _place(self, start) -> np.ndarray:
+        self.robot.reset(start, self.task.goal)
+        return self.robot.q.copy()
+
+    def _move(self, q, reset: bool = False) -> tuple[np.ndarray, dict]:
+        robot = self.robot
+        if reset:
+            return robot.hanging_point(robot.q), {}
+        hits = robot.track(q) if robot.failure is None else []
+        tcp = robot.hanging_point(robot.q)
+        return tcp, {"contact": bool(hits), "contact_pairs": hits, "grasped": robot.grasp is not None,
+                     "tracking_error": float(np.linalg.norm(tcp - hanging_point(q)[0])), "failure": robot.failure}
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = super().step(action)
+        if info.get("failure"):
+            truncated = not terminated
+        return obs, reward, terminated, truncated, info
+
+    finish = PhysicalMeatHookEnv.finish
+
+    def close(self):
+        self.robot.close()
+
+
 # -- one episode -----------------------------------------------------------------------------------------
-def physical_episode(path_or_policy, start=None, *, viapoints=2, env: PhysicalMeatHookEnv | None = None,
+def physical_episode(path_or_policy, start=None, *, viapoints=2,
+                     env: PhysicalMeatHookEnv | PhysicalJointMeatHookEnv | None = None,
                      settle_seconds: float = SETTLE_SECONDS, disturb=None, keep_path: bool = False,
                      record_every: int = 0) -> dict:
     """One physical episode: the UR5 picks the meat at ``start``, tracks a TCP path (T, 3) - each next point
@@ -432,7 +479,7 @@ def physical_episode(path_or_policy, start=None, *, viapoints=2, env: PhysicalMe
 
     ``start``: default the path's first point (or, for a policy, the human mean); a start outside the
     workspace raises ``ValueError``. ``env``: a :class:`PhysicalMeatHookEnv` to reuse (default: a new one,
-    closed after). ``disturb(robot, t)``, if given, is called after every env step (tests use it to break
+    closed after), or a :class:`PhysicalJointMeatHookEnv` for a joint-space policy. ``disturb(robot, t)``, if given, is called after every env step (tests use it to break
     the physics). Returns ``physical_success``, ``reason`` (None on success), ``kinematic_success`` (the
     task's own test on the measured TCP), ``tracking_error_mm`` (mean over steps of |commanded - measured
     TCP| at the end of each step), ``max_tracking_error_mm``, ``contacts`` (steps with a contact), ``grasped``,
@@ -453,6 +500,8 @@ def physical_episode(path_or_policy, start=None, *, viapoints=2, env: PhysicalMe
         if callable(path_or_policy):
             policy, n_steps = path_or_policy, env.task.max_steps
             start = env.task.spread.mean if start is None else start
+        elif not isinstance(env, PhysicalMeatHookEnv):
+            raise ValueError("a TCP path is tracked in TCP steps: use a PhysicalMeatHookEnv, not a joint-space env")
         else:
             path = check_paths([path_or_policy], workspace=ws)[0]
             policy, n_steps = ExpertReplay(path, env.task.max_steps), len(path) - 1

@@ -94,12 +94,8 @@ class UR5MeatHookJointEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         start = self.task.sample_start(self.np_random, options)
-        q, p, r, err = tool_down_ik(start + [0.0, 0.0, HANG_OFFSET], self.q_home)
-        if err > 1e-3:
-            raise ValueError(f"the start {np.round(start, 4).tolist()} is unreachable by the UR5 with the tool "
-                             f"pointing down (IK error {err:.3g} m)")
-        self.q = q
-        self.tcp, _ = hanging_point(q)
+        self.q = self._place(start)
+        self.tcp, _ = self._move(self.q, reset=True)
         self.dmin = self.task.viapoint_distances(self.tcp)
         self.steps = 0
         self.armed = bool(self.task.approach_armed(self.tcp, False))      # success rule 5, from P_0
@@ -109,13 +105,12 @@ class UR5MeatHookJointEnv(gym.Env):
     def step(self, action):
         a = _decode(action)
         q_new = np.clip(self.q + a, _LOW, _HIGH)                                  # q' = clip(q + a)
-        p_new, axis = hanging_point(q_new)
-        inside = bool(self.task.workspace.contains_point(p_new))
+        inside = bool(self.task.workspace.contains_point(hanging_point(q_new)[0]))
+        if inside:                              # else refused: the hanging point would leave the workspace
+            self.q = q_new
         prev = self.tcp
-        if inside:
-            self.q, self.tcp = q_new, p_new
-        else:                                   # refused: the hanging point would leave the workspace
-            axis = hanging_point(self.q)[1]
+        self.tcp, extra = self._move(self.q)
+        axis = hanging_point(self.q)[1]
         self.steps += 1
         np.minimum(self.dmin, self.task.viapoint_distances(self.tcp), out=self.dmin)   # running minima
         obs = self._obs()
@@ -125,5 +120,18 @@ class UR5MeatHookJointEnv(gym.Env):
         success = bool(self.task.is_success(prev, self.tcp, self.armed, d_goal))
         truncated = (not success) and self.steps >= self.task.max_steps
         tilt = float(np.arccos(np.clip(-axis[2], -1.0, 1.0)))                 # angle from (0, 0, -1)
-        info = {"distance": d_goal, "is_success": success, "clipped": not inside, "tool_tilt": tilt}
+        info = {"distance": d_goal, "is_success": success, "clipped": not inside, "tool_tilt": tilt, **extra}
         return obs, reward, success, truncated, info
+
+    # -- the robot: a kinematic chain here, the motor-driven UR5 in meat_hook_physics ---------------------
+    def _place(self, start) -> np.ndarray:
+        """The joints at ``start``: the tool pointing down there (one IK solve from the human mean's)."""
+        q, _, _, err = tool_down_ik(np.asarray(start) + [0.0, 0.0, HANG_OFFSET], self.q_home)
+        if err > 1e-3:
+            raise ValueError(f"the start {np.round(start, 4).tolist()} is unreachable by the UR5 with the tool "
+                             f"pointing down (IK error {err:.3g} m)")
+        return q
+
+    def _move(self, q, reset: bool = False) -> tuple[np.ndarray, dict]:
+        """Go to the joints ``q``; returns the TCP reached and any info to add: the chain is exactly there."""
+        return hanging_point(q)[0], {}
