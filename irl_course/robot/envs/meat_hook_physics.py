@@ -34,6 +34,11 @@ carries a meat welded to the flange, so it succeeds wherever the TCP simulation 
 
 An episode whose physics explodes - a NaN in the state, or the meat leaving the world (more than
 ``WORLD_RADIUS`` from the base, or under the floor) - ends there and is a failure with that reason.
+
+The pieces: :class:`PhysicalMeatHookUR5` (the arm, the scene, the meat, the success test);
+:class:`PhysicalMeatHookEnv` (TCP actions and the observation of ``irl_course/UR5MeatHook-v0``);
+:class:`PhysicalJointMeatHookEnv` (the joint actions of ``irl_course/UR5MeatHookJoint-v0``, tracked by the
+motors with no IK); :func:`physical_episode` (pick, carry, hang, wait, test: one dict).
 """
 
 from __future__ import annotations
