@@ -283,6 +283,7 @@ def test_success_cases_match_their_labels():
 
 def test_new_answers_pass(capsys):
     from irl_course.irl.gail import reward_from_logits
+    from irl_course.robot.envs.meat_hook_task import MeatHookTask
 
     ch11.irl_step(good_irl_step)
     ch11.irl_step(library_irl_step)
@@ -344,6 +345,7 @@ def test_reward_from_logits_bugs_are_caught(bug, message):
 
 
 def hard_coded_goal(path, goal):
+    from irl_course.robot.envs.meat_hook_task import GOAL
     return good_success(path, GOAL)
 
 
@@ -366,6 +368,7 @@ def test_success_along_bugs_are_caught(bug, message):
 
 def test_radius_only_is_caught_on_each_gaming_path():
     """The planted 'radius check only' bug fails on every path the docstring's gaming cases describe."""
+    from irl_course.robot.envs.meat_hook_task import GOAL, MeatHookTask
 
     for label, path in ch11._success_cases(GOAL)[1:4]:
         assert not MeatHookTask().success_along(path).any(), label

@@ -333,6 +333,7 @@ def test_the_task_data_file_follows_from_the_shipped_demonstrations():
 
 
 def test_a_broken_task_data_file_is_named(tmp_path):
+    from irl_course.robot.envs import meat_hook_task
 
     bad = tmp_path / "task.json"
     bad.write_text('{"human_starts": [[1, 2, 3]], "viapoints_100": []}')

@@ -442,6 +442,7 @@ def test_return_equals_w_dot_mu(paths, n):
     random-action episodes (truncated at T = 75, and at a cap of 30). The rewards are float64 dot products
     of the float32 observations mu is also computed from, so they agree to float32 rounding of the sums
     (rtol 1e-6, atol 1e-6 on returns of order 10-100)."""
+    from irl_course.irl.features import feature_expectations
 
     gamma = 0.97
     w = -np.random.default_rng(n).uniform(0.1, 1.0, n + 1)

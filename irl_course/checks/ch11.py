@@ -340,6 +340,11 @@ def _held_path(points, length: int = 76) -> np.ndarray:
 def _meat_hook_policies(n_viapoints: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """mu_E of the 10 demonstrations (``irl_loop.expert_feature_expectations``) and the feature expectations of
     scripted policies run from the demonstrations' starts, in the env's convention (Eq. 3.29 with gamma 0.99)."""
+    from irl_course.capstone import demonstrations as expert_data
+    from irl_course.capstone.methods import irl_loop
+    from irl_course.robot.envs import meat_hook_env as mhe
+    from irl_course.robot.envs import meat_hook_task as mht
+    from irl_course.capstone import protocol
 
     task = mht.MeatHookTask(n_viapoints)
     starts = protocol.training_starts()
@@ -623,6 +628,11 @@ def _success_cases(goal: np.ndarray) -> list[tuple[str, np.ndarray]]:
 
 def _success_reasons(path: np.ndarray, goal: np.ndarray, k: int) -> tuple[list[str], list[str]]:
     """For step k (P_k -> P_{k+1}): the rules of the success test that hold and those that fail, in words."""
+    from irl_course.capstone import demonstrations as expert_data
+    from irl_course.capstone.methods import irl_loop
+    from irl_course.robot.envs import meat_hook_env as mhe
+    from irl_course.robot.envs import meat_hook_task as mht
+    from irl_course.capstone import protocol
 
     prev, p = path[k], path[k + 1]
     d = float(np.linalg.norm(p - goal))
@@ -663,6 +673,11 @@ def success_along(fn) -> None:
     ``irl_course.robot.envs.meat_hook_task``) at every step of a path P_0 .. P_T (T + 1, 3) to the hook tip
     ``goal`` (3,): a boolean array (T,) whose entry k is the test for the step P_k -> P_{k+1}, as
     ``MeatHookTask(goal=goal).success_along(path)`` gives it."""
+    from irl_course.capstone import demonstrations as expert_data
+    from irl_course.capstone.methods import irl_loop
+    from irl_course.robot.envs import meat_hook_env as mhe
+    from irl_course.robot.envs import meat_hook_task as mht
+    from irl_course.capstone import protocol
 
     ex = "Exercise 11.6 (the from-above success test)"
     other = mht.GOAL + np.array([0.12, -0.1, 0.05])
