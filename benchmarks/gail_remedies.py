@@ -1,4 +1,4 @@
-"""Remedies for GAIL stalling on fixed-horizon CartPole (chapter 07, issue 20): one sweep trial per (variant, seed).
+"""Remedies for GAIL stalling on fixed-horizon CartPole (chapter 07): one sweep trial per (variant, seed).
 
 On some seeds GAIL on ``fixed_horizon("CartPole-v1", 500)`` sits for the whole budget on a policy that drops the
 pole after ~50 steps: D rejects every policy pair, and the reward -log(1 - D) = softplus(logit) ~ 0 there gives

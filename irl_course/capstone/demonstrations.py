@@ -38,28 +38,12 @@ Frames and units: metres everywhere; ``T_a_b`` maps points from frame b into fra
 hangs from the hook (§6.1). Chapter 09's model has no further tracker-to-point offset; :func:`map_to_base`
 takes one (``T_tracker_point``) for real data where the tracker is mounted away from the hanging point.
 
-How many calibration poses. Chapter 09 calibrates from 12 poses. Measured over seeds 0-39 of this pipeline
-at chapter 09's default noise (1.5 mm and 0.2 deg per axis), the mean point-to-path distance of the final
-demonstrations from the true paths was, by session size:
-
-=====  ===============  ==========  =====================  ============================
-poses  mean (mm)        worst seed  seeds over 3 mm        largest point error (mean)
-=====  ===============  ==========  =====================  ============================
-8      2.65 +- 0.71     4.74        10 of 40               6.9
-12     2.08 +- 0.45     3.95        2 of 40                6.1
-16     2.00 +- 0.33     2.69        0 of 40                5.8
-20     1.91 +- 0.28     2.69        0 of 40                5.6
-24     1.80 +- 0.19     2.32        0 of 40                5.6
-=====  ===============  ==========  =====================  ============================
-
-so the pipeline uses 16 poses (``PipelineSettings.n_poses``), the smallest session that met the target on
-every seed. The floor is the tracker's own jitter: mapped with the true T_world_base the same logs are
-1.51 +- 0.05 mm from the true paths (20 seeds). At 16 poses the calibration alone (estimated against true
-T_world_base, on the same points) moves the points by 1.6 mm on average, partly along the path, where the
-point-to-path distance does not count it. Without stage 5a the last two steps went down in 199 of 200
-demonstrations (20 seeds; in only 159 with an earlier resampling whose last step was the short remainder,
-which could lie wholly in the jitter); with it, in all 200. ``python -m benchmarks meat_hook_demos``
-repeats the measurement (12 and 16 poses).
+How many calibration poses. The pipeline calibrates from 16 poses (``PipelineSettings.n_poses``): over seeds of
+this pipeline at chapter 09's default noise, 16 was the smallest session whose demonstrations stayed within
+:data:`ERROR_TARGET_MM` of the true paths on every seed; below that the mean error and its worst seed grow, and
+the floor is the tracker's own jitter. ``python -m benchmarks meat_hook_demos`` measures it (12 and 16 poses);
+the benchmarks page shows the recorded runs. Stage 5a (merging the dwells) is what makes the last steps of every
+demonstration go down onto the hook.
 """
 
 from __future__ import annotations
@@ -83,7 +67,7 @@ ARTEFACT_PATH = DATA_DIR / "meat_hook_demos.npz"
 LOG_DIR = DATA_DIR / "meat_hook_logs"
 FORMAT_VERSION = 1
 STEP_M = 0.02                    # the env's action bound per axis (thesis Table 8.2)
-ERROR_TARGET_MM = 3.0            # issue 16: mean distance from the true path at chapter 09's default noise
+ERROR_TARGET_MM = 3.0            # the largest mean distance from the true path allowed at chapter 09's default noise
 ROBOT_LOG = "calibration_robot.csv"      # T_base_tool of the calibration poses, as the robot reports them
 TRACKER_LOG = "calibration_tracker.csv"  # T_world_tracker at the same poses, as the VIVE reports them
 
