@@ -601,3 +601,17 @@ def test_tool_frames_match_link_frames_and_ik_holds_the_meat_down(ur5, paths):
         tool_axis = ur5.robot.flange_orientation()[:, 2]           # from PyBullet
         assert tool_axis[2] < -0.9999                              # the meat hangs straight down
         np.testing.assert_allclose(ur5.robot.hanging_point(ur5.robot.joint_positions()), ur5.tcp, atol=1e-9)
+
+
+def test_the_envs_load_without_importing_the_package_first_and_state_their_length():
+    import subprocess
+    import sys
+
+    code = ("import gymnasium as gym\n"
+            "env = gym.make('irl_course:irl_course/MeatHook-v0', viapoints=4)\n"
+            "print(env.spec.max_episode_steps, env.observation_space.shape)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-500:]
+    assert out.stdout.split()[:1] == ["75"]
+    register_envs()
+    assert gym.spec("irl_course/TCPReach-v0").max_episode_steps == 100

@@ -146,9 +146,12 @@ class MeatHookVectorEnv(gym.vector.VectorEnv):
     metadata = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP, "render_modes": []}
 
     def __init__(self, num_envs: int, *, viapoints=2, weights=None, random_start: bool = True,
-                 demonstrations=None, max_steps: int = MAX_STEPS, task: MeatHookTask | None = None):
+                 demonstrations=None, max_steps: int = MAX_STEPS, task: MeatHookTask | None = None,
+                 max_episode_steps: int | None = None):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        if max_episode_steps is not None:          # gym.make_vec passes the spec's episode length
+            max_steps = int(max_episode_steps)
         self.num_envs = int(num_envs)
         self.task = task if task is not None else MeatHookTask(
             viapoints, weights=weights, demonstrations=demonstrations, random_start=random_start, max_steps=max_steps)

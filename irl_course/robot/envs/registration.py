@@ -15,7 +15,13 @@ id                                     environment
 
 ``ENV_IDS`` are chapter 10's, ``MEAT_HOOK_ENV_IDS`` chapter 11's (keyword arguments such as
 ``viapoints=4`` pass through ``gym.make``). Episodes end inside the envs (100 steps for the reach tasks,
-75 for the meat hook, truncated), so no ``max_episode_steps`` is registered.
+200 for the rack, 75 for the meat hook, truncated); the specs say so too (``spec.max_episode_steps``), so a
+``TimeLimit`` of the same length sits outside. An env made with another ``max_steps`` needs the same
+``max_episode_steps``: ``gym.make(id, max_steps=120, max_episode_steps=120)``.
+
+Importing ``irl_course`` registers them. Gymnasium 1.x has no plugin entry points, so to make an env without
+importing the package first name the module in the id: ``gym.make("irl_course:irl_course/MeatHook-v0")``
+(Gymnasium imports ``irl_course``, which registers its envs).
 """
 
 from __future__ import annotations
@@ -42,11 +48,16 @@ JOINT_ENV_IDS = tuple(_JOINT_ENVS)
 _VECTOR_ENTRY_POINTS = {"irl_course/MeatHook-v0": "irl_course.robot.envs.meat_hook_env:MeatHookVectorEnv"}
 
 
+# steps per episode of each env at its defaults (the envs truncate there themselves)
+_EPISODE_STEPS = {"irl_course/PymunkRack-v0": 200, "irl_course/MeatHook-v0": 75, "irl_course/UR5MeatHook-v0": 75}
+
+
 def register_envs() -> tuple[str, ...]:
     """Register every course env with Gymnasium (calling it again changes nothing); returns chapter 10's
     ids (``MEAT_HOOK_ENV_IDS`` holds chapter 11's)."""
     for env_id, (entry_point, kwargs) in {**_ENVS, **_MEAT_HOOK_ENVS, **_JOINT_ENVS}.items():
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point=entry_point, kwargs=dict(kwargs),
+            steps = _EPISODE_STEPS.get(env_id, 100 if "Reach" in env_id else None)
+            gym.register(id=env_id, entry_point=entry_point, kwargs=dict(kwargs), max_episode_steps=steps,
                          vector_entry_point=_VECTOR_ENTRY_POINTS.get(env_id))
     return ENV_IDS
