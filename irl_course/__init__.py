@@ -8,7 +8,7 @@ the chapter notebooks in ``notebooks/`` and the exercise notebooks in ``exercise
 from irl_course.utils import (
     QUICK_ENV_VAR,
     budget,
-    evaluate,
+    evaluate_policy,
     make_env,
     progress,
     quick_mode,
@@ -16,8 +16,6 @@ from irl_course.utils import (
     rollout,
     seed_everything,
 )
-from irl_course.utils.envs import evaluate_policy
-
 from irl_course.robot.envs.registration import register_envs
 
 register_envs()  # importing the package registers its environments under the irl_course/ namespace
@@ -27,7 +25,6 @@ __version__ = "0.1.0"
 __all__ = [
     "QUICK_ENV_VAR",
     "budget",
-    "evaluate",
     "evaluate_policy",
     "make_env",
     "progress",

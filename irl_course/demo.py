@@ -1,7 +1,8 @@
 """``python -m irl_course demo``: one quick, real result from every chapter that exists so far.
 
 Each chapter adds one step function here, in course order; the capstone (chapter 11) ends the tour. A step
-prints what it measured and saves its figure under ``outputs/`` (or ``$IRL_COURSE_OUTPUTS``).
+prints what it measured and saves its figure under ``outputs/`` (or ``$IRL_COURSE_OUTPUTS``); from chapter 03 on,
+the steps that train or load something live in :mod:`irl_course.tour`, one module per chapter.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import numpy as np
 
 
 def _indented(step, seed: int) -> None:
-    """Run a library ``demo_step`` and print its lines under a label, indented by four spaces."""
+    """Run a tour ``demo_step`` and print its lines under a label, indented by four spaces."""
     import io
 
     out = io.StringIO()
@@ -115,8 +116,9 @@ def chapter_03(seed: int) -> None:
     """DQN on CartPole-v1: a short live run, then the shipped Q-network of a full 12,000-step run, evaluated now."""
     import torch
 
-    from irl_course.deep.dqn import GreedyPolicy, demo_step, pretrained_cartpole_q
-    from irl_course.utils import evaluate
+    from irl_course.deep.dqn import GreedyPolicy, pretrained_cartpole_q
+    from irl_course.tour.ch03 import demo_step
+    from irl_course.utils import evaluate_policy
 
     live = 3_000   # env steps: about 11 s on one core; the shipped run's 12,000 take about 45 s
     print(f"  live, short run ({live:,} env steps of the shipped run's 12,000, same settings):")
@@ -126,16 +128,16 @@ def chapter_03(seed: int) -> None:
     with _data("dqn_cartpole_q.npz") as shipped:
         steps, trained_seed = int(shipped["meta/total_steps"]), int(shipped["meta/seed"])
     q = pretrained_cartpole_q()
-    returns = evaluate("CartPole-v1", GreedyPolicy(q, 4, torch.device("cpu")), episodes=10, seed=60_000 + seed)
+    mean, std = evaluate_policy(GreedyPolicy(q, 4, torch.device("cpu")), "CartPole-v1", 10, 60_000 + seed)
     print(f"  shipped Q-network (64x64, {steps:,} steps, seed {trained_seed}, benchmarks/make_dqn_cartpole.py), "
-          f"evaluated now: greedy return {returns.mean():.1f} +- {returns.std():.1f} over 10 fresh episodes "
+          f"evaluated now: greedy return {mean:.1f} +- {std:.1f} over 10 fresh episodes "
           f"(random play about 22; solved >= 475)")
 
 
 def chapter_04(seed: int) -> None:
     """PPO on CartPole-v1: a short live run judged by deterministic evaluations, then the shipped curves of
     full-length runs."""
-    from irl_course.deep.ppo import demo_step
+    from irl_course.tour.ch04 import demo_step
 
     # The shipped runs below anneal the learning rate and clip range to 0 over ~100k steps: over the first
     # 16k they stay above 83 % of their starting values, so the short live run holds them constant.
@@ -154,8 +156,9 @@ def chapter_04(seed: int) -> None:
 def chapter_05(seed: int) -> None:
     """SAC on Pendulum-v1: a short live run, then the shipped actor of a longer run, evaluated now."""
     from irl_course.deep.actor_critic_nets import ActorPolicy
-    from irl_course.deep.sac import demo_step, pretrained_pendulum_actor
-    from irl_course.utils import evaluate
+    from irl_course.deep.sac import pretrained_pendulum_actor
+    from irl_course.tour.ch05 import demo_step
+    from irl_course.utils import evaluate_policy
 
     live = 1_500   # env steps: about 14 s on one core
     print(f"  live, short run ({live:,} steps with 64x64 networks: the first episodes of learning; the swing-up "
@@ -165,31 +168,29 @@ def chapter_05(seed: int) -> None:
     with _data("ac_curves_pendulum.npz") as curves:
         steps, mean = curves["sac_v2/eval_steps"], curves["sac_v2/eval_mean"]
     first = f"{int(steps[np.argmax(mean >= -200)]):,}" if (mean >= -200).any() else "never"
-    returns = evaluate("Pendulum-v1", ActorPolicy(pretrained_pendulum_actor(), deterministic=True), episodes=10,
-                       seed=60_000 + seed)
+    actor_mean, actor_std = evaluate_policy(ActorPolicy(pretrained_pendulum_actor(), deterministic=True),
+                                            "Pendulum-v1", 10, 60_000 + seed)
     print(f"  shipped SAC actor (256x256, {int(steps[-1]):,} steps, benchmarks/make_ac_curves.py), evaluated now: "
-          f"deterministic return {returns.mean():.0f} +- {returns.std():.0f} over 10 fresh episodes (solved >= -200); "
+          f"deterministic return {actor_mean:.0f} +- {actor_std:.0f} over 10 fresh episodes (solved >= -200); "
           f"its training run first reached -200 at step {first}")
 
 
 def chapter_06(seed: int) -> None:
     """LP IRL on Ng & Russell's windy gridworld and on CliffWalking, measured against the expert; then the
     Pendulum features of thesis §8.1.3: one projection step now, and the shipped full run with SAC in the loop."""
-    from irl_course.irl.continuous_irl import demo_step as pendulum_step
-    from irl_course.irl.irl_demo import demo_step as gridworld_step
+    from irl_course.tour.ch06 import demo_step
 
-    gridworld_step(seed)
-    pendulum_step(seed)
+    demo_step(seed)
 
 
 def chapter_07(seed: int) -> None:
     """Behaviour cloning from the shipped CartPole expert, live; then the shipped full-length GAIL runs."""
-    from irl_course.irl.bc import demo_step as bc_step
+    from irl_course.tour.ch07 import demo_step as bc_step
 
     bc_step(seed)
     # No live GAIL here: on CartPole it needs 100k-200k env steps (minutes), and a short run's return is noise
     # (measured at 10k steps: 71 for seed 0, 10 for seed 1, whose untrained-discriminator control scored 32).
-    # python -c "from irl_course.irl.gail import demo_step; demo_step(0)" runs 30k steps against the control.
+    # python -c "from irl_course.tour.ch07 import gail_step; gail_step(0)" runs 30k steps against the control.
     with _data("gail_curves.npz") as curves:
         j = list(curves["counts"]).index(10)
         gail_10, bc_10 = curves["cartpole_gail"][:, j], curves["cartpole_bc"][:, j]
@@ -223,21 +224,21 @@ def chapter_08(seed: int) -> None:
 
 def chapter_09(seed: int) -> None:
     """Hand-eye calibration of a simulated VIVE tracker against known ground truth."""
-    from irl_course.robot.calibration import demo_step
+    from irl_course.tour.ch09 import demo_step
 
     demo_step(seed)
 
 
 def chapter_10(seed: int) -> None:
     """The course's simulation environments: check_env, speed, IK accuracy and a rendered UR5 frame."""
-    from irl_course.robot.envs.ur5_pybullet import demo_step
+    from irl_course.tour.ch10 import demo_step
 
     demo_step(seed)
 
 
 def chapter_11(seed: int) -> None:
     """The capstone: the meat-hook task solved under the hand-made reward, the ProMP, the shipped grid."""
-    from irl_course.capstone.grid import demo_step
+    from irl_course.tour.ch11 import demo_step
 
     demo_step(seed)
 

@@ -222,8 +222,10 @@ def test_cli_reports_bad_input(tmp_path, capsys, exact):
 
 
 def test_demo_step_runs(tmp_path, monkeypatch, capsys):
+    from irl_course.tour.ch09 import demo_step
+
     monkeypatch.setenv("IRL_COURSE_OUTPUTS", str(tmp_path))
-    calibration.demo_step(0)
+    demo_step(0)
     out = capsys.readouterr().out
     assert "true error of X:" in out
     assert (tmp_path / "ch09_calibration_poses.png").exists()

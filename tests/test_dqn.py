@@ -213,13 +213,13 @@ def test_quick_dqn_learns_cartpole(capsys):
     in at least 2 of up to 5 seeds. Measured pass rate (seed offsets 0-10 under the base, generic, AVX2 and one-thread variants): 22 of 25 single runs
     (the others ended at 40, 69 and 70), so 2 of 5 fails about 0.1 % of the time.
 
-    This runs ``demo_step`` (12k steps of ``QUICK_CARTPOLE``, 10 greedy episodes), so it also checks the
+    This runs the tour's ``demo_step`` (12k steps of ``QUICK_CARTPOLE``, 10 greedy episodes), so it also checks the
     demo's output. At this budget DQN's *final* policy is seed- and CPU-sensitive (seeds 0, 1, 2 ended at
     500, 119 and 161 on the authors' machine), hence several seeds and a threshold well below solved."""
     import os
     from pathlib import Path
 
-    from irl_course.deep.dqn import demo_step
+    from irl_course.tour.ch03 import demo_step
 
     def greedy_mean(s):
         mean = float(demo_step(s).mean())

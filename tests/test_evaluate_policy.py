@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from irl_course import evaluate_policy
-from irl_course.utils.envs import HELDOUT_SEED, evaluate, evaluate_heldout, make_env
+from irl_course.utils.envs import HELDOUT_SEED, make_env
 
 
 def lean(obs):        # a hand-made CartPole controller: push towards the side the pole leans to
@@ -42,14 +42,6 @@ def test_random_actions_are_seeded_too():
     a = evaluate_policy(None, "Pendulum-v1", 2, 7, return_episode_returns=True)
     np.testing.assert_array_equal(a, evaluate_policy(None, "Pendulum-v1", 2, 7, return_episode_returns=True))
     assert not np.array_equal(a, evaluate_policy(None, "Pendulum-v1", 2, 8, return_episode_returns=True))
-
-
-def test_the_old_functions_give_the_same_numbers():
-    # evaluate() and evaluate_heldout() stay until their last callers move; they are evaluate_policy underneath
-    np.testing.assert_array_equal(evaluate("CartPole-v1", lean, episodes=3, seed=5),
-                                  evaluate_policy(lean, "CartPole-v1", 3, 5, return_episode_returns=True))
-    np.testing.assert_array_equal(evaluate_heldout("CartPole-v1", lean, episodes=3),
-                                  evaluate_policy(lean, "CartPole-v1", 3, return_episode_returns=True))
 
 
 @pytest.mark.parametrize("n", [0, -1, 2.5, True])

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from irl_course import budget, evaluate, make_env, quick_mode, resolve_device, rollout, seed_everything
+from irl_course import budget, evaluate_policy, make_env, quick_mode, resolve_device, rollout, seed_everything
 from irl_course.utils.progress import Progress
 
 
@@ -72,10 +72,13 @@ def test_rollout_is_seeded_and_capped():
     assert stuck.truncated and not stuck.terminated and stuck.length == 50
 
 
-def test_evaluate_returns_one_return_per_episode():
-    returns = evaluate("CartPole-v1", lambda obs: int(obs[2] > 0), episodes=5, seed=0)
+def test_evaluate_policy_returns_one_return_per_episode():
+    def lean(obs):    # push towards the side the pole leans to
+        return int(obs[2] > 0)
+
+    returns = evaluate_policy(lean, "CartPole-v1", 5, 0, return_episode_returns=True)
     assert returns.shape == (5,) and returns.min() > 20  # lean-following beats random (~22) on average
-    np.testing.assert_array_equal(returns, evaluate("CartPole-v1", lambda obs: int(obs[2] > 0), episodes=5, seed=0))
+    np.testing.assert_array_equal(returns, evaluate_policy(lean, "CartPole-v1", 5, 0, return_episode_returns=True))
 
 
 def test_mlp_and_polyak():

@@ -37,7 +37,7 @@ from irl_course.capstone.protocol import N_EVAL, VIAPOINT_SETS, degenerate_reaso
 from irl_course.utils.stats import bootstrap_ci
 
 METHODS = ("rl_planner", "rl_ppo", "rl_ddpg", "lp_irl", "projection", "max_margin", "gail", "bc", "promp")
-STAGES = ("tcp", "ur5", "ur5_finetune")
+STAGES = ("tcp", "ur5", "ur5_finetune", "ur5_physics")
 RESULTS_PATH = Path(__file__).resolve().parents[1] / "data" / "capstone_results.json"
 
 
@@ -45,7 +45,11 @@ def run_cell(method: str, viapoints=2, seed: int = 0, stage: str = "tcp", **kwar
     """One cell of the grid: ``method`` (:data:`METHODS`) x ``viapoints`` x ``seed``, as a JSON-able dict.
     ``stage="ur5"``: the method's TCP paths replayed on the PyBullet UR5 too (:func:`run_transfer`; for
     ``gail``, its policy trained in TCP run on the UR5, ``run_gail(ur5=True)``);
-    ``stage="ur5_finetune"`` (``rl_ddpg`` only): pre-trained in TCP, fine-tuned on the UR5 (:func:`run_finetune`)."""
+    ``stage="ur5_finetune"`` (``rl_ddpg`` only): pre-trained in TCP, fine-tuned on the UR5 (:func:`run_finetune`);
+    ``stage="ur5_physics"``: the motor-driven UR5 at 240 Hz picks the meat, carries it along the method's TCP path
+    (or runs its policy) and hangs it (:func:`~irl_course.capstone.physics_stage.run_physical`, adding
+    ``physical_success_rate`` and ``tracking_error_mm``); ``task=NAME`` measures the method on a held-out task
+    (:data:`irl_course.capstone.held_out.HELD_OUT_TASKS`) without new demonstrations."""
     from irl_course.capstone.methods.ppo import run_rl_ppo
 
     runners = {"rl_planner": run_rl_planner, "rl_ppo": run_rl_ppo, "bc": run_bc, "promp": run_promp}
@@ -55,7 +59,21 @@ def run_cell(method: str, viapoints=2, seed: int = 0, stage: str = "tcp", **kwar
         raise ValueError(f"stage must be one of {STAGES}, got {stage!r}")
     if not (isinstance(viapoints, (int, np.integer)) and int(viapoints) in VIAPOINT_SETS):
         raise ValueError(f"viapoints must be one of {VIAPOINT_SETS} (thesis §8.2), got {viapoints!r}")
-    if stage == "ur5_finetune":
+    task = kwargs.pop("task", None)
+    if task is not None:                    # what a learned reward buys: the same method on a changed task
+        from irl_course.capstone.held_out import run_held_out
+
+        if stage != "tcp":
+            raise ValueError(f"task={task!r} is measured in the TCP simulation (stage 'tcp'), not {stage!r}")
+        out = run_held_out(method, viapoints, seed, task, **kwargs)
+        out.setdefault("method", method)
+        out.update(viapoints=viapoints, seed=int(seed), stage=stage, task=task)
+        return out
+    if stage == "ur5_physics":              # the motor-driven UR5 picks the meat and hangs it
+        from irl_course.capstone.physics_stage import run_physical
+
+        out = run_physical(method, viapoints, seed, **kwargs)
+    elif stage == "ur5_finetune":
         if method != "rl_ddpg":
             raise ValueError(f"stage='ur5_finetune' fine-tunes DDPG (method 'rl_ddpg'), not {method!r}")
         out = run_finetune(viapoints, seed, **kwargs)
@@ -79,7 +97,8 @@ def run_cell(method: str, viapoints=2, seed: int = 0, stage: str = "tcp", **kwar
 
 # -- aggregating ------------------------------------------------------------------------------------------
 SUMMARY_METRICS = ("success_rate", "frechet", "dtw", "final_distance", "path_length", "jerk", "train_seconds",
-                   "train_env_steps", "ur5_success_rate", "ur5_contact_rate")
+                   "train_env_steps", "ur5_success_rate", "ur5_contact_rate", "physical_success_rate",
+                   "physical_contact_rate", "tracking_error_mm")
 PLANNER_LABEL = "optimal-agent reference: test-time optimisation with the exact model, from-above guess, per start"
 
 
@@ -122,7 +141,8 @@ def _group_key(r: dict) -> tuple:
     # DDPG's net (and its update rate), GAIL's variant, LP IRL's pick, an older planner; the fine-tuning
     # stage names itself
     variant = None if r.get("stage") == "ur5_finetune" else r.get("variant")
-    setting = ", ".join(p for p in (r.get("network"), variant, r.get("planner")) if p)
+    task = f"held-out task {r['task']}" if r.get("task") else None
+    setting = ", ".join(p for p in (r.get("network"), variant, r.get("planner"), task) if p)
     return (str(r["viapoints"]), r["method"], r.get("mu_source", ""), setting, r.get("stage", "tcp"))
 
 
@@ -163,7 +183,8 @@ def summarise(records: Sequence[dict], metrics: Sequence[str] = SUMMARY_METRICS)
 
 def row_name(r: dict) -> str:
     """A summary row's label: method, mu source, setting and stage."""
-    stage = {"ur5": " → UR5", "ur5_finetune": " → UR5, fine-tuned there"}.get(r.get("stage"), "")
+    stage = {"ur5": " → UR5", "ur5_finetune": " → UR5, fine-tuned there",
+             "ur5_physics": " → physical UR5 (meat picked and hung)"}.get(r.get("stage"), "")
     setting = r["setting"]
     if r["method"] == "rl_planner" and not setting:
         setting = "reference: test-time optimisation with the exact model, from-above guess, per start"
@@ -177,7 +198,8 @@ def markdown_table(rows: Sequence[dict]) -> str:
     ``rl_planner`` is the optimal-agent reference (:data:`PLANNER_LABEL`), not a learner; trials left out as
     degenerate are counted in the seeds column ("3 (+2 excluded: constant actions)")."""
     head = ("| N | method | seeds | success % | Fréchet to nearest demo (cm) | DTW (m) | final distance (cm) "
-            "| path (m) | jerk (m²/step⁶) | train s | train env steps | UR5 success % | UR5 episodes with a contact % |\n"
+            "| path (m) | jerk (m²/step⁶) | train s | train env steps | UR5 success % (physical: hung) "
+            "| UR5 episodes with a contact % |\n"
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     lines = [head]
     for r in rows:
@@ -188,8 +210,12 @@ def markdown_table(rows: Sequence[dict]) -> str:
             if np.isnan(m):
                 return "—"
             return f"{m:.{digits}f}" if few else f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
-        ur5 = (f" | {fmt(r['ur5_success_rate'], 100, 0)} | {fmt(r['ur5_contact_rate'], 100, 0)} |"
-               if r.get("stage") in ("ur5", "ur5_finetune") and "ur5_success_rate" in r else " | — | — |")
+        if r.get("stage") == "ur5_physics" and "physical_success_rate" in r:     # the meat really hung
+            ur5 = f" | {fmt(r['physical_success_rate'], 100, 0)} | {fmt(r['physical_contact_rate'], 100, 0)} |"
+        elif r.get("stage") in ("ur5", "ur5_finetune") and "ur5_success_rate" in r:
+            ur5 = f" | {fmt(r['ur5_success_rate'], 100, 0)} | {fmt(r['ur5_contact_rate'], 100, 0)} |"
+        else:
+            ur5 = " | — | — |"
         seeds = str(r["seeds"])
         if r.get("excluded"):
             seeds += f" (+{r['excluded']} excluded: {'; '.join(r['excluded_reasons'])})"
@@ -268,71 +294,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{len(failed)} cell(s) failed; their errors are in {out}", file=__import__("sys").stderr)
         return 1
     return 0
-
-
-def demo_step(seed: int = 0) -> None:
-    """The tour's chapter 11: the hand-made reward solved by the planner from 5 unseen starts, the ProMP
-    on the same starts, the shipped grid's learner (PPO) and LP IRL rows, and a 3-D figure of the paths against the demos."""
-    import matplotlib.pyplot as plt
-
-    import time
-
-    from irl_course.capstone.demonstrations import expert_paths
-    from irl_course.capstone.planner import plan_paths
-    from irl_course.capstone.protocol import evaluate_paths, evaluation_starts, rollout_policy
-    from irl_course.robot.envs.meat_hook_task import MeatHookTask, baseline_weights
-    from irl_course.robot.movement_primitives import ProMPPolicy, fit_promp
-    from irl_course.utils import plotting
-
-    demos, human = expert_paths(), human_reference()
-    starts = evaluation_starts(seed, 5)
-    task = MeatHookTask(2)
-    t0 = time.perf_counter()
-    plan = plan_paths(task, starts, baseline_weights(2), seed=seed)
-    planned = [plan.path(i) for i in range(len(starts))]
-    m = evaluate_paths(planned, plan.success)
-    print(f"  optimal agent under -(d_g + d_v1 + d_v2), N = 2, 5 unseen starts ({time.perf_counter() - t0:.1f} s): "
-          f"success {m['success_rate']:.0%}, Fréchet to the nearest demo {100 * m['frechet']:.1f} cm "
-          f"(two demos: {100 * human['human_spread_frechet']:.1f} cm)")
-    promp_paths, ok = rollout_policy(ProMPPolicy(fit_promp(demos), task.goal), starts)
-    m = evaluate_paths(promp_paths, ok)
-    print(f"  ProMP on the same starts: success {m['success_rate']:.0%}, Fréchet {100 * m['frechet']:.1f} cm")
-    try:
-        summary = load_results()["summary"]
-        for r in summary:      # a learner's result: PPO configured as an RL engineer would, on the same reward
-            if r["method"] == "rl_ppo" and r["stage"] == "tcp":
-                print(f"  shipped grid, PPO learning the hand-made reward, N = {r['viapoints']} ({r['seeds']} seeds): "
-                      f"success {100 * r['success_rate'][0]:.0f} %, Fréchet {100 * r['frechet'][0]:.1f} cm")
-        rows = [r for r in summary if r["method"] == "lp_irl" and r["mu_source"] == "demos"]
-        for r in rows:
-            # the setting names the solver when it is not the planner: "DDPG thesis in the loop" (lp_irl_run)
-            # means DDPG with the thesis's networks; "nearest iterate" is a planner run with another pick
-            setting = r["setting"]
-            if setting.startswith("DDPG ") and setting.endswith(" in the loop"):
-                how = f"LP IRL with DDPG in the loop ({setting[len('DDPG '):-len(' in the loop')]} networks)"
-            elif setting.endswith(" in the loop"):
-                how = f"LP IRL with {setting[:-len(' in the loop')]} in the loop"
-            else:
-                how = "LP IRL with the planner in the loop" + (f", {setting}" if setting else "")
-            seeds = f"{r['seeds']} seed" + ("s" if r["seeds"] != 1 else "")
-            print(f"  shipped grid, {how}, N = {r['viapoints']} ({seeds}): "
-                  f"success {100 * r['success_rate'][0]:.0f} %, Fréchet {100 * r['frechet'][0]:.1f} cm")
-    except (OSError, ValueError) as exc:
-        print(f"  (the shipped grid could not be read: {exc})")
-    plotting.use_style()
-    fig = plt.figure(figsize=(6, 4.5))
-    ax = fig.add_subplot(projection="3d")
-    for d in demos:
-        ax.plot(*d.T, color="0.7", lw=0.8)
-    for p in planned:
-        ax.plot(*p.T, color="tab:orange", lw=1.2)
-    for p in promp_paths:
-        ax.plot(*p.T, color="tab:green", lw=1.0, ls="--")
-    ax.scatter(*task.goal, color="k", marker="*", s=60)
-    ax.set_title("meat hook: demos (grey), optimal agent (orange), ProMP (green)", fontsize=9)
-    ax.set_xlabel("x (m)"); ax.set_ylabel("y (m)"); ax.set_zlabel("z (m)")
-    print(f"  figure: {plotting.save_figure(fig, 'ch11_meat_hook_paths')}")
-    plt.close(fig)
 
 
 def load_results(path=RESULTS_PATH) -> dict:

@@ -294,9 +294,10 @@ def _deterministic_action(agent, obs: np.ndarray) -> np.ndarray:
 
 def _heldout_return(agent, env_id: str, episodes: int) -> float:
     """Mean return of ``episodes`` deterministic episodes, reset with the held-out seeds no training sees."""
-    from irl_course.utils.envs import evaluate_heldout
+    from irl_course.utils.envs import HELDOUT_SEED, evaluate_policy
 
-    return float(evaluate_heldout(env_id, lambda obs: _deterministic_action(agent, obs), episodes=episodes).mean())
+    mean, _ = evaluate_policy(lambda obs: _deterministic_action(agent, obs), env_id, episodes, HELDOUT_SEED)
+    return mean
 
 
 @exercise(EX56)

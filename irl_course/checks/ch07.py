@@ -124,7 +124,7 @@ def train_dagger(fn, *, seeds=(0, 1, 2)) -> None:
     from irl_course.checks.ch03 import watching
     from irl_course.deep.actor_critic_nets import ActorPolicy
     from irl_course.deep.sac import pretrained_pendulum_actor
-    from irl_course.utils.envs import evaluate_heldout
+    from irl_course.utils.envs import HELDOUT_SEED, evaluate_policy
 
     k, name = 2, getattr(fn, "__name__", "your function")
     demos, budget = pendulum_demos(1), DAGGER_ROUNDS * 200
@@ -163,7 +163,7 @@ def train_dagger(fn, *, seeds=(0, 1, 2)) -> None:
                        "were executed: those are rollouts, not DAgger's labels. Play the mixture of clone and expert, "
                        "and store the *expert's* answer for every visited state, also where the clone acted")
         try:
-            mean = float(evaluate_heldout("Pendulum-v1", policy, episodes=5).mean())
+            mean, _ = evaluate_policy(policy, "Pendulum-v1", 5, HELDOUT_SEED)
         except Exception as exc:
             fail(EX74, f"could not act with what your function returned ({type(exc).__name__}: {exc}); return a "
                        "function from an observation (3,) to an action (1,)")

@@ -15,13 +15,13 @@ Chapter 04, policy gradients: :func:`~irl_course.deep.vpg.vpg`, :func:`~irl_cour
 from irl_course.deep.actor_critic_nets import (DeterministicActor, EnsembleQ, QCritic, SquashedGaussianActor, ValueNet,
                                              squashed_log_prob)
 from irl_course.deep.buffers import Batch, ReplayBuffer
-from irl_course.deep.ddpg import ACHistory, ACResult, ActorPolicy, ddpg, ddpg_update  # noqa: F401 (old imports)
+from irl_course.deep.ddpg import ACResult, ActorPolicy, ddpg, ddpg_update
 from irl_course.deep.distributions import CategoricalPolicy, GaussianPolicy, make_critic, make_policy
 from irl_course.deep.dqn import DQNResult, dqn, dqn_loss
 from irl_course.deep.n_step import NStepCollector
 from irl_course.deep.noise import GaussianNoise, OrnsteinUhlenbeckNoise
 from irl_course.deep.nets import mlp, polyak_update
-from irl_course.deep.off_policy import HELDOUT_SEED, BestSnapshot, evaluate_heldout
+from irl_course.deep.off_policy import HELDOUT_SEED, BestSnapshot
 from irl_course.deep.normalization import ObsNormalizer, RewardScaler, RunningMeanStd
 from irl_course.deep.pg_common import PolicyGradientResult, make_vector_env
 from irl_course.deep.ppo import ppo, ppo_clip_loss, ppo_update
@@ -50,7 +50,6 @@ __all__ = [
     "HELDOUT_SEED",
     "ddpg",
     "ddpg_update",
-    "evaluate_heldout",
     "load_policy",
     "save_policy",
     "sac_actor_loss",

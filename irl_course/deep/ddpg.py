@@ -35,9 +35,9 @@ from irl_course.deep.buffers import ReplayBuffer
 from irl_course.deep.nets import make_adam, polyak_update
 from irl_course.deep.noise import make_noise
 # Re-exported too: older code, robot/envs/transfer.py and the notebooks import these helpers from this module.
-from irl_course.deep.off_policy import (EVAL_SEED, HELDOUT_SEED, LOG_KEYS, ACHistory, ACResult,  # noqa: F401
+from irl_course.deep.off_policy import (EVAL_SEED, HELDOUT_SEED, LOG_KEYS, ACResult,  # noqa: F401
                                         BestSnapshot, Evaluations, check_box_env, check_off_policy_run,
-                                        eval_env_copies, evaluate_actor, evaluate_heldout, first_step_reaching,
+                                        eval_env_copies, evaluate_actor, first_step_reaching,
                                         off_policy_result, play_episodes, to_tensors, update_due)
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import make_env

@@ -69,10 +69,6 @@ QUICK_CARTPOLE = dict(hidden=(64, 64), learning_rate=1e-3, tau=0.01, target_upda
                       double=True)
 
 
-# Kept for old imports: every trainer's history is now the one TrainingHistory (irl_course.utils.history).
-DQNHistory = TrainingHistory
-
-
 @dataclass
 class DQNResult:
     """What :func:`dqn` returns.
@@ -390,33 +386,6 @@ def greedy_returns(q: nn.Module, envs: list[gym.Env], *, seed: int, device="cpu"
                              seed=seed)[0]
     finally:
         q.train(was_training)
-
-
-def demo_step(seed: int = 0, steps: int = 12_000) -> np.ndarray:
-    """A short DQN run (``QUICK_CARTPOLE``) on CartPole-v1: print the greedy return, save the learning curve,
-    return the 10 returns."""
-    from irl_course.utils import plotting
-    from irl_course.utils.envs import evaluate_policy
-
-    result = dqn("CartPole-v1", total_steps=steps, seed=seed, progress=False, device="cpu", torch_threads=1,
-                 **QUICK_CARTPOLE)
-    greedy = evaluate_policy(result.policy, "CartPole-v1", 10, 1000, return_episode_returns=True)
-    print(f"DQN (double, Polyak target) on CartPole-v1: {steps} env steps in {result.train_seconds:.1f} s "
-          f"({result.steps_per_second:.0f} steps/s)")
-    print(f"greedy return over 10 episodes: {greedy.mean():.1f} +- {greedy.std():.1f} (random play: about 22, max 500)")
-
-    import matplotlib.pyplot as plt
-
-    plotting.use_style()
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    h = result.history
-    ax.plot(h.episode_steps, h.episode_returns, ".", alpha=0.5, label="training episode")
-    ax.axhline(greedy.mean(), color="C1", label="greedy evaluation (final)")
-    ax.set(xlabel="environment step (-)", ylabel="episode return (-)", title="DQN on CartPole-v1")
-    ax.legend()
-    plotting.save_figure(fig, "ch03_dqn_cartpole")
-    plt.close(fig)
-    return greedy
 
 
 def pretrained_cartpole_q() -> QNetwork:

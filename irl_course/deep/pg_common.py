@@ -36,10 +36,9 @@ from irl_course.deep.nets import make_adam as _make_adam
 from irl_course.deep.normalization import ObsNormalizer, RewardScaler
 from irl_course.deep.rollout_buffer import RolloutBuffer
 from irl_course.deep.saving import save_result_policy
-from irl_course.utils.envs import (HELDOUT_SEED, evaluate, evaluate_heldout, evaluate_policy,  # noqa: F401
-                                   make_env, play_lockstep)   # HELDOUT_SEED, evaluate, evaluate_heldout: re-exported
+from irl_course.utils.envs import (HELDOUT_SEED, evaluate_policy,  # noqa: F401
+                                   make_env, play_lockstep)   # HELDOUT_SEED: re-exported
 from irl_course.utils.history import TrainingHistory
-from irl_course.utils.validation import check_positive as _check_positive
 
 
 
@@ -313,8 +312,3 @@ def trainer_settings(trainer: Callable, overrides: dict, *, name: str) -> dict:
 def make_adam(params, lr: float) -> torch.optim.Optimizer:
     """Adam with eps 1e-5 (as in the PPO reference code): :func:`irl_course.deep.nets.make_adam`."""
     return _make_adam(params, lr, eps=1e-5)
-
-
-def check_positive(**kwargs) -> None:
-    """Kept for old imports: :func:`irl_course.utils.validation.check_positive` is the shared rule."""
-    _check_positive(**kwargs)

@@ -28,12 +28,12 @@ import torch
 from torch import nn
 
 from irl_course.deep.distributions import make_critic, make_policy
-from irl_course.deep.pg_common import (Collector, Evaluator, PolicyGradientResult, check_positive, finish_history,
+from irl_course.deep.pg_common import (Collector, Evaluator, PolicyGradientResult, finish_history,
                                        frozen_policy, make_adam, make_policy_fn, make_vector_env, trainer_settings)
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import training_eval_seed
 from irl_course.utils.progress import progress as progress_bar
-from irl_course.utils.validation import check_gamma, check_nonneg, check_positive_int, check_probability
+from irl_course.utils.validation import check_gamma, check_nonneg, check_positive, check_positive_int, check_probability
 
 
 def ppo_clip_loss(log_probs: torch.Tensor, old_log_probs: torch.Tensor, advantages: torch.Tensor,
@@ -191,43 +191,3 @@ def ppo_settings(**overrides) -> dict:
     settings = trainer_settings(ppo, overrides, name="PPO")
     check_ppo_settings(**settings)
     return settings
-
-
-def demo_step(seed: int, steps: int = 25_000, anneal: bool = True) -> None:
-    """Chapter 04 in the tour: PPO (RL-Zoo settings) on CartPole-v1 for ``steps`` env steps (seconds on a CPU).
-
-    With ``anneal`` the learning rate and clip range fall linearly to 0 over ``steps``, so the final
-    evaluation is the one to judge; single evaluations along the way can peak and collapse again. Without
-    it they keep their starting values, as they nearly do over the first steps of a much longer annealed run.
-    """
-    import matplotlib.pyplot as plt
-
-    from irl_course.utils import plotting
-    from irl_course.utils.envs import evaluate_policy
-
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # tiny networks: one thread is fastest
-    try:
-        result = ppo("CartPole-v1", total_steps=steps, seed=seed, eval_every=4096, lr_anneal=anneal,
-                     clip_anneal=anneal, progress=False)
-    finally:
-        torch.set_num_threads(threads)
-    h = result.history
-    random_return = evaluate_policy(None, "CartPole-v1", 10, seed)[0]
-    best = int(np.argmax(h["eval_mean"]))
-    print(f"  PPO on CartPole-v1: final deterministic 10-episode evaluation {h['eval_mean'][-1]:.1f} after "
-          f"{h['eval_steps'][-1]} env steps; best {h['eval_mean'][best]:.1f} at step {h['eval_steps'][best]} "
-          f"(random policy: {random_return:.1f}; solved: >= 475); {result.env_steps / result.train_seconds:,.0f} env steps/s")
-
-    plotting.use_style()
-    fig, ax = plt.subplots()
-    ax.plot(h["episode_steps"], h["episode_returns"], ".", alpha=0.3, label="training episodes (stochastic)")
-    ax.plot(h["eval_steps"], h["eval_mean"], "o-", label="evaluation (deterministic, mean of 10)")
-    ax.axhline(475, color="k", ls=":", lw=1, label="solved (475)")
-    ax.set_xlabel("environment steps (-)")
-    ax.set_ylabel("episode return (-)")
-    ax.set_title(f"PPO on CartPole-v1 (RL-Zoo settings{'' if anneal else ', constant rate'}, seed {seed})")
-    ax.legend()
-    path = plotting.save_figure(fig, "ch04_ppo_cartpole")
-    plt.close(fig)
-    print(f"  figure: {path}")

@@ -25,12 +25,12 @@ import numpy as np
 import torch
 
 from irl_course.deep.distributions import make_critic, make_policy
-from irl_course.deep.pg_common import (Collector, Evaluator, PolicyGradientResult, check_positive, finish_history,
+from irl_course.deep.pg_common import (Collector, Evaluator, PolicyGradientResult, finish_history,
                                        fit_value_function, frozen_policy, make_adam, make_policy_fn, make_vector_env)
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import training_eval_seed
 from irl_course.utils.progress import progress as progress_bar
-from irl_course.utils.validation import check_gamma, check_nonneg, check_positive_int, check_probability
+from irl_course.utils.validation import check_gamma, check_nonneg, check_positive, check_positive_int, check_probability
 
 
 def vpg(env, *, total_steps: int, seed: int = 0, n_envs: int = 8, n_steps: int = 128, gamma: float = 0.99,

@@ -168,31 +168,6 @@ def _policy_fn(network, log_std, obs_mean, obs_std, action_space, device) -> Cal
     return policy
 
 
-def demo_step(seed: int) -> None:
-    """BC from the shipped CartPole expert: print the expert's and the clone's returns, save a figure."""
-    import matplotlib.pyplot as plt
-
-    from irl_course.irl.experts import load_expert
-    from irl_course.utils import plotting
-    from irl_course.utils.envs import evaluate
-
-    expert = load_expert("cartpole")
-    expert_return = float(expert.rewards.sum() / expert.n_episodes)
-    returns = {}
-    for n in (1, 10):
-        subset = first_episodes(expert, n)
-        result = behaviour_cloning(subset, "CartPole-v1", epochs=30, seed=seed, progress=False)
-        returns[n] = float(evaluate("CartPole-v1", result.policy, episodes=10, seed=seed + 1000).mean())
-    print(f"BC on CartPole-v1: expert return {expert_return:.1f}, "
-          + ", ".join(f"BC({n} traj) return {r:.1f}" for n, r in returns.items()))
-    plotting.use_style()
-    fig, ax = plt.subplots(figsize=(5, 3.5))
-    ax.bar(["expert"] + [f"BC, {n} traj." for n in returns], [expert_return, *returns.values()])
-    ax.set(ylabel="episode return (-)", title="Behaviour cloning on CartPole-v1")
-    plotting.save_figure(fig, "ch07_bc_cartpole")
-    plt.close(fig)
-
-
 def first_episodes(expert: Trajectories, n: int) -> Trajectories:
     """The first ``n`` episodes of ``expert`` (for learning curves over the number of demonstrations)."""
     if n < 1 or n > expert.n_episodes:

@@ -36,7 +36,7 @@ from irl_course.irl.demonstrations import Trajectories, collect
 from irl_course.irl.features import gaussian_rbf, state_action_feature_expectations
 from irl_course.irl.lp_irl import lp_irl_sampled
 from irl_course.irl.reward_wrapper import LinearRewardWrapper
-from irl_course.utils.envs import evaluate as evaluate_returns
+from irl_course.utils.envs import evaluate_policy
 
 # -- features -------------------------------------------------------------------------------------
 PENDULUM_TRUE_WEIGHTS = np.array([-1.0, -0.1, -0.001])   # thesis Eq. 8.2: R = -(theta^2 + 0.1 theta_dot^2 + 0.001 u^2)
@@ -230,7 +230,7 @@ def continuous_irl(env_id: str, features: Callable, expert: Trajectories, *, sol
         mus, margin = res.mus, res.history["t"]
         index = int(np.argmin(np.linalg.norm(mus - mu_E, axis=1)))
         policy = res.policies[index]
-    true_returns = evaluate_returns(env_id, policy, episodes=eval_episodes, seed=50_000)
+    true_returns = evaluate_policy(policy, env_id, eval_episodes, 50_000, return_episode_returns=True)
     history = {"w": np.array(solved_w), "solve_seconds": np.array(seconds), "mu": np.asarray(mus),
                "true_return": np.array(evaluate.true_returns), "margin": np.asarray(margin)}
     return ContinuousIRLResult(method, solved_w[index], policy, mu_E, np.asarray(true_returns), index, history,
@@ -273,51 +273,3 @@ def pendulum_angles(policy, *, episodes: int = 20, seed: int = 50_000) -> np.nda
     """theta(t) (episodes, 201) of ``policy`` on Pendulum-v1 (reset seeds seed, seed + 1, ...), for thesis Fig. 8.8."""
     runs = collect("Pendulum-v1", policy, episodes=episodes, seed=seed)
     return pendulum_angle(runs.observations).reshape(episodes, -1)
-
-
-def demo_step(seed: int = 0) -> None:
-    """Chapter 06 on Pendulum: one projection step of Algorithm 5 from two hand-made policies (brake, spin) and the
-    LP step of Algorithm 4 from the same two, computed now; then the shipped full run of Algorithm 5 with SAC in the
-    loop (``irl_course/data/irl_pendulum.npz``, from benchmarks/make_irl_continuous.py), whose policy trained on the
-    recovered reward was measured on the true reward. Saves ``ch06_pendulum_reward.png`` (true vs recovered reward
-    contours, thesis Fig. 8.7)."""
-    import matplotlib.pyplot as plt
-
-    from irl_course.irl.apprenticeship import projection_step
-    from irl_course.irl.experts import load_expert
-    from irl_course.irl.lp_irl import sampled_lp_step
-    from irl_course.utils import plotting
-
-    mu = lambda runs: state_action_feature_expectations(runs, pendulum_features, 0.99)   # noqa: E731
-    mu_E = mu(load_expert("pendulum"))
-    mu_brake = mu(collect("Pendulum-v1", pendulum_brake_policy, episodes=10, seed=seed))
-    mu_spin = mu(collect("Pendulum-v1", pendulum_spin_policy, episodes=10, seed=seed))
-    w = mu_E - projection_step(mu_E, mu_brake, mu_spin)
-    w /= np.linalg.norm(w)
-    w_lp = sampled_lp_step(mu_E, np.array([mu_brake, mu_spin]))
-    print(f"Pendulum, phi = [theta^2, theta_dot^2, u^2]: projection step from brake/spin policies w = {np.round(w, 3)} "
-          f"(true direction {np.round(PENDULUM_TRUE_WEIGHTS / np.linalg.norm(PENDULUM_TRUE_WEIGHTS), 3)}); "
-          f"LP step w/|w| = {np.round(w_lp / np.linalg.norm(w_lp), 3)}")
-    # SAC on a recovered reward swings up after 4,000-8,000 steps (about 40 s per 4,000 on one core; the test
-    # test_sac_on_the_projection_reward_swings_the_pendulum_up trains it), so the tour reads the shipped full run.
-    from pathlib import Path
-
-    with np.load(Path(__file__).resolve().parents[1] / "data" / "irl_pendulum.npz", allow_pickle=False) as run:
-        w_run, returns = run["projection_w"], run["projection_returns"]
-        expert, true_sac = run["expert_returns"].mean(), run["true_reward_sac_returns"].mean()
-        iterations, sac_steps = int(run["iterations"]), int(run["sac_steps"])
-    print(f"shipped full run (benchmarks/make_irl_continuous.py: projection, {iterations} iterations with SAC "
-          f"{sac_steps:,} steps per solve, seed 0): w = {np.round(w_run / np.linalg.norm(w_run), 3)}; "
-          f"SAC trained on it: "
-          f"true return {returns.mean():.0f} +- {returns.std():.0f} over {returns.size} unseen episodes "
-          f"(expert {expert:.0f}, SAC on the true reward {true_sac:.0f}, random policy about -1200; solved >= -200)")
-    theta, theta_dot = np.meshgrid(np.linspace(-np.pi, np.pi, 121), np.linspace(-8, 8, 121))
-    plotting.use_style()
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
-    for ax, weights, title in ((axes[0], PENDULUM_TRUE_WEIGHTS, "true reward (Eq. 8.2)"),
-                               (axes[1], w, "recovered (one projection step)")):
-        cs = ax.contourf(theta, theta_dot, pendulum_reward(weights / np.abs(weights).max(), theta, theta_dot), 20)
-        fig.colorbar(cs, ax=ax, label="reward / max |w| (-)")
-        ax.set(xlabel="angle theta (rad)", ylabel="angular velocity (rad/s)", title=f"{title}, u = 0")
-    plotting.save_figure(fig, "ch06_pendulum_reward")
-    plt.close(fig)

@@ -55,19 +55,18 @@ from irl_course.deep.normalization import ObsNormalizer, RewardScaler
 from irl_course.deep.pg_common import (
     Collector,
     Evaluator,
-    check_positive,
     finish_history,
     frozen_policy,
     make_adam,
     make_policy_fn,
     make_vector_env,
 )
-from irl_course.deep.ppo import ppo_clip_loss, ppo_settings, ppo_update  # noqa: F401 (ppo_clip_loss: old imports)
-from irl_course.deep.trpo import trpo_settings, trpo_step, trpo_update  # noqa: F401 (trpo_step: old imports)
+from irl_course.deep.ppo import ppo_settings, ppo_update
+from irl_course.deep.trpo import trpo_settings, trpo_update
 from irl_course.irl.bc import check_spaces, state_action_pairs
 from irl_course.irl.demonstrations import Trajectories
 from irl_course.utils.device import resolve_device
-from irl_course.utils.validation import check_nonneg, check_positive_int
+from irl_course.utils.validation import check_nonneg, check_positive, check_positive_int
 from irl_course.utils.envs import make_env, training_eval_seed
 from irl_course.utils.history import TrainingHistory
 from irl_course.utils.progress import progress as progress_bar
@@ -403,38 +402,3 @@ def gail(env, expert: Trajectories, *, total_steps: int, seed: int = 0, policy_o
                       obs_normalizer=collector.obs_normalizer, history=finish_history(logs, collector, evaluator),
                       train_seconds=train_seconds, cpu_seconds=cpu_seconds, env_steps=collector.total_steps,
                       best_policy=evaluator.best_policy)
-
-
-def demo_step(seed: int) -> None:
-    """Chapter 07 in the tour: GAIL against the untrained-discriminator control, both on CartPole-v1 under a
-    fixed 500-step horizon (30k env steps each, a few seconds), judged by the greedy policy; saves a figure."""
-    import matplotlib.pyplot as plt
-
-    from irl_course.irl.bc import first_episodes
-    from irl_course.irl.experts import load_expert
-    from irl_course.irl.wrappers import fixed_horizon
-    from irl_course.utils import plotting
-
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        demos = first_episodes(load_expert("cartpole"), 10)
-        runs = {label: gail(fixed_horizon("CartPole-v1", 500), demos, total_steps=30_720, seed=seed,
-                            train_discriminator=train, eval_env="CartPole-v1", eval_every=5_120, eval_episodes=5,
-                            progress=False)
-                for label, train in (("GAIL", True), ("untrained D", False))}
-    finally:
-        torch.set_num_threads(threads)
-    g, c = (runs[k].history["eval_mean"][-1] for k in ("GAIL", "untrained D"))
-    print(f"  GAIL on CartPole-v1 (fixed 500-step horizon, {runs['GAIL'].env_steps} env steps, 10 expert "
-          f"trajectories): greedy return {g:.1f}; untrained-discriminator control {c:.1f} (expert 500)")
-    plotting.use_style()
-    fig, ax = plt.subplots()
-    for label, run in runs.items():
-        ax.plot(run.history["eval_steps"], run.history["eval_mean"], "o-", label=label)
-    ax.set(xlabel="environment steps (-)", ylabel="greedy episode return (-)",
-           title=f"GAIL vs. an untrained discriminator, CartPole-v1 fixed horizon (seed {seed})")
-    ax.legend()
-    path = plotting.save_figure(fig, "ch07_gail_cartpole")
-    plt.close(fig)
-    print(f"  figure: {path}")

@@ -19,7 +19,7 @@ Each helper lives in a module of its own so that a reader can open the one they 
 """
 
 from irl_course.utils.device import resolve_device
-from irl_course.utils.envs import Episode, evaluate, make_env, rollout
+from irl_course.utils.envs import Episode, evaluate_policy, make_env, rollout
 from irl_course.utils.history import TrainingHistory
 from irl_course.utils.progress import progress
 from irl_course.utils.runmode import QUICK_ENV_VAR, budget, quick_mode
@@ -30,7 +30,7 @@ __all__ = [
     "Episode",
     "TrainingHistory",
     "budget",
-    "evaluate",
+    "evaluate_policy",
     "make_env",
     "progress",
     "quick_mode",

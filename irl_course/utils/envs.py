@@ -109,14 +109,6 @@ def rollout(env, policy=None, *, seed: int | None = None, max_steps: int | None 
                    bool(terminated), bool(truncated))
 
 
-def evaluate(env, policy, *, episodes: int = 10, seed: int = 0, max_steps: int | None = None) -> np.ndarray:
-    """The returns of :func:`evaluate_policy` ``(policy, env, episodes, seed, return_episode_returns=True)``.
-
-    Kept until its last callers move to :func:`evaluate_policy`.
-    """
-    return evaluate_policy(policy, env, episodes, seed, max_steps=max_steps, return_episode_returns=True)
-
-
 # Seeds of the *training* evaluations, one rule for every trainer (dqn, vpg/trpo/ppo, ddpg/td3/sac, gail):
 # evaluation episode i of a run with training seed s resets with s + EVAL_SEED + i, unless the run is given
 # its own ``eval_seed`` (several runs evaluated on the same starts, as chapter 10's transfer study does).
@@ -134,7 +126,7 @@ def play_lockstep(act, envs: list[gym.Env], *, seed: int) -> tuple[np.ndarray, l
     """One episode in each of ``envs`` (env i reset with ``seed + i``), all stepped together: ``act`` maps the
     (m, obs_dim) batch of the m episodes still running to their m actions, one forward pass per time step.
     Returns the undiscounted returns and each episode's final ``info``. The batched counterpart of
-    :func:`evaluate`, used by the trainers' periodic evaluations."""
+    :func:`evaluate_policy`, used by the trainers' periodic evaluations."""
     if not envs:
         return np.zeros(0), []
     obs = np.stack([np.asarray(e.reset(seed=seed + i)[0], dtype=np.float32) for i, e in enumerate(envs)])
@@ -155,14 +147,6 @@ def play_lockstep(act, envs: list[gym.Env], *, seed: int) -> tuple[np.ndarray, l
 # seed + 10_000, or seed + 50_000 in GAIL), so a policy picked as best by its training evaluations is never
 # scored on the episodes that picked it.
 HELDOUT_SEED = 1_000_000
-
-
-def evaluate_heldout(env, policy: Callable | None, *, episodes: int = 20, max_steps: int | None = None) -> np.ndarray:
-    """The returns of :func:`evaluate_policy` ``(policy, env, episodes, HELDOUT_SEED, return_episode_returns=True)``.
-
-    Kept until its last callers move to :func:`evaluate_policy`.
-    """
-    return evaluate_policy(policy, env, episodes, HELDOUT_SEED, max_steps=max_steps, return_episode_returns=True)
 
 
 def evaluate_policy(policy, env, n_episodes: int = 10, seed: int = HELDOUT_SEED, *, max_steps: int | None = None,

@@ -26,9 +26,7 @@ from dataclasses import dataclass, field
 
 import gymnasium as gym
 import numpy as np
-import torch
 
-from irl_course.deep.actor_critic_nets import DeterministicActor, box_bounds
 from irl_course.deep.ddpg import EVAL_SEED, ACResult, ddpg, eval_env_copies, play_episodes
 
 # Success radius of the study (m). The envs' default is 0.02 m; at that radius this small DDPG (64x64, up to
@@ -128,35 +126,3 @@ def train_from_scratch(*, steps: int = 10_000, seed: int = 0, tolerance: float =
     curve = curve_of(result)
     return History(curve["steps"], curve["success_rate"], curve["mean_return"], curve["final_distance"],
                    seconds={"tcp": 0.0, "pybullet": result.train_seconds}, result=result)
-
-
-def demo_step(seed: int) -> None:
-    """Chapter 10, thesis §7.4 in ~10 s: 3,000 DDPG steps in the TCP sim, then that policy in PyBullet
-    against a fresh one."""
-    import matplotlib.pyplot as plt
-
-    from irl_course.utils import plotting
-
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    tcp, ur5 = make_reach("tcp"), make_reach("pybullet")
-    try:
-        result = ddpg(tcp, total_steps=3_000, seed=seed, eval_every=0, progress=False, **STUDY_DDPG)
-        trained = evaluate_success(result.actor, ur5)
-        torch.manual_seed(seed + 1)
-        low, high = box_bounds(tcp.action_space)
-        fresh = evaluate_success(DeterministicActor(tcp.observation_space.shape[0], low, high, (64, 64)), ur5)
-    finally:
-        tcp.close(), ur5.close()
-        torch.set_num_threads(threads)
-    print(f"transfer: DDPG trained 3000 steps in the TCP sim ({result.train_seconds:.1f} s) ends {trained[2]:.3f} m "
-          f"from random goals in PyBullet (success {trained[0]:.1f}) vs {fresh[2]:.3f} m untrained "
-          f"(success {fresh[0]:.1f})")
-    plotting.use_style()
-    fig, ax = plt.subplots(figsize=(4.8, 3.4))
-    ax.bar(["untrained", "TCP-trained"], [fresh[2], trained[2]], color=["C0", "C1"])
-    ax.set_ylabel("mean final distance to goal (m)")
-    ax.set_xlabel("policy, evaluated in PyBullet (-)")
-    ax.set_title("Thesis §7.4: a TCP-sim policy in PyBullet")
-    plotting.save_figure(fig, "ch10_transfer_demo")
-    plt.close(fig)
