@@ -6,8 +6,9 @@
 
 Each cell (task x method x N x seed) is one JSON line in ``--out`` (default
 ``benchmarks/records/held_out_<date>.jsonl``); a rerun skips the cells already there. The table gives, per
-task, method and N, the success rate over the seeds: the mean, with its 95 % bootstrap interval from 3
-seeds on (one or two seeds: the mean alone, marked).
+task, method and N, the success rate (%) over the seeds: the mean, with its 95 % bootstrap interval from 3
+seeds on (one or two seeds: the mean alone, marked), the seed count in brackets, and next to it the same
+methods' success on the shipped task in the shipped grid, for the same seeds.
 """
 
 from __future__ import annotations
@@ -28,6 +29,24 @@ def cell_key(r: dict) -> tuple:
     return (r["task"], r["method"], int(r["viapoints"]), int(r["seed"]), r.get("solver", ""))
 
 
+def _home_task() -> dict:
+    """Success % of the shipped grid's trials on the task the demonstrations were recorded in, per (method,
+    N, seed): the same methods and weights, measured on the protocol's starts at the shipped hook."""
+    from irl_course.capstone.grid import load_results
+
+    out = {}
+    for t in load_results()["trials"]:
+        if (t.get("mu_source", "demos") == "demos" and not t.get("network") and not t.get("variant")
+                and not t.get("planner") and t.get("stage", "tcp") == "tcp"):
+            out[(t["method"], int(t["viapoints"]), int(t["seed"]))] = 100 * t["success_rate"]
+    return out
+
+
+def _fmt(ci, n: int) -> str:
+    m, lo, hi = ci
+    return f"{m:.0f} [{lo:.0f}, {hi:.0f}] ({n})" if n >= 3 else f"{m:.0f} ({n} seed{'s' if n > 1 else ''}, no interval)"
+
+
 def table(records) -> str:
     """Success % per task (rows: method, N) over seeds, with the 95 % interval where there are >= 3 seeds."""
     from irl_course.capstone.held_out import HELD_OUT_TASKS
@@ -39,22 +58,21 @@ def table(records) -> str:
                            int(r["viapoints"]), r["task"]), []).append(r)
     tasks = [t for t in HELD_OUT_TASKS if any(k[2] == t for k in groups)]
     rows = sorted({k[:2] for k in groups}, key=lambda k: (k[1], k[0]))
-    lines = ["| method | N | " + " | ".join(tasks) + " |", "|---|---|" + "---|" * len(tasks)]
+    home = _home_task()
+    lines = ["| method | N | shipped task (grid) | " + " | ".join(tasks) + " |", "|---|---|---|" + "---|" * len(tasks)]
     for method, n in rows:
-        cells = []
+        seeds = sorted({int(r["seed"]) for t in tasks for r in groups.get((method, n, t), [])})
+        shipped = [home[(method, n, s)] for s in seeds if (method, n, s) in home]
+        cells = [_fmt(bootstrap_ci(shipped, n_resamples=5000), len(shipped)) if shipped else "—"]
         for t in tasks:
             recs = groups.get((method, n, t))
             if not recs:
                 cells.append("—")
                 continue
             vals = [100 * r["success_rate"] for r in recs]
-            m, lo, hi = bootstrap_ci(vals, n_resamples=5000)
             blocked = np.mean([r["blocked_steps"] for r in recs])
-            extra = f", blocked {blocked:.0f}" if t == "obstacle" and blocked >= 0.5 else ""
-            cells.append(f"{m:.0f} [{lo:.0f}, {hi:.0f}] ({len(vals)})" if len(vals) >= 3
-                         else f"{m:.0f} ({len(vals)} seed{'s' if len(vals) > 1 else ''}, no interval){extra}")
-            if len(vals) >= 3 and extra:
-                cells[-1] += extra
+            extra = f", blocked {blocked:.0f} steps" if blocked >= 0.5 else ""
+            cells.append(_fmt(bootstrap_ci(vals, n_resamples=5000), len(vals)) + extra)
         lines.append(f"| {method} | {n} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
