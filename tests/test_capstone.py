@@ -300,3 +300,18 @@ def test_running_minimum_shaping_changes_the_return_by_the_start_potential_only(
     o, r, *_ = plain.step(np.zeros((3, 3)))
     _, r2, *_ = shaped.step(np.zeros((3, 3)))
     assert np.all(r == 0) and np.all(r2 == 0)                 # the NEXT_STEP reset step pays nothing
+
+
+def test_run_cell_reaches_the_physical_stage_and_the_held_out_tasks_with_clear_errors():
+    from irl_course.capstone.held_out import HELD_OUT_TASKS
+
+    assert "ur5_physics" in grid.STAGES and len(HELD_OUT_TASKS) >= 5
+    with pytest.raises(ValueError, match="physical stage takes method"):
+        grid.run_cell("gail", 2, 0, stage="ur5_physics")
+    with pytest.raises(ValueError, match="task"):
+        grid.run_cell("promp", 2, 0, task="the moon")
+    with pytest.raises(ValueError, match="TCP simulation"):
+        grid.run_cell("promp", 2, 0, stage="ur5", task=next(iter(HELD_OUT_TASKS)))
+    rec = grid.run_cell("promp", 2, 0, task=next(iter(HELD_OUT_TASKS)), n_eval=2)
+    assert rec["task"] == next(iter(HELD_OUT_TASKS)) and len(rec["episodes"]["success"]) == 2
+    assert "held-out task" in grid.markdown_table(grid.summarise([rec]))

@@ -34,18 +34,22 @@ from irl_course.capstone.methods.irl_loop import MU_SOURCES, run_irl
 from irl_course.capstone.methods.planner import run_rl_planner
 from irl_course.capstone.methods.transfer import run_transfer
 from irl_course.capstone.protocol import N_EVAL, VIAPOINT_SETS, degenerate_reason, human_reference
+from irl_course.capstone.results import RESULTS_PATH, load_results
 from irl_course.utils.stats import bootstrap_ci
 
 METHODS = ("rl_planner", "rl_ppo", "rl_ddpg", "lp_irl", "projection", "max_margin", "gail", "bc", "promp")
-STAGES = ("tcp", "ur5", "ur5_finetune")
-RESULTS_PATH = Path(__file__).resolve().parents[1] / "data" / "capstone_results.json"
+STAGES = ("tcp", "ur5", "ur5_finetune", "ur5_physics")
 
 
 def run_cell(method: str, viapoints=2, seed: int = 0, stage: str = "tcp", **kwargs) -> dict:
     """One cell of the grid: ``method`` (:data:`METHODS`) x ``viapoints`` x ``seed``, as a JSON-able dict.
     ``stage="ur5"``: the method's TCP paths replayed on the PyBullet UR5 too (:func:`run_transfer`; for
     ``gail``, its policy trained in TCP run on the UR5, ``run_gail(ur5=True)``);
-    ``stage="ur5_finetune"`` (``rl_ddpg`` only): pre-trained in TCP, fine-tuned on the UR5 (:func:`run_finetune`)."""
+    ``stage="ur5_finetune"`` (``rl_ddpg`` only): pre-trained in TCP, fine-tuned on the UR5 (:func:`run_finetune`);
+    ``stage="ur5_physics"``: the motor-driven UR5 at 240 Hz picks the meat, carries it along the method's TCP path
+    (or runs its policy) and hangs it (:func:`~irl_course.capstone.physics_stage.run_physical`, adding
+    ``physical_success_rate`` and ``tracking_error_mm``); ``task=NAME`` measures the method on a held-out task
+    (:data:`irl_course.capstone.held_out.HELD_OUT_TASKS`) without new demonstrations."""
     from irl_course.capstone.methods.ppo import run_rl_ppo
 
     runners = {"rl_planner": run_rl_planner, "rl_ppo": run_rl_ppo, "bc": run_bc, "promp": run_promp}
@@ -55,7 +59,21 @@ def run_cell(method: str, viapoints=2, seed: int = 0, stage: str = "tcp", **kwar
         raise ValueError(f"stage must be one of {STAGES}, got {stage!r}")
     if not (isinstance(viapoints, (int, np.integer)) and int(viapoints) in VIAPOINT_SETS):
         raise ValueError(f"viapoints must be one of {VIAPOINT_SETS} (thesis §8.2), got {viapoints!r}")
-    if stage == "ur5_finetune":
+    task = kwargs.pop("task", None)
+    if task is not None:                    # what a learned reward buys: the same method on a changed task
+        from irl_course.capstone.held_out import run_held_out
+
+        if stage != "tcp":
+            raise ValueError(f"task={task!r} is measured in the TCP simulation (stage 'tcp'), not {stage!r}")
+        out = run_held_out(method, viapoints, seed, task, **kwargs)
+        out.setdefault("method", method)
+        out.update(viapoints=viapoints, seed=int(seed), stage=stage, task=task)
+        return out
+    if stage == "ur5_physics":              # the motor-driven UR5 picks the meat and hangs it
+        from irl_course.capstone.physics_stage import run_physical
+
+        out = run_physical(method, viapoints, seed, **kwargs)
+    elif stage == "ur5_finetune":
         if method != "rl_ddpg":
             raise ValueError(f"stage='ur5_finetune' fine-tunes DDPG (method 'rl_ddpg'), not {method!r}")
         out = run_finetune(viapoints, seed, **kwargs)
@@ -79,7 +97,8 @@ def run_cell(method: str, viapoints=2, seed: int = 0, stage: str = "tcp", **kwar
 
 # -- aggregating ------------------------------------------------------------------------------------------
 SUMMARY_METRICS = ("success_rate", "frechet", "dtw", "final_distance", "path_length", "jerk", "train_seconds",
-                   "train_env_steps", "ur5_success_rate", "ur5_contact_rate")
+                   "train_env_steps", "ur5_success_rate", "ur5_contact_rate", "physical_success_rate",
+                   "physical_contact_rate", "tracking_error_mm", "train_cpu_seconds")
 PLANNER_LABEL = "optimal-agent reference: test-time optimisation with the exact model, from-above guess, per start"
 
 
@@ -122,7 +141,8 @@ def _group_key(r: dict) -> tuple:
     # DDPG's net (and its update rate), GAIL's variant, LP IRL's pick, an older planner; the fine-tuning
     # stage names itself
     variant = None if r.get("stage") == "ur5_finetune" else r.get("variant")
-    setting = ", ".join(p for p in (r.get("network"), variant, r.get("planner")) if p)
+    task = f"held-out task {r['task']}" if r.get("task") else None
+    setting = ", ".join(p for p in (r.get("network"), variant, r.get("planner"), task) if p)
     return (str(r["viapoints"]), r["method"], r.get("mu_source", ""), setting, r.get("stage", "tcp"))
 
 
@@ -163,7 +183,8 @@ def summarise(records: Sequence[dict], metrics: Sequence[str] = SUMMARY_METRICS)
 
 def row_name(r: dict) -> str:
     """A summary row's label: method, mu source, setting and stage."""
-    stage = {"ur5": " → UR5", "ur5_finetune": " → UR5, fine-tuned there"}.get(r.get("stage"), "")
+    stage = {"ur5": " → UR5", "ur5_finetune": " → UR5, fine-tuned there",
+             "ur5_physics": " → physical UR5 (meat picked and hung)"}.get(r.get("stage"), "")
     setting = r["setting"]
     if r["method"] == "rl_planner" and not setting:
         setting = "reference: test-time optimisation with the exact model, from-above guess, per start"
@@ -177,7 +198,8 @@ def markdown_table(rows: Sequence[dict]) -> str:
     ``rl_planner`` is the optimal-agent reference (:data:`PLANNER_LABEL`), not a learner; trials left out as
     degenerate are counted in the seeds column ("3 (+2 excluded: constant actions)")."""
     head = ("| N | method | seeds | success % | Fréchet to nearest demo (cm) | DTW (m) | final distance (cm) "
-            "| path (m) | jerk (m²/step⁶) | train s | train env steps | UR5 success % | UR5 episodes with a contact % |\n"
+            "| path (m) | jerk (m²/step⁶) | train s | train env steps | UR5 success % (physical: hung) "
+            "| UR5 episodes with a contact % |\n"
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     lines = [head]
     for r in rows:
@@ -188,8 +210,12 @@ def markdown_table(rows: Sequence[dict]) -> str:
             if np.isnan(m):
                 return "—"
             return f"{m:.{digits}f}" if few else f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
-        ur5 = (f" | {fmt(r['ur5_success_rate'], 100, 0)} | {fmt(r['ur5_contact_rate'], 100, 0)} |"
-               if r.get("stage") in ("ur5", "ur5_finetune") and "ur5_success_rate" in r else " | — | — |")
+        if r.get("stage") == "ur5_physics" and "physical_success_rate" in r:     # the meat really hung
+            ur5 = f" | {fmt(r['physical_success_rate'], 100, 0)} | {fmt(r['physical_contact_rate'], 100, 0)} |"
+        elif r.get("stage") in ("ur5", "ur5_finetune") and "ur5_success_rate" in r:
+            ur5 = f" | {fmt(r['ur5_success_rate'], 100, 0)} | {fmt(r['ur5_contact_rate'], 100, 0)} |"
+        else:
+            ur5 = " | — | — |"
         seeds = str(r["seeds"])
         if r.get("excluded"):
             seeds += f" (+{r['excluded']} excluded: {'; '.join(r['excluded_reasons'])})"
@@ -269,22 +295,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     return 0
 
-
-def load_results(path=RESULTS_PATH) -> dict:
-    """The shipped grid results (``python -m benchmarks.make_capstone_results`` writes them): a dict with
-    ``trials`` (one dict per method x N x seed), ``summary`` (:func:`summarise` rows), ``human`` and ``meta``.
-    Plain JSON; checked for the keys and the value ranges the chapter reads."""
-    data = json.loads(Path(path).read_text(encoding="utf-8"))
-    if not isinstance(data, dict) or not {"trials", "summary", "human", "meta"} <= set(data):
-        raise ValueError(f"{path}: not a capstone results file (needs trials, summary, human, meta)")
-    for i, t in enumerate(data["trials"]):
-        missing = {"method", "viapoints", "seed", "success_rate", "frechet"} - set(t)
-        if missing:
-            raise ValueError(f"{path}: trial {i} lacks {sorted(missing)}")
-        if not 0.0 <= t["success_rate"] <= 1.0 or not 0.0 <= t["frechet"] < 5.0:
-            raise ValueError(f"{path}: trial {i} has success_rate {t['success_rate']} (must be in [0, 1]) or "
-                             f"Fréchet {t['frechet']} m (metres, below 5)")
-    return data
 
 
 __all__ = ["METHODS", "STAGES", "MU_SOURCES", "RESULTS_PATH", "run_cell", "summarise", "flag_degenerate",

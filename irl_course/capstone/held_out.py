@@ -349,7 +349,7 @@ SOLVERS = ("planner", "ppo")
 def shipped_weights(method: str, viapoints: int, seed: int, results=None) -> np.ndarray:
     """The weights ``method`` learned for N = ``viapoints`` and ``seed`` in the shipped grid (mu from the
     demonstrations, the planner in the loop, the last iterate): unit length, [w_goal, w_v1 .. w_vN]."""
-    from irl_course.capstone.grid import load_results
+    from irl_course.capstone.results import load_results
 
     trials = (load_results() if results is None else results)["trials"]
     for t in trials:
