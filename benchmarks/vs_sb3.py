@@ -413,8 +413,8 @@ def table(records) -> str:
             f"– (0/{len(firsts.get(key, []))})"
         body.append([
             row["algorithm"].upper(), ALGORITHMS[row["algorithm"]][0],
-            "course" if row["library"] == "course" else "SB3" if key in works else "SB3 (RL Zoo)", str(n) + (f" ({row['failed']} failed)"
-                                                                               if row["failed"] else ""),
+            "course" if row["library"] == "course" else "SB3" if key in works else "SB3 (RL Zoo)",
+            str(n) + (f" ({row['failed']} failed)" if row["failed"] else ""),
             f"{row['mean']:.0f} [{row['ci_low']:.0f}, {row['ci_high']:.0f}]" if n else "–",
             f"{row['iqm']:.0f}" if n else "–",
             f"{round(solved[key]['mean'] * n)}/{n}" if n else "–",
@@ -433,9 +433,15 @@ def run_conditions(records) -> str:
     if not res:
         return ""
     loads = [float(x) for r in res for x in (r["load_before"], r["load_after"]) if x != "?"]
-    return (f"Ran at commit {', '.join(sorted({r['commit'] for r in res}))} on {', '.join(sorted({r['cpu'] for r in res}))}"
-            f" ({max(r['cpus'] for r in res)} CPUs, shared; one torch thread a trial; load average "
-            f"{min(loads):.1f} to {max(loads):.1f} at the trials' starts and ends)." if loads else "")
+    # the trials in the order they ran (records are appended as trials finish); HEAD may move while others commit
+    dirty = " (with uncommitted changes)"
+    first, last = (res[i]["commit"].replace(dirty, "") for i in (0, -1))
+    commits = f"commit {first}" if first == last else f"commits {first} (first trial) to {last} (last trial)"
+    if any(dirty in r["commit"] for r in res):
+        commits += ", with uncommitted changes in the working tree"
+    cpus = ", ".join(sorted({r["cpu"] for r in res}))
+    return (f"Ran on {cpus} ({max(r['cpus'] for r in res)} CPUs, shared; one torch thread a trial; load average "
+            f"{min(loads):.1f} to {max(loads):.1f} at the trials' starts and ends) at {commits}." if loads else "")
 
 
 def best_policy_summary(records) -> str:
