@@ -77,6 +77,9 @@ def test_demo_runs_and_saves_figures(tmp_path):
     assert 0 <= planned <= 100 and 0 <= promp <= 100
     # the shipped grid's DDPG row is named by its solver, not as a planner run
     assert re.search(r"LP IRL with DDPG in the loop \(thesis networks\), N = 2 \(\d+ seeds?\)", done.stdout)
+    # chapter 11 shows a learner's result: PPO on the hand-made reward, from the shipped grid
+    ppo2 = re.search(r"shipped grid, PPO learning the hand-made reward, N = 2 \(\d+ seeds\): success (\d+) %", done.stdout)
+    assert ppo2 and int(ppo2.group(1)) >= 95
     assert "planner in the loop, DDPG" not in done.stdout
     assert (tmp_path / "ch11_meat_hook_paths.png").stat().st_size > 10_000
     assert (tmp_path / "ch02_cliffwalking_sarsa_vs_q_learning.png").stat().st_size > 10_000
