@@ -33,8 +33,8 @@ RUNS = {
 
 
 def bench_algorithm(name: str, seeds) -> None:
-    from irl_course.deep.ddpg import ddpg, evaluate_actor, eval_env_copies, first_step_reaching
     from irl_course import evaluate_policy
+    from irl_course.deep.ddpg import ddpg, eval_env_copies, evaluate_actor, first_step_reaching
     from irl_course.deep.sac import sac
     from irl_course.deep.td3 import td3
 

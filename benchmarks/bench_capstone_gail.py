@@ -10,8 +10,8 @@ import time
 
 import torch
 
-from irl_course.capstone.protocol import human_reference
 from irl_course.capstone.methods.gail import run_gail
+from irl_course.capstone.protocol import human_reference
 
 
 def main(argv=None) -> int:

@@ -27,8 +27,7 @@ import torch  # noqa: E402
 from benchmarks._common import emit, machine  # noqa: E402
 from irl_course.capstone.methods.ppo import PPO_SETTINGS  # noqa: E402
 from irl_course.deep.ppo import ppo  # noqa: E402
-from irl_course.robot.envs.meat_hook_env import (MeatHookVectorEnv, ScaledActions, ScaledVectorActions,  # noqa: E402
-                                                 TCPMeatHookEnv)
+from irl_course.robot.envs.meat_hook_env import MeatHookVectorEnv, ScaledActions, ScaledVectorActions, TCPMeatHookEnv  # noqa: E402
 
 
 def rate(envs, n_envs: int, rollouts: int) -> float:

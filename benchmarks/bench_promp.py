@@ -21,6 +21,7 @@ import numpy as np
 from benchmarks._common import emit
 from irl_course.robot.movement_primitives import evaluate_promp
 
+
 def sig(x: float) -> float:
     """``x`` to 4 significant digits (jerk is ~1e-6, distances ~1e-2: a fixed number of decimals loses one)."""
     return float(f"{x:.4g}")

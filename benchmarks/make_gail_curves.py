@@ -32,8 +32,8 @@ from irl_course.irl.bc import behaviour_cloning, first_episodes
 from irl_course.irl.experts import load_expert
 from irl_course.irl.gail import HYPERPARAMETERS, gail
 from irl_course.irl.wrappers import DiscreteActions, discrete_actions, discretize_actions, fixed_horizon
-from irl_course.utils.envs import evaluate_policy
 from irl_course.utils.atomic import savez_atomic
+from irl_course.utils.envs import evaluate_policy
 
 DATA = Path(__file__).resolve().parent.parent / "irl_course" / "data"
 COUNTS = (1, 4, 10, 25)

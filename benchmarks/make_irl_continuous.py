@@ -37,8 +37,8 @@ from benchmarks._common import emit  # noqa: E402
 from irl_course.deep.sac import pretrained_pendulum_actor  # noqa: E402
 from irl_course.irl import continuous_irl as cirl  # noqa: E402
 from irl_course.irl.demonstrations import collect  # noqa: E402
-from irl_course.utils.envs import evaluate_policy  # noqa: E402
 from irl_course.utils.atomic import savez_atomic
+from irl_course.utils.envs import evaluate_policy  # noqa: E402
 
 DATA = ROOT / "irl_course" / "data"
 SEED = 0

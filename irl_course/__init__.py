@@ -5,6 +5,7 @@ the chapter notebooks in ``notebooks/`` and the exercise notebooks in ``exercise
 ``notebooks/00_start_here.ipynb`` or run ``python -m irl_course demo``.
 """
 
+from irl_course.robot.envs.registration import register_envs
 from irl_course.utils import (
     QUICK_ENV_VAR,
     budget,
@@ -16,7 +17,6 @@ from irl_course.utils import (
     rollout,
     seed_everything,
 )
-from irl_course.robot.envs.registration import register_envs
 
 register_envs()  # importing the package registers its environments under the irl_course/ namespace
 

@@ -39,8 +39,7 @@ def chapter_01(seed: int) -> None:
     import gymnasium as gym
     import matplotlib.pyplot as plt
 
-    from irl_course.tabular import (FiniteMDP, policy_evaluation, policy_iteration, state_distributions,
-                                    value_iteration)
+    from irl_course.tabular import FiniteMDP, policy_evaluation, policy_iteration, state_distributions, value_iteration
     from irl_course.utils import plotting, rollout
 
     mdp = FiniteMDP.from_gymnasium("FrozenLake-v1", gamma=0.99)

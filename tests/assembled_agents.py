@@ -4,7 +4,6 @@ exactly the loop a learner is shown."""
 from __future__ import annotations
 
 import nbformat
-
 from notebook_runner import ROOT
 
 

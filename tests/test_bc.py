@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+from portable import assert_k_of_n, seeds
 
 from irl_course.irl.bc import (
     bc_loss,
@@ -10,7 +11,6 @@ from irl_course.irl.bc import (
 from irl_course.irl.demonstrations import Trajectories
 from irl_course.irl.experts import load_expert
 from irl_course.utils.envs import evaluate_policy
-from portable import assert_k_of_n, seeds
 
 
 def test_shipped_experts_load_and_are_experts():

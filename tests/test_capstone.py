@@ -6,16 +6,14 @@ import re
 import numpy as np
 import pytest
 
-from irl_course.capstone import grid
-from irl_course.capstone.methods import irl_loop
+from irl_course.capstone import grid, protocol
+from irl_course.capstone.demonstrations import expert_paths
+from irl_course.capstone.methods import irl_loop, transfer
+from irl_course.capstone.planner import plan_paths, rollout_knots
 from irl_course.robot.envs import meat_hook_env as mhe
 from irl_course.robot.envs import meat_hook_task as mht
-from irl_course.capstone import protocol
-from irl_course.capstone.methods import transfer
-from irl_course.capstone.demonstrations import expert_paths
 from irl_course.robot.envs.meat_hook_env import TCPMeatHookEnv
-from irl_course.robot.envs.meat_hook_task import MeatHookTask, STEP_SIZE, baseline_weights
-from irl_course.capstone.planner import plan_paths, rollout_knots
+from irl_course.robot.envs.meat_hook_task import STEP_SIZE, MeatHookTask, baseline_weights
 from tests.portable import assert_k_of_n, seeds
 
 SMALL = dict(population=32, iterations=6)

@@ -4,13 +4,12 @@ with the planner's model, and a tiny run goes through end to end with its bookke
 import numpy as np
 import pytest
 
+from irl_course.capstone import grid, protocol
 from irl_course.capstone.methods import ddpg as ddpg_m
-from irl_course.capstone import grid
 from irl_course.capstone.methods import irl_loop
-from irl_course.capstone import protocol
-from irl_course.robot.envs.meat_hook_task import MeatHookTask, baseline_weights
 from irl_course.capstone.planner import plan_paths
 from irl_course.robot.envs import meat_hook_env as mhe
+from irl_course.robot.envs.meat_hook_task import MeatHookTask, baseline_weights
 
 
 def test_policy_feature_expectations_match_the_planners_mu():

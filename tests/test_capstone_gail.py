@@ -8,9 +8,9 @@ import pytest
 import torch
 from gymnasium.utils.env_checker import check_env
 
+from irl_course.capstone.demonstrations import expert_paths
 from irl_course.capstone.methods import gail as gail_m
 from irl_course.robot.envs import meat_hook_env as mhe
-from irl_course.capstone.demonstrations import expert_paths
 from irl_course.robot.envs.meat_hook_env import TCPMeatHookEnv
 from irl_course.robot.envs.meat_hook_task import MAX_STEPS, STEP_SIZE
 

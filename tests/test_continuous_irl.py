@@ -4,6 +4,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from portable import assert_k_of_n, seeds
 
 from irl_course.irl import continuous_irl as cirl
 from irl_course.irl.apprenticeship import projection_step
@@ -11,7 +12,6 @@ from irl_course.irl.demonstrations import Trajectories, collect
 from irl_course.irl.experts import load_expert
 from irl_course.irl.features import state_action_feature_expectations
 from irl_course.irl.lp_irl import lp_irl_sampled, sampled_lp_step
-from portable import assert_k_of_n, seeds
 
 
 def obs_of(theta, theta_dot):

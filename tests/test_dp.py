@@ -7,8 +7,15 @@ import numpy as np
 import pytest
 
 from irl_course import rollout
-from irl_course.tabular import (FiniteMDP, bellman_backup, gridworld, policy_evaluation, policy_iteration,
-                                state_distributions, value_iteration)
+from irl_course.tabular import (
+    FiniteMDP,
+    bellman_backup,
+    gridworld,
+    policy_evaluation,
+    policy_iteration,
+    state_distributions,
+    value_iteration,
+)
 
 
 @pytest.fixture(scope="module")

@@ -6,9 +6,9 @@ from __future__ import annotations
 import nbformat
 import numpy as np
 import pytest
+from notebook_runner import ROOT, errors, execute, is_check_cell, stdout
 
 from irl_course import exercises
-from notebook_runner import ROOT, errors, execute, is_check_cell, stdout
 
 SOLUTIONS = exercises.solution_paths(ROOT)
 

@@ -2,8 +2,14 @@ import numpy as np
 import pytest
 
 from irl_course.irl.demonstrations import collect
-from irl_course.irl.features import (exact_feature_expectations, feature_expectations, gaussian_rbf, linear_reward_mdp,
-                                     occupancy, one_hot)
+from irl_course.irl.features import (
+    exact_feature_expectations,
+    feature_expectations,
+    gaussian_rbf,
+    linear_reward_mdp,
+    occupancy,
+    one_hot,
+)
 from irl_course.irl.gridworlds import windy_gridworld
 from irl_course.tabular import gridworld, policy_evaluation, value_iteration
 

@@ -33,7 +33,6 @@ import io
 import json
 import os
 import warnings
-from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -672,7 +671,7 @@ def test_calibration_entry_points_refuse_non_numbers_with_calibration_errors(jun
         junk[0][0][3] = 10**400
     elif junk == "complex":
         junk = A + 1e-3j
-    X = calibration.tsai_lenz(A, B)
+    calibration.tsai_lenz(A, B)         # the clean input solves
     for call in (lambda: calibration.calibrate(junk, B), lambda: calibration.tsai_lenz(A, junk),
                  lambda: calibration.park_martin(junk, B), lambda: calibration.world_to_base(A, B, junk),
                  lambda: calibration.to_base(junk, np.eye(4)), lambda: calibration.to_base(np.zeros(3), junk)):

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 import torch
 from gymnasium.utils.env_checker import check_env
+from portable import assert_k_of_n, seeds
 
 from irl_course.irl.bc import first_episodes
 from irl_course.irl.demonstrations import Trajectories
@@ -23,7 +24,6 @@ from irl_course.irl.wrappers import (
     fixed_horizon,
 )
 from irl_course.utils.envs import evaluate_policy
-from portable import assert_k_of_n, seeds
 
 
 def test_fixed_horizon_passes_check_env_and_freezes_after_termination():

@@ -4,8 +4,15 @@ import pytest
 from irl_course.irl.demonstrations import collect
 from irl_course.irl.features import one_hot
 from irl_course.irl.gridworlds import windy_gridworld
-from irl_course.irl.lp_irl import (LPError, lp_irl_finite, lp_irl_sampled, optimal_actions, sampled_lp_step, solve_lp,
-                                   value_iteration_solver)
+from irl_course.irl.lp_irl import (
+    LPError,
+    lp_irl_finite,
+    lp_irl_sampled,
+    optimal_actions,
+    sampled_lp_step,
+    solve_lp,
+    value_iteration_solver,
+)
 from irl_course.tabular import FiniteMDP, value_iteration
 
 GOAL = 4  # top-right cell of Ng and Russell's 5x5 grid

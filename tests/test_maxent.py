@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
+from portable import seed
 
 from irl_course.irl.demonstrations import Trajectories
 from irl_course.irl.gridworlds import windy_gridworld
 from irl_course.irl.maxent import expected_visitation, maxent_irl, soft_bellman_backup, soft_value_iteration
-from portable import seed
 
 N, T = 8, 20
 

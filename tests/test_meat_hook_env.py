@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from irl_course.robot import se3, vive
 from irl_course.capstone import demonstrations as expert_data
+from irl_course.robot import se3, vive
 from irl_course.robot.envs import meat_hook_env as mhe
 from irl_course.robot.envs import meat_hook_task as mht
 from irl_course.robot.envs import meat_hook_ur5 as mhu
@@ -139,7 +139,8 @@ def test_vector_env_equals_single_envs_with_autoresets():
     batch = mhe.MeatHookVectorEnv(3, viapoints=2)
     obs, _ = batch.reset(seed=3)
     singles = [mhe.TCPMeatHookEnv(viapoints=2) for _ in range(3)]
-    obs_s = [e.reset(seed=3 + i)[0] for i, e in enumerate(singles)]
+    for i, e in enumerate(singles):
+        e.reset(seed=3 + i)
     goal = batch.task.goal
     terminated_seen, pending = 0, np.zeros(3, dtype=bool)
     for t in range(2 * mht.MAX_STEPS):

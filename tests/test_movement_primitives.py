@@ -3,10 +3,9 @@
 import numpy as np
 import pytest
 
+from irl_course.capstone.demonstrations import expert_paths
 from irl_course.capstone.methods import imitation
 from irl_course.robot import movement_primitives as mp
-from irl_course.robot import trajectory_metrics as tm
-from irl_course.capstone.demonstrations import expert_paths
 from irl_course.robot.envs.meat_hook_env import TCPMeatHookEnv
 from irl_course.robot.envs.meat_hook_task import GOAL, MAX_STEPS, STEP_SIZE
 

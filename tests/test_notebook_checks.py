@@ -17,7 +17,6 @@ import nbformat
 import pytest
 from nbclient import NotebookClient
 from nbval.plugin import find_comment_markers, find_metadata_tags
-
 from notebook_runner import ROOT, errors, execute
 
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb")) + sorted((ROOT / "exercises").rglob("*.ipynb"))

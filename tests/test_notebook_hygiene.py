@@ -3,7 +3,6 @@
 import json
 
 import pytest
-
 from notebook_runner import ROOT
 
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb")) + sorted((ROOT / "exercises").rglob("*.ipynb"))

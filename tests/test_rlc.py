@@ -10,11 +10,10 @@ import sys
 
 import numpy as np
 import pytest
+from notebook_runner import ROOT
 
 from irl_course.robot import rlc
 from irl_course.robot.rlc import RLCError, UseCase
-
-from notebook_runner import ROOT
 
 # Every RLC score printed in Tables 4.3-4.7 (three decimals), by Table 4.9's abbreviations.
 PRINTED = {

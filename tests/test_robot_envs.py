@@ -236,8 +236,9 @@ def test_ur5_bad_input(ur5):
 
 
 def test_ur5_terminate_on_collision_and_close():
-    from irl_course.robot.envs.ur5_pybullet import UR5ReachEnv
     import pybullet as pb
+
+    from irl_course.robot.envs.ur5_pybullet import UR5ReachEnv
 
     env = UR5ReachEnv(continuous=True, terminate_on_collision=True, collision_penalty=5.0)
     env.reset(options={"start": [0.30, -0.45, 0.45]})

@@ -8,13 +8,24 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from portable import assert_k_of_n, seeds
 
 from irl_course import rollout
-from irl_course.tabular import (FiniteMDP, bellman_backup, epsilon_greedy, epsilon_greedy_probs, expected_sarsa,
-                                linear_decay, mc_prediction, monte_carlo_control, policy_evaluation, q_learning,
-                                sarsa, value_iteration)
+from irl_course.tabular import (
+    FiniteMDP,
+    bellman_backup,
+    epsilon_greedy,
+    epsilon_greedy_probs,
+    expected_sarsa,
+    linear_decay,
+    mc_prediction,
+    monte_carlo_control,
+    policy_evaluation,
+    q_learning,
+    sarsa,
+    value_iteration,
+)
 from irl_course.tabular.monte_carlo import accumulate, visit_mask
-from portable import assert_k_of_n, seeds
 
 CONTROL = [sarsa, expected_sarsa, q_learning]
 

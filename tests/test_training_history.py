@@ -23,7 +23,6 @@ from irl_course.utils.envs import EVAL_SEED, evaluate_policy, training_eval_seed
 from irl_course.utils.history import TrainingHistory
 
 
-
 @pytest.fixture(autouse=True)
 def one_torch_thread():      # networks this small run many times faster on one thread than on two busy cores
     threads = torch.get_num_threads()

@@ -7,6 +7,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from portable import assert_k_of_n, seeds
 
 from irl_course.deep.actor_critic_nets import DeterministicActor, box_bounds
 from irl_course.deep.ddpg import ddpg
@@ -17,7 +18,6 @@ from irl_course.robot.envs.transfer import (
     pretrain_finetune,
 )
 from irl_course.utils.envs import EVAL_SEED
-from portable import assert_k_of_n, seeds
 
 
 @pytest.fixture(scope="module", autouse=True)

@@ -16,8 +16,15 @@ from irl_course.irl.gail import gail
 from irl_course.irl.lp_irl import lp_irl_finite, lp_irl_sampled
 from irl_course.irl.maxent import maxent_irl
 from irl_course.tabular.mdp import FiniteMDP, gridworld
-from irl_course.utils.validation import (check_distribution, check_gamma, check_nonneg, check_nonneg_int,
-                                         check_positive, check_positive_int, check_probability)
+from irl_course.utils.validation import (
+    check_distribution,
+    check_gamma,
+    check_nonneg,
+    check_nonneg_int,
+    check_positive,
+    check_positive_int,
+    check_probability,
+)
 
 
 def test_helpers_name_the_parameter_and_refuse_the_wrong_type():

@@ -117,7 +117,7 @@ def flag_degenerate(records: Sequence[dict]) -> list[str | None]:
     another N, seed, mu source or setting (a learner that plays the same saturated action from every start
     and under every reward). Two methods that end on the same reward in the same cell (projection and
     max-margin, say) play the same paths too: that is one experiment shown twice (:func:`summarise` merges
-    the rows), not a degenerate run. Only learners are compared (:func:`_is_learner`).""" 
+    the rows), not a degenerate run. Only learners are compared (:func:`_is_learner`)."""
     contexts: dict[str, set] = {}
     for r in records:        # a UR5 stage replays its TCP trial's policy: the same paths are expected there
         cell = (r.get("viapoints"), r.get("seed"), r.get("mu_source"), _group_key(r)[3])

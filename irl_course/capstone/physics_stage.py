@@ -22,8 +22,12 @@ from typing import Callable, Sequence
 import numpy as np
 
 from irl_course.capstone.protocol import GAMMA, N_EVAL, evaluate_paths, evaluation_starts, rollout_policy
-from irl_course.robot.envs.meat_hook_physics import (SETTLE_SECONDS, PhysicalJointMeatHookEnv, PhysicalMeatHookEnv,
-                                                     physical_episode)
+from irl_course.robot.envs.meat_hook_physics import (
+    SETTLE_SECONDS,
+    PhysicalJointMeatHookEnv,
+    PhysicalMeatHookEnv,
+    physical_episode,
+)
 
 PHYSICAL_METHODS = ("rl_planner", "promp", "bc")
 

@@ -149,10 +149,8 @@ def _replay_observations(n_viapoints, demo: int):
     """Step ``TCPMeatHookEnv`` along expert demonstration ``demo``; returns the path it went (T, 3), the
     viapoints (N, 3), the goal and the running minima the env put into its observations (T, N)."""
     from irl_course.capstone import demonstrations as expert_data
-    from irl_course.capstone.methods import irl_loop
     from irl_course.robot.envs import meat_hook_env as mhe
     from irl_course.robot.envs import meat_hook_task as mht
-    from irl_course.capstone import protocol
 
     env = mhe.TCPMeatHookEnv(viapoints=n_viapoints)
     n, ws, path = env.n_viapoints, env.task.workspace, expert_data.expert_paths()[demo]
@@ -340,11 +338,10 @@ def _held_path(points, length: int = 76) -> np.ndarray:
 def _meat_hook_policies(n_viapoints: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """mu_E of the 10 demonstrations (``irl_loop.expert_feature_expectations``) and the feature expectations of
     scripted policies run from the demonstrations' starts, in the env's convention (Eq. 3.29 with gamma 0.99)."""
-    from irl_course.capstone import demonstrations as expert_data
+    from irl_course.capstone import protocol
     from irl_course.capstone.methods import irl_loop
     from irl_course.robot.envs import meat_hook_env as mhe
     from irl_course.robot.envs import meat_hook_task as mht
-    from irl_course.capstone import protocol
 
     task = mht.MeatHookTask(n_viapoints)
     starts = protocol.training_starts()
@@ -628,11 +625,7 @@ def _success_cases(goal: np.ndarray) -> list[tuple[str, np.ndarray]]:
 
 def _success_reasons(path: np.ndarray, goal: np.ndarray, k: int) -> tuple[list[str], list[str]]:
     """For step k (P_k -> P_{k+1}): the rules of the success test that hold and those that fail, in words."""
-    from irl_course.capstone import demonstrations as expert_data
-    from irl_course.capstone.methods import irl_loop
-    from irl_course.robot.envs import meat_hook_env as mhe
     from irl_course.robot.envs import meat_hook_task as mht
-    from irl_course.capstone import protocol
 
     prev, p = path[k], path[k + 1]
     d = float(np.linalg.norm(p - goal))
@@ -674,10 +667,7 @@ def success_along(fn) -> None:
     ``goal`` (3,): a boolean array (T,) whose entry k is the test for the step P_k -> P_{k+1}, as
     ``MeatHookTask(goal=goal).success_along(path)`` gives it."""
     from irl_course.capstone import demonstrations as expert_data
-    from irl_course.capstone.methods import irl_loop
-    from irl_course.robot.envs import meat_hook_env as mhe
     from irl_course.robot.envs import meat_hook_task as mht
-    from irl_course.capstone import protocol
 
     ex = "Exercise 11.6 (the from-above success test)"
     other = mht.GOAL + np.array([0.12, -0.1, 0.05])

@@ -30,8 +30,8 @@ from irl_course.deep.nets import mlp
 from irl_course.irl.demonstrations import Trajectories
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import make_env
-from irl_course.utils.validation import check_nonneg, check_positive, check_positive_int
 from irl_course.utils.progress import progress as progress_bar
+from irl_course.utils.validation import check_nonneg, check_positive, check_positive_int
 
 
 @dataclass

@@ -66,10 +66,10 @@ from irl_course.deep.trpo import trpo_settings, trpo_update
 from irl_course.irl.bc import check_spaces, state_action_pairs
 from irl_course.irl.demonstrations import Trajectories
 from irl_course.utils.device import resolve_device
-from irl_course.utils.validation import check_nonneg, check_positive, check_positive_int
 from irl_course.utils.envs import make_env, training_eval_seed
 from irl_course.utils.history import TrainingHistory
 from irl_course.utils.progress import progress as progress_bar
+from irl_course.utils.validation import check_nonneg, check_positive, check_positive_int
 
 REWARDS = ("gail", "log_d", "logit")
 D_INPUTS = ("state_action", "state_next_state")

@@ -15,7 +15,6 @@ from irl_course.robot.calibration import (
     tsai_lenz,
     world_to_base,
 )
-
 from irl_course.robot.rlc import (
     RLCError,
     UseCase,

@@ -162,7 +162,7 @@ def check_motions(A, B, *, min_rotation_deg: float = 2.0, min_axis_spread: float
     of noise, so it would pass. Only a noise level declared independently of the data separates the two.
     """
     try:
-        sigma = check_number("rotation_noise_deg", rotation_noise_deg, low=0.0)   # finite, >= 0; 10**400 refused
+        check_number("rotation_noise_deg", rotation_noise_deg, low=0.0)   # finite, >= 0; 10**400 refused
     except ValueError:
         raise CalibrationError(f"rotation_noise_deg should be a non-negative number of degrees (the tracker's "
                                f"per-axis orientation jitter), got {rotation_noise_deg!r:.40}") from None

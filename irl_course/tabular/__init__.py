@@ -1,6 +1,13 @@
 """Tabular reinforcement learning: explicit MDPs, dynamic programming (chapter 01) and, from
 chapter 02 on, Monte Carlo, Sarsa and Q-learning."""
 
+from irl_course.tabular.common import (
+    TabularResult,
+    epsilon_greedy,
+    epsilon_greedy_probs,
+    exponential_decay,
+    linear_decay,
+)
 from irl_course.tabular.dp import (
     bellman_backup,
     greedy_policy,
@@ -10,8 +17,6 @@ from irl_course.tabular.dp import (
     state_distributions,
     value_iteration,
 )
-from irl_course.tabular.common import (TabularResult, epsilon_greedy, epsilon_greedy_probs, exponential_decay,
-                                       linear_decay)
 from irl_course.tabular.expected_sarsa import expected_sarsa
 from irl_course.tabular.mdp import FiniteMDP, discounted_return, gridworld, returns_to_go
 from irl_course.tabular.monte_carlo import mc_prediction, monte_carlo_control

@@ -25,8 +25,17 @@ import warnings
 
 import numpy as np
 
-from irl_course.tabular.common import (DEFAULT_MAX_EPISODE_STEPS, Schedule, Snapshots, TabularResult, as_schedule,
-                                       check_episodes, check_unit, discrete_env, epsilon_greedy)
+from irl_course.tabular.common import (
+    DEFAULT_MAX_EPISODE_STEPS,
+    Schedule,
+    Snapshots,
+    TabularResult,
+    as_schedule,
+    check_episodes,
+    check_unit,
+    discrete_env,
+    epsilon_greedy,
+)
 from irl_course.tabular.mdp import returns_to_go
 from irl_course.utils.progress import progress as progress_bar
 

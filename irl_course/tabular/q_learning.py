@@ -15,8 +15,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from irl_course.tabular.common import (DEFAULT_MAX_EPISODE_STEPS, Schedule, Snapshots, TabularResult, as_schedule,
-                                       check_episodes, check_unit, discrete_env, epsilon_greedy)
+from irl_course.tabular.common import (
+    DEFAULT_MAX_EPISODE_STEPS,
+    Schedule,
+    Snapshots,
+    TabularResult,
+    as_schedule,
+    check_episodes,
+    check_unit,
+    discrete_env,
+    epsilon_greedy,
+)
 from irl_course.utils.progress import progress as progress_bar
 
 

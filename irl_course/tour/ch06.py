@@ -7,8 +7,13 @@ import time
 import numpy as np
 
 from irl_course.irl.apprenticeship import apprenticeship
-from irl_course.irl.continuous_irl import (PENDULUM_TRUE_WEIGHTS, pendulum_brake_policy, pendulum_features,
-                                          pendulum_reward, pendulum_spin_policy)
+from irl_course.irl.continuous_irl import (
+    PENDULUM_TRUE_WEIGHTS,
+    pendulum_brake_policy,
+    pendulum_features,
+    pendulum_reward,
+    pendulum_spin_policy,
+)
 from irl_course.irl.demonstrations import collect
 from irl_course.irl.features import one_hot, state_action_feature_expectations
 from irl_course.irl.gridworlds import windy_gridworld

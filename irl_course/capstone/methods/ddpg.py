@@ -14,11 +14,16 @@ from typing import Callable
 import gymnasium as gym
 import numpy as np
 
-from irl_course.capstone.protocol import (GAMMA, N_EVAL, evaluation_starts, measure_policy, rollout_policy,
-                                          training_starts)
+from irl_course.capstone.protocol import (
+    GAMMA,
+    N_EVAL,
+    evaluation_starts,
+    measure_policy,
+    rollout_policy,
+    training_starts,
+)
 from irl_course.robot.envs.meat_hook_env import ScaledActions, TCPMeatHookEnv
 from irl_course.robot.envs.meat_hook_task import STEP_SIZE
-
 
 DDPG_NETWORKS = {"thesis": ((16, 16, 16), (32, 32, 32)), "large": ((256, 256), (256, 256))}
 

@@ -9,8 +9,14 @@ import time
 import numpy as np
 
 from irl_course.capstone.demonstrations import expert_paths
-from irl_course.capstone.protocol import (N_EVAL, evaluate_paths, evaluation_starts, human_reference, measure_policy,
-                                          rollout_policy)
+from irl_course.capstone.protocol import (
+    N_EVAL,
+    evaluate_paths,
+    evaluation_starts,
+    human_reference,
+    measure_policy,
+    rollout_policy,
+)
 from irl_course.robot.envs.meat_hook_env import TCPMeatHookEnv, demonstrations_to_trajectories
 from irl_course.robot.envs.meat_hook_task import MeatHookTask
 from irl_course.robot.movement_primitives import COV_REG, N_BASIS, RIDGE, ProMPPolicy, fit_promp

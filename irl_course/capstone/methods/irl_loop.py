@@ -18,8 +18,7 @@ import numpy as np
 
 from irl_course.capstone.demonstrations import expert_paths
 from irl_course.capstone.methods.ddpg import ddpg_solver, policy_feature_expectations, run_rl_ddpg
-from irl_course.capstone.methods.planner import (_model_steps, plan_feature_expectations, planner_solver,
-                                                 run_rl_planner)
+from irl_course.capstone.methods.planner import _model_steps, plan_feature_expectations, planner_solver, run_rl_planner
 from irl_course.capstone.protocol import GAMMA, N_EVAL, training_starts
 from irl_course.robot import trajectory_metrics as tm
 from irl_course.robot.envs.meat_hook_env import demonstrations_to_trajectories

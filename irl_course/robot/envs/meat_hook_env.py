@@ -24,9 +24,17 @@ import math
 import gymnasium as gym
 import numpy as np
 
-from irl_course.robot.envs.meat_hook_task import (MAX_STEPS, STEP_SIZE, MeatHookTask, _decode, _project_point,
-                                                  check_paths, meat_hook_features)
+from irl_course.robot.envs.meat_hook_task import (
+    MAX_STEPS,
+    STEP_SIZE,
+    MeatHookTask,
+    _decode,
+    _project_point,
+    check_paths,
+    meat_hook_features,
+)
 from irl_course.robot.envs.tcp_sim import TCPRobot
+
 
 class MeatHookEnv(gym.Env):
     """The meat-hook task played by a robot (TCP simulation or UR5); see the module docstring.
@@ -272,7 +280,7 @@ def demonstrations_to_trajectories(paths, viapoints=2, *, weights=None, demonstr
     ``weights``) and ``terminated`` (success) are the env's; an episode stops at success or at
     ``max_steps`` (75, as the thesis clipped its trajectories). A first point just outside the workspace
     (up to 0.1 m) is moved onto it. See :func:`check_paths` for the input checks."""
-    from irl_course.irl.demonstrations import Trajectories   # noqa: PLC0415 (irl imports robot.envs lazily too)
+    from irl_course.irl.demonstrations import Trajectories  # noqa: PLC0415 (irl imports robot.envs lazily too)
 
     env = TCPMeatHookEnv(viapoints=viapoints, weights=weights, demonstrations=demonstrations, max_steps=max_steps)
     ws = env.task.workspace

@@ -53,7 +53,6 @@ from irl_course.robot.envs.core import Workspace
 from irl_course.robot.envs.meat_hook_env import MeatHookEnv
 from irl_course.robot.envs.meat_hook_task import GOAL, MAX_STEPS, NOMINAL_START, MeatHookTask
 from irl_course.robot.envs.meat_hook_ur5 import _start_configuration, meat_hook_tree, tool_down_ik, tool_frames
-from irl_course.robot.envs.ur5_kinematics import JOINT_LIMITS
 from irl_course.robot.envs.ur5_joint_env import UR5MeatHookJointEnv, hanging_point
 from irl_course.robot.envs.ur5_pybullet import FLOOR_Z, ChristmasTree, PyBulletUR5
 

@@ -19,7 +19,14 @@ import gymnasium as gym
 import numpy as np
 
 from irl_course.robot.envs.core import (
-    DISCRETE_MOVES, MAX_STEPS, STEP_SIZE, ReachEnv, ReachTask, Workspace, action_space, make_observation,
+    DISCRETE_MOVES,
+    MAX_STEPS,
+    STEP_SIZE,
+    ReachEnv,
+    ReachTask,
+    Workspace,
+    action_space,
+    make_observation,
     observation_space,
 )
 from irl_course.robot.envs.ur5_kinematics import SHOULDER

@@ -42,7 +42,14 @@ import pybullet as pb
 
 from irl_course.robot.envs.core import MAX_STEPS, STEP_SIZE, ReachEnv, ReachTask, Workspace
 from irl_course.robot.envs.ur5_kinematics import (
-    A, ALPHA, D, HOME, JOINT_LIMITS, LINK_MASSES, inverse_kinematics, tcp_position,
+    ALPHA,
+    HOME,
+    JOINT_LIMITS,
+    LINK_MASSES,
+    A,
+    D,
+    inverse_kinematics,
+    tcp_position,
 )
 
 LINK_RADII = (0.06, 0.05, 0.04, 0.035, 0.035, 0.035)
