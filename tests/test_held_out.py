@@ -10,11 +10,25 @@ import numpy as np
 import pytest
 
 from irl_course.capstone.demonstrations import expert_paths
-from irl_course.capstone.held_out import (HELD_OUT_TASKS, BoxObstacle, HeldOutEnv, ObstacleTask, over_the_box_knots,
-                                          plan_held_out, rollout_knots_blocked, run_held_out)
+from irl_course.capstone.held_out import (
+    HELD_OUT_TASKS,
+    BoxObstacle,
+    HeldOutEnv,
+    ObstacleTask,
+    over_the_box_knots,
+    plan_held_out,
+    rollout_knots_blocked,
+    run_held_out,
+)
 from irl_course.robot.envs.meat_hook_env import TCPMeatHookEnv
-from irl_course.robot.envs.meat_hook_task import (APPROACH_HEIGHT, GOAL, NOMINAL_START, WORKSPACE, MeatHookTask,
-                                                  human_starts)
+from irl_course.robot.envs.meat_hook_task import (
+    APPROACH_HEIGHT,
+    GOAL,
+    NOMINAL_START,
+    WORKSPACE,
+    MeatHookTask,
+    human_starts,
+)
 from irl_course.robot.envs.meat_hook_ur5 import meat_hook_tree
 
 HOOK_TASKS = [name for name, t in HELD_OUT_TASKS.items() if t.hook is not None]

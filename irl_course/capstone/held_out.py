@@ -42,8 +42,14 @@ import numpy as np
 
 from irl_course.capstone.protocol import EVAL_SEEDS_FROM, GAMMA, N_EVAL, evaluate_paths, meat_hook_episodes
 from irl_course.robot.envs.meat_hook_env import MeatHookEnv
-from irl_course.robot.envs.meat_hook_task import (GOAL, NOMINAL_START, STEP_SIZE, MeatHookTask, StartSpread,
-                                                  baseline_weights)
+from irl_course.robot.envs.meat_hook_task import (
+    GOAL,
+    NOMINAL_START,
+    STEP_SIZE,
+    MeatHookTask,
+    StartSpread,
+    baseline_weights,
+)
 from irl_course.robot.envs.tcp_sim import TCPRobot
 
 
