@@ -499,10 +499,10 @@ def profile(algorithm: str, library: str, *, seed: int = 0, total_steps: int | N
     import io
     import pstats
 
+    import stable_baselines3  # noqa: F401
     import torch
 
     import irl_course.deep  # noqa: F401  (imports before the profiler starts: it measures training alone)
-    import stable_baselines3  # noqa: F401
 
     torch.optim.Adam([torch.zeros(1, requires_grad=True)])  # torch's first optimiser imports torch._dynamo
 

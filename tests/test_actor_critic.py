@@ -9,17 +9,23 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from portable import assert_k_of_n, seeds
 from scipy.stats import norm
 
-from irl_course.deep.actor_critic_nets import (ActorPolicy, DeterministicActor, EnsembleQ, QCritic,
-                                               SquashedGaussianActor, squashed_log_prob)
-from irl_course.deep.ddpg import ddpg, evaluate_actor, eval_env_copies
+from irl_course.deep.actor_critic_nets import (
+    ActorPolicy,
+    DeterministicActor,
+    EnsembleQ,
+    QCritic,
+    SquashedGaussianActor,
+    squashed_log_prob,
+)
+from irl_course.deep.ddpg import ddpg, eval_env_copies, evaluate_actor
 from irl_course.deep.nets import polyak_update
 from irl_course.deep.noise import GaussianNoise, OrnsteinUhlenbeckNoise
 from irl_course.deep.sac import sac
 from irl_course.deep.td3 import td3
 from irl_course.utils.envs import evaluate_policy
-from portable import assert_k_of_n, seeds
 
 
 @pytest.fixture(autouse=True)
@@ -275,8 +281,8 @@ def test_sac_actor_and_alpha_losses():
 
 
 def test_td3_update_delays_the_actor_and_the_targets():
-    from irl_course.deep.td3 import td3_update
     from irl_course.deep.nets import make_adam
+    from irl_course.deep.td3 import td3_update
 
     torch.manual_seed(0)
     actor, critic = DeterministicActor(3, np.array([-2.0]), np.array([2.0]), (16,)), EnsembleQ(3, 1, (16,), 2)

@@ -6,11 +6,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from portable import assert_k_of_n, seeds
 
 from irl_course.deep.dqn import check_dqn_env, dqn, dqn_loss, greedy_returns
 from irl_course.deep.q_networks import NoisyLinear, QNetwork, double_dqn_next_values, td_targets
 from irl_course.utils.envs import evaluate_policy
-from portable import assert_k_of_n, seeds
 
 
 # -- networks ---------------------------------------------------------------------------------

@@ -7,14 +7,13 @@ import numpy as np
 import pytest
 import torch
 from gymnasium import spaces
+from portable import assert_k_of_n, float_tol, seed, seeds
 
-from irl_course.deep.distributions import (CategoricalDist, DiagGaussianDist, GaussianPolicy, check_spaces,
-                                           make_policy)
+from irl_course.deep.distributions import CategoricalDist, DiagGaussianDist, GaussianPolicy, check_spaces, make_policy
 from irl_course.deep.normalization import ObsNormalizer, RunningMeanStd
 from irl_course.deep.ppo import ppo, ppo_clip_loss
 from irl_course.deep.trpo import conjugate_gradient, fisher_vector_product, flat_params, trpo, trpo_step
 from irl_course.deep.vpg import vpg
-from portable import float_tol, assert_k_of_n, seed, seeds
 
 
 @pytest.fixture(autouse=True)

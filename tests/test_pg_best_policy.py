@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import torch
 
-from irl_course.deep.distributions import make_policy
 from irl_course import evaluate_policy
+from irl_course.deep.distributions import make_policy
 from irl_course.deep.pg_common import HELDOUT_SEED, Evaluator, frozen_policy
 from irl_course.deep.ppo import ppo
 from irl_course.deep.trpo import trpo

@@ -12,24 +12,30 @@ Chapter 04, policy gradients: :func:`~irl_course.deep.vpg.vpg`, :func:`~irl_cour
 :func:`~irl_course.deep.ppo.ppo`, the policy heads, the rollout buffer with GAE and the normalisers.
 """
 
-from irl_course.deep.actor_critic_nets import (DeterministicActor, EnsembleQ, QCritic, SquashedGaussianActor, ValueNet,
-                                             squashed_log_prob)
+from irl_course.deep.actor_critic_nets import (
+                                             DeterministicActor,
+                                             EnsembleQ,
+                                             QCritic,
+                                             SquashedGaussianActor,
+                                             ValueNet,
+                                             squashed_log_prob,
+)
 from irl_course.deep.buffers import Batch, ReplayBuffer
 from irl_course.deep.ddpg import ACResult, ActorPolicy, ddpg, ddpg_update
 from irl_course.deep.distributions import CategoricalPolicy, GaussianPolicy, make_critic, make_policy
 from irl_course.deep.dqn import DQNResult, dqn, dqn_loss
 from irl_course.deep.n_step import NStepCollector
-from irl_course.deep.noise import GaussianNoise, OrnsteinUhlenbeckNoise
 from irl_course.deep.nets import mlp, polyak_update
-from irl_course.deep.off_policy import HELDOUT_SEED, BestSnapshot
+from irl_course.deep.noise import GaussianNoise, OrnsteinUhlenbeckNoise
 from irl_course.deep.normalization import ObsNormalizer, RewardScaler, RunningMeanStd
+from irl_course.deep.off_policy import HELDOUT_SEED, BestSnapshot
 from irl_course.deep.pg_common import PolicyGradientResult, make_vector_env
 from irl_course.deep.ppo import ppo, ppo_clip_loss, ppo_update
 from irl_course.deep.prioritized_replay import PrioritizedReplayBuffer, SumTree
 from irl_course.deep.q_networks import NoisyLinear, QNetwork, double_dqn_next_values, td_targets
 from irl_course.deep.rollout_buffer import RolloutBuffer, gae, reward_to_go
-from irl_course.deep.saving import load_policy, save_policy
 from irl_course.deep.sac import pretrained_pendulum_actor, sac, sac_actor_loss, sac_alpha_loss, sac_critic_loss
+from irl_course.deep.saving import load_policy, save_policy
 from irl_course.deep.td3 import td3, td3_update
 from irl_course.deep.trpo import conjugate_gradient, fisher_vector_product, trpo, trpo_step, trpo_update
 from irl_course.deep.vpg import vpg

@@ -23,8 +23,8 @@ from typing import Sequence
 
 import numpy as np
 import torch
-from torch import nn
 import torch.nn.functional as F
+from torch import nn
 
 from irl_course.deep.nets import ACTIVATIONS, architecture, mlp
 from irl_course.utils.atomic import atomic_write

@@ -30,19 +30,40 @@ from typing import Sequence
 import numpy as np
 import torch
 
-from irl_course.deep.actor_critic_nets import ActorPolicy, DeterministicActor, QCritic, freeze
+from irl_course.deep.actor_critic_nets import ActorPolicy, DeterministicActor, QCritic, freeze  # noqa: F401 (ActorPolicy: re-exported)
 from irl_course.deep.buffers import ReplayBuffer
 from irl_course.deep.nets import make_adam, polyak_update
 from irl_course.deep.noise import make_noise
+
 # Re-exported too: older code, robot/envs/transfer.py and the notebooks import these helpers from this module.
-from irl_course.deep.off_policy import (EVAL_SEED, HELDOUT_SEED, LOG_KEYS, ACResult,  # noqa: F401
-                                        BestSnapshot, Evaluations, check_box_env, check_off_policy_run,
-                                        eval_env_copies, evaluate_actor, first_step_reaching,
-                                        off_policy_result, play_episodes, to_tensors, update_due)
+from irl_course.deep.off_policy import (  # noqa: F401
+    EVAL_SEED,
+    HELDOUT_SEED,
+    LOG_KEYS,
+    ACResult,
+    BestSnapshot,
+    Evaluations,
+    check_box_env,
+    check_off_policy_run,
+    eval_env_copies,
+    evaluate_actor,
+    first_step_reaching,
+    off_policy_result,
+    play_episodes,
+    to_tensors,
+    update_due,
+)
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import make_env
 from irl_course.utils.progress import progress as progress_bar
-from irl_course.utils.validation import check_gamma, check_nonneg, check_nonneg_int, check_positive, check_positive_int, check_probability
+from irl_course.utils.validation import (
+    check_gamma,
+    check_nonneg,
+    check_nonneg_int,
+    check_positive,
+    check_positive_int,
+    check_probability,
+)
 
 
 def ddpg(env, *, total_steps: int = 15_000, seed: int = 0,

@@ -49,7 +49,13 @@ from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import EVAL_SEED, make_env, play_lockstep, training_eval_seed  # noqa: F401
 from irl_course.utils.history import TrainingHistory
 from irl_course.utils.progress import progress as progress_bar
-from irl_course.utils.validation import check_gamma, check_nonneg_int, check_positive, check_positive_int, check_probability
+from irl_course.utils.validation import (
+    check_gamma,
+    check_nonneg_int,
+    check_positive,
+    check_positive_int,
+    check_probability,
+)
 
 # RL Baselines3 Zoo, hyperparams/dqn.yml (the values the Zoo's benchmark reports).
 HYPERPARAMETERS = {

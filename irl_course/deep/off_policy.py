@@ -35,10 +35,10 @@ from torch import nn
 
 from irl_course.deep.actor_critic_nets import ActorPolicy, box_bounds, freeze
 from irl_course.deep.saving import save_result_policy
-from irl_course.utils.envs import (EVAL_SEED, HELDOUT_SEED, evaluate_policy,  # noqa: F401
-                                   play_lockstep, training_eval_seed)
+from irl_course.utils.envs import EVAL_SEED, HELDOUT_SEED, evaluate_policy, play_lockstep, training_eval_seed  # noqa: F401
 from irl_course.utils.history import TrainingHistory
 from irl_course.utils.validation import check_nonneg_int, check_positive_int
+
 
 @dataclass
 class ACResult:

@@ -36,10 +36,13 @@ from irl_course.deep.nets import make_adam as _make_adam
 from irl_course.deep.normalization import ObsNormalizer, RewardScaler
 from irl_course.deep.rollout_buffer import RolloutBuffer
 from irl_course.deep.saving import save_result_policy
-from irl_course.utils.envs import (HELDOUT_SEED, evaluate_policy,  # noqa: F401
-                                   make_env, play_lockstep)   # HELDOUT_SEED: re-exported
+from irl_course.utils.envs import (  # noqa: F401
+    HELDOUT_SEED,
+    evaluate_policy,
+    make_env,  # HELDOUT_SEED: re-exported
+    play_lockstep,
+)
 from irl_course.utils.history import TrainingHistory
-
 
 
 def make_vector_env(env, n_envs: int, *, algorithm: str = "this algorithm") -> gym.vector.VectorEnv:

@@ -39,12 +39,26 @@ import torch
 from irl_course.deep.actor_critic_nets import EnsembleQ, SquashedGaussianActor, ValueNet, freeze
 from irl_course.deep.buffers import ReplayBuffer
 from irl_course.deep.nets import gradient_step, make_adam, polyak_update
-from irl_course.deep.off_policy import (LOG_KEYS, ACResult, Evaluations, check_box_env, check_off_policy_run,
-                                        off_policy_result, to_tensors, update_due)
+from irl_course.deep.off_policy import (
+    LOG_KEYS,
+    ACResult,
+    Evaluations,
+    check_box_env,
+    check_off_policy_run,
+    off_policy_result,
+    to_tensors,
+    update_due,
+)
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import make_env
 from irl_course.utils.progress import progress as progress_bar
-from irl_course.utils.validation import check_gamma, check_nonneg_int, check_positive, check_positive_int, check_probability
+from irl_course.utils.validation import (
+    check_gamma,
+    check_nonneg_int,
+    check_positive,
+    check_positive_int,
+    check_probability,
+)
 
 
 def default_target_entropy(low: np.ndarray, high: np.ndarray) -> float:

@@ -24,12 +24,27 @@ from irl_course.deep.actor_critic_nets import DeterministicActor, EnsembleQ, fre
 from irl_course.deep.buffers import ReplayBuffer
 from irl_course.deep.nets import make_adam, polyak_update
 from irl_course.deep.noise import make_noise
-from irl_course.deep.off_policy import (LOG_KEYS, ACResult, Evaluations, check_box_env, check_off_policy_run,
-                                        off_policy_result, to_tensors, update_due)
+from irl_course.deep.off_policy import (
+    LOG_KEYS,
+    ACResult,
+    Evaluations,
+    check_box_env,
+    check_off_policy_run,
+    off_policy_result,
+    to_tensors,
+    update_due,
+)
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import make_env
 from irl_course.utils.progress import progress as progress_bar
-from irl_course.utils.validation import check_gamma, check_nonneg, check_nonneg_int, check_positive, check_positive_int, check_probability
+from irl_course.utils.validation import (
+    check_gamma,
+    check_nonneg,
+    check_nonneg_int,
+    check_positive,
+    check_positive_int,
+    check_probability,
+)
 
 
 def td3(env, *, total_steps: int = 15_000, seed: int = 0, hidden: Sequence[int] = (256, 256),

@@ -24,9 +24,18 @@ import torch
 from torch import nn
 
 from irl_course.deep.distributions import make_critic, make_policy
-from irl_course.deep.pg_common import (Collector, Evaluator, PolicyGradientResult, finish_history,
-                                       fit_value_function, frozen_policy, make_adam, make_policy_fn, make_vector_env,
-                                       trainer_settings)
+from irl_course.deep.pg_common import (
+    Collector,
+    Evaluator,
+    PolicyGradientResult,
+    finish_history,
+    fit_value_function,
+    frozen_policy,
+    make_adam,
+    make_policy_fn,
+    make_vector_env,
+    trainer_settings,
+)
 from irl_course.utils.device import resolve_device
 from irl_course.utils.envs import training_eval_seed
 from irl_course.utils.progress import progress as progress_bar
