@@ -12,6 +12,7 @@ from irl_course.irl.demonstrations import Trajectories, collect
 from irl_course.irl.experts import load_expert
 from irl_course.irl.features import state_action_feature_expectations
 from irl_course.irl.lp_irl import lp_irl_sampled, sampled_lp_step
+from irl_course.utils.envs import evaluate_policy
 
 
 def obs_of(theta, theta_dot):
@@ -161,5 +162,5 @@ def test_sac_on_the_projection_reward_swings_the_pendulum_up():
 
     def true_return(s):
         policy = cirl.sac_solver("Pendulum-v1", cirl.pendulum_features, total_steps=4_000, seed=s)(w / np.linalg.norm(w))
-        return cirl.evaluate_returns("Pendulum-v1", policy, episodes=5, seed=50_000).mean()
+        return evaluate_policy(policy, "Pendulum-v1", 5, 50_000)[0]
     assert_k_of_n((true_return(s) for s in seeds(1, 2, 3)), lambda m: m > -300, 1, "SAC on the projection reward, true return")
