@@ -28,6 +28,7 @@ import numpy as np
 import pybullet as pb
 
 from benchmarks._common import emit
+from benchmarks.bench_envs import steps_per_second
 from irl_course.capstone import demonstrations as expert_data
 from irl_course.capstone.physics_stage import method_paths, physical_measures
 from irl_course.robot.envs import meat_hook_physics as mhp
@@ -74,16 +75,8 @@ def substep_times(n: int = 2000) -> dict:
 
 
 def joint_env_rate(n: int = 5000, seed: int = 0) -> float:
-    env = UR5MeatHookJointEnv()
-    env.reset(seed=seed)
-    env.action_space.seed(seed)
-    actions = [env.action_space.sample() for _ in range(n)]
-    t0 = time.perf_counter()
-    for a in actions:
-        _, _, term, trunc, _ = env.step(a)
-        if term or trunc:
-            env.reset()
-    return n / (time.perf_counter() - t0)
+    """Env steps per second of ``UR5MeatHookJoint-v0`` under random actions (best of 3, ``bench_envs``'s timer)."""
+    return steps_per_second(UR5MeatHookJointEnv(), n, seed=seed)
 
 
 def main() -> None:
